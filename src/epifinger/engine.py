@@ -1,0 +1,245 @@
+"""The engine: compiled steps over a State, driven by a resolved Config.
+
+:class:`Simulation` owns the state, the run's random generator and the parameter vector, and
+advances in chunks of compiled steps.  Between chunks (never inside a step) it grows arrays,
+refills the random buffer and widens the neighbour list when the kernel asks; these never
+change the trajectory, so the result of a run does not depend on how it was chunked, resumed
+or threaded.
+
+The order of one step (the kernel ``kernels._advance``)::
+
+    if the neighbour list is stale:              # divisions, or an element moved > skin/2
+        rebuild it (stable counting sort into bins, full lists)
+    for each element i (parallel):               # forces.pair / intracellular / walls
+        F_i = intracellular + sum_j pair force (r < R_cc of the pair) + walls
+        R_i, n_i = contact-inhibition vector and count (partner always counted)
+        m_i = -m0_i R_i / n_i + mext_i
+        v_i = (F_i + m_i) / xi_i ;  T_i = xi_i v_i - m_i
+    for each cell c (parallel):                  # rules: integrate, faults, memory, switching
+        x += v dt ; fault checks ; l, R_cc ; v_m += dt/t_relax (v_c - v_m)
+        motility switching (k_plus, k_minus) ; division flag (l > R_div, k_div)
+    divisions, in cell order (serial)            # rules: division
+    step += 1
+
+Phenotype rules (leaders, graded followers, boundary cells, cable) slot in as further passes
+between the force and cell passes; they feed the per-element arrays ``g`` and ``mext`` and the
+per-cell ``ctype`` that the force pass already reads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import kernels as K
+from .params import Config
+from .state import BOUNDARY, I_CURSOR, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED, I_NCELLS, \
+    I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP, LEADER, REGULAR, State
+
+__all__ = ["Simulation", "SimulationError", "build_parameters"]
+
+
+class SimulationError(RuntimeError):
+    """The model blew up; the message names the cell, the step and the cause."""
+
+
+def build_parameters(cfg: Config, wall_top: bool = True):
+    """The kernel's flat parameter vector and per-type tables from a Config."""
+    c, a, b, w = cfg.cell, cfg.adhesion, cfg.box, cfg.wall
+    dt = cfg.run.dt
+    P = np.zeros(K.N_PARAMS)
+    P[K.P_DT] = dt
+    P[K.P_LX] = b.width
+    P[K.P_LY] = b.height
+    P[K.P_YTOP] = b.strip_height if wall_top else -1.0
+    P[K.P_WALL_K] = w.stiffness
+    P[K.P_WALL_R] = w.range
+    P[K.P_RCC_F] = a.R_cc_factor
+    P[K.P_RCC_MIN] = a.R_cc_min
+    P[K.P_RCC_MAX] = a.R_cc_max
+    P[K.P_RREP_F] = a.R_rep_factor
+    P[K.P_RCONTR] = c.R_contr
+    P[K.P_LCAP] = c.contraction_cap * c.R_contr
+    P[K.P_FEXP] = c.f_exp
+    P[K.P_M_FM] = c.m_front_motile
+    P[K.P_M_FN] = c.m_front_nonmotile
+    P[K.P_M_R] = c.m_rear
+    P[K.P_P_PLUS] = -math.expm1(-c.k_plus * dt)
+    P[K.P_KMINUS0] = c.k_minus0
+    P[K.P_CTRANS] = c.c_trans
+    P[K.P_TRELAX] = c.t_relax
+    P[K.P_P_DIV] = -math.expm1(-c.k_div * dt)
+    P[K.P_DIV_R] = c.division_radius
+    P[K.P_SKIN] = cfg.engine.skin
+    P[K.P_MAXDISP] = cfg.engine.max_displacement
+    P[K.P_FADH_EXT] = cfg.graded.f_adh_ext
+    P[K.P_FCONTR_EXT] = cfg.graded.f_contr_ext
+    P[K.P_RDIV_EXT] = cfg.graded.R_div_ext
+    P[K.P_XI_EXT] = cfg.graded.xi_ext
+    P[K.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
+    P[K.P_RLIST] = a.R_cc_max + cfg.engine.skin
+    P[K.P_MAXDIV] = cfg.engine.max_divisions_per_step
+
+    types = (REGULAR, BOUNDARY, LEADER)
+    fcontr = np.array([c.f_contr, cfg.boundary.f_contr, cfg.leader.f_contr])
+    xi = np.array([c.xi, c.xi, cfg.leader.xi])
+    mextra = np.array([0.0, 0.0, cfg.leader.m_max])
+    rdiv = np.array([c.R_div, c.R_div, cfg.leader.R_div])
+    fadh = np.empty((3, 3))
+    pair = {(REGULAR, REGULAR): a.f_adh_rr, (REGULAR, BOUNDARY): a.f_adh_rb,
+            (BOUNDARY, BOUNDARY): a.f_adh_bb}
+    for i in types:
+        for j in types:
+            if LEADER in (i, j):
+                fadh[i, j] = a.f_adh_leader
+            else:
+                fadh[i, j] = pair[(min(i, j), max(i, j))]
+    return P, dict(fcontr=fcontr, xi=xi, mextra=mextra, fadh=fadh, rdiv=rdiv)
+
+
+class Simulation:
+    """A tissue advancing under one Config.
+
+    Parameters
+    ----------
+    cfg : the resolved configuration.
+    state : the tissue; its ``ints[I_WALL_TOP]`` says whether the upper wall is in place.
+    rng : the run's only random generator (it fills ``state.rng_buf``).
+    threads : number of threads (default: numba's current setting).  One thread uses the serial
+        kernels; results are bitwise identical for any number.
+    """
+
+    def __init__(self, cfg: Config, state: State, rng: np.random.Generator,
+                 threads: int | None = None):
+        self.cfg = cfg
+        self.state = state
+        self.rng = rng
+        self.threads = int(threads or numba.get_num_threads())
+        self.kernels = K.kernels(self.threads)
+        self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
+        nbx, nby = K.grid_shape(self.P)
+        self.bin_start = np.zeros(nbx * nby + 1, np.int64)
+        self.bin_fill = np.zeros(nbx * nby, np.int64)
+        self._scratch(len(state.x))
+        self.capped_steps = 0
+
+    def _scratch(self, n_el):
+        self.bin_elems = np.zeros(n_el, np.int64)
+        self.bin_of = np.zeros(n_el, np.int64)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dt(self) -> float:
+        return self.cfg.run.dt
+
+    @property
+    def step(self) -> int:
+        return int(self.state.ints[I_STEP])
+
+    @property
+    def wall_top(self) -> bool:
+        return bool(self.state.ints[I_WALL_TOP])
+
+    def release(self) -> None:
+        """Remove the upper wall (the paper's release of the strip)."""
+        self.state.ints[I_WALL_TOP] = 0
+        self.P[K.P_YTOP] = -1.0
+
+    def refresh(self) -> None:
+        """Recompute per-cell lengths and R_cc after the state was set from outside the step."""
+        s, n = self.state, self.state.n_cells
+        d = s.x[0:2 * n:2] - s.x[1:2 * n:2]
+        if self.cfg.box.periodic_x:
+            d[:, 0] -= self.cfg.box.width * np.rint(d[:, 0] / self.cfg.box.width)
+        s.clen[:n] = np.hypot(d[:, 0], d[:, 1])
+        a = self.cfg.adhesion
+        s.invrcc[:n] = 1.0 / np.clip(a.R_cc_factor * s.clen[:n], a.R_cc_min, a.R_cc_max)
+        s.ints[I_REBUILD] = 1
+
+    def rebuild_from_reference(self) -> None:
+        """Rebuild the neighbour list from the reference positions (exact restart)."""
+        s = self.state
+        n_el = s.n_elements
+        most = self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, self.bin_start,
+                                            self.bin_fill, self.bin_elems, self.bin_of)
+        if most > s.nbr.shape[1]:
+            s.widen_neighbors(int(most * 1.25) + 4)
+            self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, self.bin_start,
+                                         self.bin_fill, self.bin_elems, self.bin_of)
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, nsteps: int) -> None:
+        """Advance exactly ``nsteps`` steps (unless a fault raises :class:`SimulationError`)."""
+        s = self.state
+        target = self.step + nsteps
+        t = self.tables
+        with numba_threads(self.threads):
+            while self.step < target:
+                code = self.kernels.advance(
+                    self.P, t["fcontr"], t["xi"], t["mextra"], t["fadh"], t["rdiv"], s.ints,
+                    target - self.step, s.x, s.v, s.m, s.T, s.g, s.mext, s.xref, s.ctype,
+                    s.motile, s.front, s.vm, s.tag, s.clen, s.invrcc, s.status, s.divflag,
+                    s.rng_buf, s.divlog, s.nbr, s.nn, self.bin_start, self.bin_fill,
+                    self.bin_elems, self.bin_of)
+                if code == K.OK:
+                    continue
+                if code == K.NEED_CAPACITY:
+                    s.grow(int(s.capacity * 1.5) + 2 * self.cfg.engine.max_divisions_per_step)
+                    self._scratch(len(s.x))
+                elif code == K.NEED_RNG:
+                    self.refill_rng()
+                elif code == K.NEED_DIVLOG:
+                    s.grow_divlog(2 * len(s.divlog))
+                elif code == K.NEED_NBR:
+                    s.widen_neighbors(int(s.ints[I_NBR_NEED] * 1.25) + 4)
+                else:
+                    raise self._fault(code)
+
+    def refill_rng(self) -> None:
+        """Refill the random buffer from the run's Generator (sized from the state only)."""
+        s = self.state
+        need = 2 * s.n_cells + 4 * self.cfg.engine.max_divisions_per_step
+        size = max(1 << 16, 16 * need)
+        if len(s.rng_buf) < size:
+            s.rng_buf = np.empty(size)
+        self.rng.random(out=s.rng_buf)
+        s.ints[I_CURSOR] = 0
+
+    def _fault(self, code: int) -> SimulationError:
+        s = self.state
+        c = int(s.ints[I_ERR_CELL])
+        elems = (2 * c, 2 * c + 1)
+        where = ", ".join(f"({s.x[e, 0]:.3f}, {s.x[e, 1]:.3f})" for e in elems)
+        return SimulationError(
+            f"blow-up at step {self.step + 1} (t = {self.cfg.run.dt * (self.step + 1):.4g} t0 "
+            f"since the start): cell {c} (tag {int(s.tag[c])}, elements {elems[0]} and "
+            f"{elems[1]} at {where}, length {s.clen[c]:.4g}): {K.ERROR_TEXT.get(code, code)}")
+
+    # ------------------------------------------------------------------ observables
+    def pending_divisions(self) -> np.ndarray:
+        """Division centres since the last call, shape (K, 2); clears the log."""
+        s = self.state
+        k = int(s.ints[I_NDIVLOG])
+        out = s.divlog[:k].copy()
+        s.ints[I_NDIVLOG] = 0
+        return out
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.state.ints[I_NCELLS])
+
+
+class numba_threads:
+    """Context manager setting numba's thread count for the duration of a block."""
+
+    def __init__(self, n: int):
+        self.n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+
+    def __enter__(self):
+        self.old = numba.get_num_threads()
+        numba.set_num_threads(self.n)
+
+    def __exit__(self, *exc):
+        numba.set_num_threads(self.old)

@@ -1,0 +1,1 @@
+"""File formats: configuration (TOML), trajectory (GSD), checkpoints (NPZ + JSON)."""

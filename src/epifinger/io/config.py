@@ -1,0 +1,122 @@
+"""Configuration files: read TOML, apply ``--set`` overrides, resolve presets, write TOML."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..params import SECTIONS, Config, ConfigError, _range_text
+
+__all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml"]
+
+
+def presets() -> dict[str, str]:
+    """Names of the built-in presets with their one-line descriptions."""
+    out = {}
+    for p in sorted(resources.files("epifinger.presets").iterdir(), key=lambda p: p.name):
+        if p.name.endswith(".toml"):
+            first = p.read_text().splitlines()[0]
+            out[p.name[:-5]] = first.lstrip("# ").strip()
+    return out
+
+
+def preset_dict(name: str) -> dict[str, Any]:
+    """The keys a preset sets (on top of the defaults)."""
+    if name not in presets():
+        raise ConfigError(f"unknown preset {name!r}; presets: " + ", ".join(presets()))
+    text = resources.files("epifinger.presets").joinpath(name + ".toml").read_text()
+    return tomllib.loads(text)
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file into nested dicts, with one-line errors."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path} is not valid TOML: {e}") from None
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value``; the value is read as a TOML value, else taken as a string."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ConfigError(f"--set {text!r}: expected section.key=value, e.g. run.seed=3")
+    key, raw = text.split("=", 1)
+    sec, name = key.strip().split(".", 1)
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return sec, name, value
+
+
+def _deep_update(base: dict, new: dict) -> dict:
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            _deep_update(base[k], v)
+        else:
+            base[k] = v
+    return base
+
+
+def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+    """Resolve a preset name or TOML path plus ``section.key=value`` overrides into a Config.
+
+    A TOML file may name a preset to start from with a top-level ``preset = "NAME"``.
+    """
+    src = str(source)
+    if src in presets():
+        d = preset_dict(src)
+    else:
+        if not Path(src).exists() and not src.endswith(".toml"):
+            raise ConfigError(f"{src!r} is neither a preset ({', '.join(presets())}) nor a file")
+        d = load_toml(src)
+        base = d.pop("preset", None)
+        if base is not None:
+            if not isinstance(base, str):
+                raise ConfigError("preset must be a string naming a built-in preset")
+            d = _deep_update(preset_dict(base), d)
+    for o in overrides:
+        sec, name, value = parse_override(o)
+        d.setdefault(sec, {})
+        if not isinstance(d[sec], dict):
+            raise ConfigError(f"[{sec}] must be a table")
+        d[sec][name] = value
+    return Config.from_dict(d)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def to_toml(cfg: Config, comments: bool = True) -> str:
+    """The fully resolved configuration as TOML; with comments giving meaning, unit and range."""
+    lines = []
+    for name, cls in SECTIONS.items():
+        sec = getattr(cfg, name)
+        if comments:
+            lines.append(f"# {cls.__doc__.splitlines()[0]}")
+        lines.append(f"[{name}]")
+        for f in dataclasses.fields(sec):
+            m = f.metadata
+            val = f"{f.name} = {_toml_value(getattr(sec, f.name))}"
+            if comments:
+                unit = f" [{m['unit']}]" if m["unit"] else ""
+                val = f"{val:<34} # {m['doc']}{unit}; {_range_text(m)}"
+            lines.append(val)
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,423 @@
+"""Model and run parameters: frozen, validated dataclasses built from TOML, dicts or presets.
+
+Every parameter carries its meaning, unit and allowed range as field metadata; validation, the
+error messages, ``epifinger config`` (commented TOML) and the docstrings all read that one source.
+Units are simulation units: length l0, time t0, force F0 (the unit of the propulsion m); see
+``docs/MODEL.md``.  Defaults are the values of Table S1 of the paper unless a docstring says
+otherwise.
+
+Only this module and :mod:`epifinger.io.config` know about files; the engine receives a built
+:class:`Config`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "ConfigError",
+    "Config",
+    "RunParams",
+    "BoxParams",
+    "WallParams",
+    "CellParams",
+    "AdhesionParams",
+    "LeaderParams",
+    "GradedParams",
+    "BoundaryParams",
+    "CableParams",
+    "PrepareParams",
+    "OutputParams",
+    "EngineParams",
+    "AnalysisParams",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration value, key or file is invalid.  The message is one line for the user."""
+
+
+def param(default, doc: str, unit: str = "", lo=None, hi=None, lo_open=False, hi_open=False,
+          choices=None, paper: str = ""):
+    """A dataclass field with its documentation and allowed range.
+
+    Parameters
+    ----------
+    default : the default value; its Python type is the parameter's type.
+    doc : meaning of the parameter.
+    unit : unit in simulation units (``l0``, ``t0``, ``F0``), empty if dimensionless.
+    lo, hi : bounds of the allowed range (None: unbounded); ``lo_open``/``hi_open`` exclude them.
+    choices : allowed values for a string parameter.
+    paper : the symbol of the parameter in the paper (Table S1), if any.
+    """
+    meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+                choices=choices, paper=paper, type=type(default))
+    return field(default=default, metadata=meta)
+
+
+def _range_text(meta) -> str:
+    if meta["choices"]:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    t = meta["type"]
+    if t is bool:
+        return "true or false"
+    lo, hi = meta["lo"], meta["hi"]
+    kind = {int: "an integer", float: "a number"}.get(t, t.__name__)
+    if lo is None and hi is None:
+        return kind
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if meta['lo_open'] else '>='} {lo}")
+    if hi is not None:
+        parts.append(f"{'<' if meta['hi_open'] else '<='} {hi}")
+    return f"{kind} {' and '.join(parts)}"
+
+
+def _check_value(section: str, name: str, value, meta):
+    key = f"{section}.{name}"
+    t = meta["type"]
+    if t is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} = {value!r}: must be true or false")
+        return value
+    if t is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise ConfigError(f"{key} = {value!r}: must be {_range_text(meta)}")
+    elif t is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key} = {value!r}: must be {_range_text(meta)}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{key} = {value!r}: must be a finite number")
+    elif t is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} = {value!r}: must be {_range_text(meta)}")
+        if meta["choices"] and value not in meta["choices"]:
+            raise ConfigError(f"{key} = {value!r}: must be {_range_text(meta)}")
+        return value
+    lo, hi = meta["lo"], meta["hi"]
+    bad = (lo is not None and (value < lo or (meta["lo_open"] and value == lo))) or (
+        hi is not None and (value > hi or (meta["hi_open"] and value == hi)))
+    if bad:
+        raise ConfigError(f"{key} = {value!r} is out of range: must be {_range_text(meta)}")
+    return value
+
+
+class _Section:
+    """Base of every parameter section: validates its fields when built."""
+
+    _name = ""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            v = _check_value(self._name, f.name, getattr(self, f.name), f.metadata)
+            object.__setattr__(self, f.name, v)
+        self._check()
+
+    def _check(self):
+        """Cross-field checks of a section; override."""
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        if not isinstance(d, dict):
+            raise ConfigError(f"[{cls._name}] must be a table of keys")
+        names = {f.name for f in dataclasses.fields(cls)}
+        for k in d:
+            if k not in names:
+                raise ConfigError(
+                    f"unknown key {cls._name}.{k}; allowed keys in [{cls._name}]: "
+                    + ", ".join(sorted(names)))
+        return cls(**d)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _document(cls):
+    """Write the numpydoc ``Attributes`` section of a parameter class from its metadata."""
+    lines = [(cls.__doc__ or "").rstrip(), "", "Attributes", "----------"]
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        unit = f" [{m['unit']}]" if m["unit"] else ""
+        sym = f" (paper: {m['paper']})" if m["paper"] else ""
+        lines.append(f"{f.name} : {m['type'].__name__}, default {f.default!r}")
+        lines.append(f"    {m['doc']}{unit}{sym}. Allowed: {_range_text(m)}.")
+    cls.__doc__ = "\n".join(lines)
+    return cls
+
+
+def section(name):
+    def wrap(cls):
+        cls = dataclass(frozen=True)(cls)
+        cls._name = name
+        return _document(cls)
+    return wrap
+
+
+@section("run")
+class RunParams(_Section):
+    """What to run: seed, time step, end time."""
+
+    seed: int = param(1, "seed of the run's numpy.random.Generator", lo=0)
+    dt: float = param(0.005, "time step of the explicit Euler scheme (docs/TIMESTEP.md)", "t0",
+                      lo=0.0, lo_open=True, hi=0.1)
+    until: float = param(100.0, "end time of the run, counted from the release of the upper wall",
+                         "t0")
+
+
+@section("box")
+class BoxParams(_Section):
+    """The simulation box: x in [0, width], y in [0, height]; the strip lies on the bottom wall."""
+
+    width: float = param(40.0, "box width (x)", "l0", lo=4.2)
+    height: float = param(60.0, "box height (y); the region above the strip is open space for "
+                          "fingers after release", "l0", lo=4.2)
+    strip_height: float = param(15.0, "position of the upper wall before release (the strip's "
+                                "height)", "l0", lo=1.0)
+    periodic_x: bool = param(False, "periodic side boundaries instead of side walls")
+
+    def _check(self):
+        if self.strip_height >= self.height:
+            raise ConfigError(f"box.strip_height = {self.strip_height} must be < box.height = "
+                              f"{self.height}")
+
+
+@section("wall")
+class WallParams(_Section):
+    """Soft repulsive walls: F = stiffness * (range - d) for an element at distance d < range."""
+
+    stiffness: float = param(10.0, "wall stiffness", "F0/l0", lo=0.0, lo_open=True)
+    range: float = param(0.5, "range of the wall force", "l0", lo=0.0, lo_open=True, hi=1.0)
+
+
+@section("cell")
+class CellParams(_Section):
+    """Regular cells: propulsion, intracellular force, friction, motility switching, division."""
+
+    m_front_motile: float = param(1.5, "propulsion of the front element of a motile cell", "F0",
+                                  lo=0.0, paper="m_f (motile)")
+    m_front_nonmotile: float = param(1.3, "propulsion of the front element of a non-motile cell",
+                                     "F0", lo=0.0, paper="m_f (non-motile)")
+    m_rear: float = param(1.3, "propulsion of the rear element", "F0", lo=0.0, paper="m_r")
+    f_exp: float = param(0.02, "intracellular expansion coefficient", "F0 l0", lo=0.0,
+                         paper="f_exp")
+    f_contr: float = param(0.9, "intracellular contraction coefficient of a regular cell", "F0",
+                           lo=0.0, paper="f_contr^0")
+    R_contr: float = param(2.5, "maximum length of the intracellular contraction (the force "
+                           "diverges there)", "l0", lo=0.0, lo_open=True, paper="R_contr")
+    contraction_cap: float = param(0.98, "the intracellular force is evaluated at "
+                                   "min(l, contraction_cap * R_contr); a cell reaching R_contr "
+                                   "stops the run", lo=0.5, hi=1.0, hi_open=True)
+    xi: float = param(3.0, "substrate friction of a regular element", "F0 t0/l0", lo=0.0,
+                      lo_open=True, paper="xi")
+    k_plus: float = param(0.1, "rate of switching from non-motile to motile", "1/t0", lo=0.0,
+                          paper="k_+")
+    k_minus0: float = param(0.1, "rate of switching from motile to non-motile at zero velocity "
+                            "memory", "1/t0", lo=0.0, paper="k_-^0")
+    c_trans: float = param(5.0, "alignment factor of the motile-to-non-motile rate, "
+                           "k_- = k_-^0 exp(-c_trans v_m.r)", lo=0.0, paper="c_trans")
+    t_relax: float = param(50.0, "time constant of the velocity memory v_m", "t0", lo=0.0,
+                           lo_open=True, paper="t_relax")
+    R_div: float = param(0.9, "length above which a regular cell may divide", "l0", lo=0.0,
+                         lo_open=True, paper="R_div^0")
+    k_div: float = param(0.002, "division rate of a cell longer than its threshold", "1/t0",
+                         lo=0.0, paper="k_div")
+    division_radius: float = param(0.1, "radius of the disk around each old element in which its "
+                                   "new partner is placed at division", "l0", lo=0.0,
+                                   lo_open=True, hi=0.5)
+
+
+@section("adhesion")
+class AdhesionParams(_Section):
+    """Intercellular adhesion/repulsion F(r) = -A(B-r) + C(B-r)^3 for r < R_cc (B = R_cc)."""
+
+    f_adh_rr: float = param(0.7, "maximum adhesion between two regular cells", "F0", lo=0.0,
+                            paper="f_adh^max(00)")
+    f_adh_rb: float = param(4.2, "maximum adhesion between a regular and a boundary cell", "F0",
+                            lo=0.0, paper="f_adh^max(0b)")
+    f_adh_bb: float = param(4.8, "maximum adhesion between two boundary cells", "F0", lo=0.0,
+                            paper="f_adh^max(bb)")
+    f_adh_leader: float = param(5.6, "maximum adhesion between a leader and any other cell", "F0",
+                                lo=0.0, paper="f_adh^max(lx)")
+    R_cc_factor: float = param(1.3, "R_cc = R_cc_factor * l (l: length of the longer cell), "
+                               "also the contact-inhibition range R_inh", lo=0.0, lo_open=True,
+                               paper="R_cc = 1.3 l")
+    R_cc_min: float = param(0.7, "minimum interaction range (short cells)", "l0", lo=0.0,
+                            lo_open=True, paper="R_cc^min")
+    R_cc_max: float = param(1.1, "maximum interaction range (long cells)", "l0", lo=0.0,
+                            lo_open=True, hi=3.0, paper="R_cc^max")
+    R_rep_factor: float = param(0.75, "R_rep = R_rep_factor * R_cc, the zero of the force", lo=0.0,
+                                lo_open=True, hi=1.0, hi_open=True, paper="R_rep = 0.75 R_cc")
+
+    def _check(self):
+        if self.R_cc_min > self.R_cc_max:
+            raise ConfigError(f"adhesion.R_cc_min = {self.R_cc_min} must be <= adhesion.R_cc_max "
+                              f"= {self.R_cc_max}")
+
+
+@section("leader")
+class LeaderParams(_Section):
+    """Leader cells (rules arrive with the phenotype issue; the values feed the type tables)."""
+
+    enabled: bool = param(False, "select leader cells at the front")
+    m_max: float = param(3.5, "extra propulsion of both elements of a leader; also the maximum "
+                         "extra propulsion of the graded behaviour", "F0", lo=0.0, paper="m_max")
+    f_contr: float = param(3.1, "intracellular contraction coefficient of a leader", "F0", lo=0.0,
+                           paper="f_contr^l")
+    xi: float = param(30.0, "substrate friction of a leader element", "F0 t0/l0", lo=0.0,
+                      lo_open=True, paper="xi^l")
+    R_div: float = param(1.8, "division threshold length of a leader", "l0", lo=0.0, lo_open=True,
+                         paper="R_div^l")
+
+
+@section("graded")
+class GradedParams(_Section):
+    """Graded (follower) behaviour around a leader: g(d) from 1 at the leader to 0 at R_LC."""
+
+    D: float = param(4.0, "decay rate of the graded profile", lo=0.0, lo_open=True, paper="D")
+    R_LC: float = param(20.0, "range of the leader's effect", "l0", lo=0.0, lo_open=True,
+                        paper="R_LC")
+    f_contr_ext: float = param(2.2, "additional contraction coefficient at g = 1", "F0", lo=0.0,
+                               paper="f_contr^ext")
+    f_adh_ext: float = param(4.2, "additional maximum adhesion at g = 1 (pair: mean of g)", "F0",
+                             lo=0.0, paper="f_adh^max(ext)")
+    R_div_ext: float = param(0.9, "additional division threshold at g = 1", "l0", lo=0.0,
+                             paper="R_div^ext")
+    xi_ext: float = param(27.0, "additional friction at g = 1", "F0 t0/l0", lo=0.0,
+                          paper="xi^ext")
+
+
+@section("boundary")
+class BoundaryParams(_Section):
+    """Boundary cells of the cable (rules arrive with the phenotype issue)."""
+
+    enabled: bool = param(False, "detect boundary cells and build the cable")
+    f_contr: float = param(2.2, "intracellular contraction coefficient of a boundary cell", "F0",
+                           lo=0.0, paper="f_contr^b")
+    R_nei: float = param(2.0, "neighbour range of the quadrant count", "l0", lo=0.0,
+                         lo_open=True, paper="R_nei")
+
+
+@section("cable")
+class CableParams(_Section):
+    """The supracellular cable between boundary cells (rules arrive with the phenotype issue)."""
+
+    f_contr: float = param(5.0, "cable contraction coefficient", "F0", lo=0.0,
+                           paper="f_cabcontr^0")
+    f_exp: float = param(0.12, "cable expansion coefficient", "F0 l0", lo=0.0, paper="f_cabexp")
+    R: float = param(3.5, "maximum length of a cable link (the force diverges there)", "l0",
+                     lo=0.0, lo_open=True, paper="R_cabcontr")
+
+
+@section("prepare")
+class PrepareParams(_Section):
+    """How the walled strip is prepared before release (docs/PROTOCOLS.md)."""
+
+    protocol: str = param("fill", "fill: fill the strip at the steady density and relax it "
+                          "walled; proliferate: seed cells in the centre and let them divide "
+                          "until the cell count is steady", choices=("fill", "proliferate"))
+    density: float = param(1.0, "fill: cells per unit area", "1/l0^2", lo=0.05, hi=3.0)
+    cell_length: float = param(0.63, "fill: initial cell length", "l0", lo=0.05, hi=2.0)
+    relax_time: float = param(600.0, "fill: walled relaxation (divisions on) before release",
+                              "t0", lo=0.0)
+    seed_width: float = param(4.0, "proliferate: width of the seeded block in the box centre",
+                              "l0", lo=0.5)
+    seed_height: float = param(4.0, "proliferate: height of the seeded block", "l0", lo=0.5)
+    steady_window: float = param(500.0, "proliferate: the count is steady when it grew by less "
+                                 "than steady_tol over the last window", "t0", lo=1.0)
+    steady_tol: float = param(0.02, "proliferate: relative growth of the cell count per window "
+                              "that counts as steady", lo=0.0, lo_open=True, hi=1.0)
+    max_time: float = param(20000.0, "proliferate: give up (error) after this long", "t0",
+                            lo=1.0)
+
+
+@section("output")
+class OutputParams(_Section):
+    """What is written and how often."""
+
+    interval: float = param(1.0, "time between trajectory frames", "t0", lo=0.0, lo_open=True)
+    checkpoint_interval: float = param(50.0, "time between checkpoints", "t0", lo=0.0,
+                                       lo_open=True)
+
+
+@section("engine")
+class EngineParams(_Section):
+    """Numerical settings of the engine that do not change the model."""
+
+    skin: float = param(0.3, "Verlet skin: the neighbour list holds pairs within R_cc_max + skin "
+                        "and is rebuilt when an element moved more than skin / 2", "l0", lo=0.01,
+                        hi=2.0)
+    max_displacement: float = param(0.1, "largest displacement of an element in one step; more "
+                                    "stops the run (reduce run.dt)", "l0", lo=0.0, lo_open=True,
+                                    hi=0.5)
+    max_divisions_per_step: int = param(256, "division slots reserved per step", lo=1)
+
+
+@section("analysis")
+class AnalysisParams(_Section):
+    """Parameters of the pictures drawn from a run."""
+
+    D_max: float = param(0.75, "maximum separation of the generalized Voronoi construction", "l0",
+                         lo=0.0, lo_open=True, paper="D_max")
+
+
+SECTIONS = {
+    "run": RunParams, "box": BoxParams, "wall": WallParams, "cell": CellParams,
+    "adhesion": AdhesionParams, "leader": LeaderParams, "graded": GradedParams,
+    "boundary": BoundaryParams, "cable": CableParams, "prepare": PrepareParams,
+    "output": OutputParams, "engine": EngineParams, "analysis": AnalysisParams,
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    """The fully resolved configuration of a run: one frozen section per TOML table."""
+
+    run: RunParams = field(default_factory=RunParams)
+    box: BoxParams = field(default_factory=BoxParams)
+    wall: WallParams = field(default_factory=WallParams)
+    cell: CellParams = field(default_factory=CellParams)
+    adhesion: AdhesionParams = field(default_factory=AdhesionParams)
+    leader: LeaderParams = field(default_factory=LeaderParams)
+    graded: GradedParams = field(default_factory=GradedParams)
+    boundary: BoundaryParams = field(default_factory=BoundaryParams)
+    cable: CableParams = field(default_factory=CableParams)
+    prepare: PrepareParams = field(default_factory=PrepareParams)
+    output: OutputParams = field(default_factory=OutputParams)
+    engine: EngineParams = field(default_factory=EngineParams)
+    analysis: AnalysisParams = field(default_factory=AnalysisParams)
+
+    def __post_init__(self):
+        b = self.box
+        lc = self.adhesion.R_cc_max + self.engine.skin
+        if b.periodic_x and b.width < 3 * lc:
+            raise ConfigError(f"box.width = {b.width} must be >= 3 (R_cc_max + skin) = {3 * lc} "
+                              "with periodic sides")
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Config:
+        """Build from nested dicts ``{"run": {"seed": 1}, ...}``; missing keys take defaults."""
+        if not isinstance(d, dict):
+            raise ConfigError("a configuration must be a table of sections")
+        for k in d:
+            if k not in SECTIONS:
+                raise ConfigError(f"unknown section [{k}]; allowed: " + ", ".join(SECTIONS))
+        return cls(**{k: SECTIONS[k].from_dict(v) for k, v in d.items()})
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {k: getattr(self, k).to_dict() for k in SECTIONS}
+
+    def replace(self, **sections: dict[str, Any]) -> Config:
+        """A copy with some keys changed: ``cfg.replace(run={"seed": 2})``."""
+        d = self.to_dict()
+        for s, kv in sections.items():
+            if s not in SECTIONS:
+                raise ConfigError(f"unknown section [{s}]; allowed: " + ", ".join(SECTIONS))
+            d[s].update(kv)
+        return Config.from_dict(d)

@@ -1,0 +1,1 @@
+"""Built-in presets: TOML files whose first line is a one-line description."""

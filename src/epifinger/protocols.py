@@ -1,0 +1,63 @@
+"""Initial tissues: a strip filled at the steady density, or a seeded block that proliferates.
+
+Pure functions of (config, rng) returning a :class:`State`; the run loop of
+:mod:`epifinger.runner` takes it from there (relaxation, the steady-state criterion, release).
+See docs/PROTOCOLS.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import Config
+from .state import State
+
+__all__ = ["fill_region", "initial_state"]
+
+
+def fill_region(x0: float, y0: float, width: float, height: float, density: float,
+                length: float, rng: np.random.Generator, margin: float = 0.3):
+    """Cells on a jittered square grid in a rectangle, random orientations.
+
+    Returns front and rear positions, each (n, 2), with n = round(density * width * height)
+    cells (at least one) whose elements lie inside the rectangle shrunk by ``margin``.
+    """
+    n = max(1, round(density * width * height))
+    ny = max(1, round(math.sqrt(n * height / width)))
+    nx = max(1, math.ceil(n / ny))
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny))
+    order = np.argsort((iy * nx + ix).ravel(), kind="stable")[:n]
+    cx = x0 + (ix.ravel()[order] + 0.5) * width / nx
+    cy = y0 + (iy.ravel()[order] + 0.5) * height / ny
+    # small jitter: elements of neighbours stay >~ 0.3 l0 apart, so the first steps are gentle
+    jitter = 0.05 * min(width / nx, height / ny)
+    cx = cx + rng.uniform(-jitter, jitter, n)
+    cy = cy + rng.uniform(-jitter, jitter, n)
+    ang = rng.uniform(0.0, 2.0 * math.pi, n)
+    h = 0.5 * length * np.column_stack([np.cos(ang), np.sin(ang)])
+    c = np.column_stack([cx, cy])
+    lo = np.array([x0 + margin, y0 + margin])
+    hi = np.array([x0 + width - margin, y0 + height - margin])
+    front = np.clip(c + h, lo, hi)
+    rear = np.clip(c - h, lo, hi)
+    return front, rear
+
+
+def initial_state(cfg: Config, rng: np.random.Generator) -> State:
+    """The tissue a preparation starts from, by ``prepare.protocol``.
+
+    fill: the whole walled strip ``[0, width] x [0, strip_height]`` at ``prepare.density``.
+    proliferate: a ``seed_width x seed_height`` block at the same density in the strip's centre.
+    """
+    b, p = cfg.box, cfg.prepare
+    if p.protocol == "fill":
+        f, r = fill_region(0.0, 0.0, b.width, b.strip_height, p.density, p.cell_length, rng)
+    else:
+        w = min(p.seed_width, b.width)
+        h = min(p.seed_height, b.strip_height)
+        f, r = fill_region(0.5 * (b.width - w), 0.5 * (b.strip_height - h), w, h, p.density,
+                           p.cell_length, rng)
+    s = State.from_cells(f, r)
+    return s

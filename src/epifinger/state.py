@@ -1,0 +1,197 @@
+"""The state of a tissue as a struct of arrays, with spare capacity that grows outside the step.
+
+Cell ``c`` owns elements ``2c`` and ``2c + 1`` (its partner is ``i ^ 1``), so a cell is never an
+object and the partner needs no look-up.  ``front[c]`` says which of the two slots is the front.
+Per-element arrays have ``2 * capacity`` rows, per-cell arrays ``capacity``; only the first
+``n_cells`` cells are live.  Scalars that the compiled step changes live in the int64 array
+``ints`` (named indices below) so that the kernel can update them in place.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+# Cell types (GSD particles/types is in this order).
+REGULAR, BOUNDARY, LEADER = 0, 1, 2
+TYPE_NAMES = ("regular", "boundary", "leader")
+
+# Indices into State.ints.
+I_NCELLS = 0        # live cells
+I_STEP = 1          # steps since the start of the first phase (preparation)
+I_NEXT_TAG = 2      # next unique cell tag
+I_REBUILD = 3       # 1: the neighbour list must be rebuilt before the next force pass
+I_CURSOR = 4        # next unused uniform of the random buffer
+I_NDIVLOG = 5       # division records in divlog
+I_WALL_TOP = 6      # 1 while the upper wall is in place
+I_DEFERRED = 7      # divisions that found no free slot in their step (should stay 0)
+I_NBUILDS = 8       # neighbour-list builds so far (diagnostic)
+I_ERR_CELL = 9      # cell index of the first fault of the last step
+I_ERR_CODE = 10     # fault code (see kernels.ERR_*)
+I_NBR_NEED = 11     # neighbour-list width needed when it overflowed
+I_NCAP = 12         # steps at which some cell's intracellular force was capped (diagnostic)
+N_INTS = 16
+
+PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref")
+PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "invrcc", "status", "divflag")
+
+
+@dataclass
+class State:
+    """Positions and every per-element and per-cell variable of the tissue.
+
+    Attributes (E = 2 * capacity elements, C = capacity cells)
+    ----------
+    x : (E, 2) float64, element positions [l0]
+    v : (E, 2) float64, element velocities of the last step [l0/t0]
+    m : (E, 2) float64, contact-inhibited propulsion of the last step [F0]
+    T : (E, 2) float64, traction T = xi v - m of the last step [F0]
+    g : (E,) float64, graded (follower) value in [0, 1]
+    mext : (E, 2) float64, propulsion not regulated by contact inhibition (graded pull) [F0]
+    xref : (E, 2) float64, positions at the last neighbour-list build [l0]
+    ctype : (C,) int32, cell type id (REGULAR, BOUNDARY, LEADER)
+    motile : (C,) uint8, 1 for a motile cell
+    front : (C,) uint8, which slot (0 or 1) holds the front element
+    vm : (C, 2) float64, velocity memory (moving average of the centre velocity) [l0/t0]
+    tag : (C,) int64, unique cell id (a daughter gets a new one)
+    clen : (C,) float64, cell length l [l0]
+    invrcc : (C,) float64, 1 / clamp(R_cc_factor l, R_cc_min, R_cc_max) [1/l0]
+    status : (C,) int32, fault code of the last step (0: fine)
+    divflag : (C,) uint8, 1 if the cell divides in this step
+    ints : (N_INTS,) int64, kernel-updated scalars (I_* indices)
+    rng_buf : (B,) float64, uniforms drawn from the run's Generator, consumed by the step
+    divlog : (D, 2) float64, centres of divisions not yet written to the trajectory [l0]
+    nbr : (E, K) int32, neighbour list (other cells' elements within R_cc_max + skin)
+    nn : (E,) int32, neighbour counts
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    m: np.ndarray
+    T: np.ndarray
+    g: np.ndarray
+    mext: np.ndarray
+    xref: np.ndarray
+    ctype: np.ndarray
+    motile: np.ndarray
+    front: np.ndarray
+    vm: np.ndarray
+    tag: np.ndarray
+    clen: np.ndarray
+    invrcc: np.ndarray
+    status: np.ndarray
+    divflag: np.ndarray
+    ints: np.ndarray
+    rng_buf: np.ndarray
+    divlog: np.ndarray
+    nbr: np.ndarray
+    nn: np.ndarray
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def empty(cls, capacity: int, rng_size: int = 1 << 16, divlog_size: int = 1024,
+              nbr_width: int = 32) -> State:
+        E, C = 2 * capacity, capacity
+        z2 = lambda n: np.zeros((n, 2))  # noqa: E731
+        return cls(
+            x=z2(E), v=z2(E), m=z2(E), T=z2(E), g=np.zeros(E), mext=z2(E), xref=z2(E),
+            ctype=np.zeros(C, np.int32), motile=np.zeros(C, np.uint8),
+            front=np.zeros(C, np.uint8), vm=z2(C), tag=np.zeros(C, np.int64),
+            clen=np.zeros(C), invrcc=np.ones(C), status=np.zeros(C, np.int32),
+            divflag=np.zeros(C, np.uint8), ints=np.zeros(N_INTS, np.int64),
+            rng_buf=np.zeros(rng_size), divlog=z2(divlog_size),
+            nbr=np.zeros((E, nbr_width), np.int32), nn=np.zeros(E, np.int32),
+        )
+
+    @classmethod
+    def from_cells(cls, front_pos: np.ndarray, rear_pos: np.ndarray, spare: float = 0.5,
+                   **kw) -> State:
+        """A state of regular, non-motile cells with the given element positions, shape (n, 2)."""
+        n = len(front_pos)
+        cap = max(16, int(n * (1 + spare)) + 256)
+        s = cls.empty(cap, **kw)
+        s.x[0:2 * n:2] = front_pos
+        s.x[1:2 * n:2] = rear_pos
+        s.tag[:n] = np.arange(n)
+        s.ints[I_NCELLS] = n
+        s.ints[I_NEXT_TAG] = n
+        s.ints[I_REBUILD] = 1
+        s.ints[I_WALL_TOP] = 1
+        return s
+
+    # ------------------------------------------------------------------ views
+    @property
+    def n_cells(self) -> int:
+        return int(self.ints[I_NCELLS])
+
+    @property
+    def n_elements(self) -> int:
+        return 2 * self.n_cells
+
+    @property
+    def capacity(self) -> int:
+        return len(self.ctype)
+
+    @property
+    def step(self) -> int:
+        return int(self.ints[I_STEP])
+
+    # ------------------------------------------------------------------ growth
+    def grow(self, capacity: int) -> None:
+        """Enlarge the per-cell and per-element arrays to ``capacity`` cells (outside the step)."""
+        if capacity <= self.capacity:
+            return
+        for name in PER_ELEMENT + PER_CELL:
+            a = getattr(self, name)
+            rows = 2 * capacity if name in PER_ELEMENT else capacity
+            b = np.zeros((rows,) + a.shape[1:], a.dtype)
+            b[: len(a)] = a
+            setattr(self, name, b)
+        nbr = np.zeros((2 * capacity, self.nbr.shape[1]), np.int32)
+        nbr[: len(self.nbr)] = self.nbr
+        self.nbr = nbr
+        nn = np.zeros(2 * capacity, np.int32)
+        nn[: len(self.nn)] = self.nn
+        self.nn = nn
+
+    def widen_neighbors(self, width: int) -> None:
+        """Allow ``width`` neighbours per element; the list is rebuilt at the next step."""
+        self.nbr = np.zeros((len(self.nbr), width), np.int32)
+        self.ints[I_REBUILD] = 1
+
+    def grow_divlog(self, size: int) -> None:
+        d = np.zeros((size, 2))
+        d[: len(self.divlog)] = self.divlog
+        self.divlog = d
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The exact live state as plain arrays (what a checkpoint stores)."""
+        n = self.n_cells
+        out = {name: getattr(self, name)[: 2 * n].copy() for name in PER_ELEMENT}
+        out.update({name: getattr(self, name)[:n].copy() for name in PER_CELL})
+        out["ints"] = self.ints.copy()
+        out["rng_buf"] = self.rng_buf.copy()
+        out["divlog"] = self.divlog[: self.ints[I_NDIVLOG]].copy()
+        out["nbr_width"] = np.array([self.nbr.shape[1]])
+        return out
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray], spare: float = 0.5) -> State:
+        n = int(a["ints"][I_NCELLS])
+        cap = max(16, int(n * (1 + spare)) + 256)
+        s = cls.empty(cap, rng_size=len(a["rng_buf"]),
+                      divlog_size=max(1024, 2 * len(a["divlog"])),
+                      nbr_width=int(a["nbr_width"][0]))
+        for name in PER_ELEMENT + PER_CELL:
+            getattr(s, name)[: len(a[name])] = a[name]
+        s.ints[:] = a["ints"]
+        s.rng_buf[:] = a["rng_buf"]
+        s.divlog[: len(a["divlog"])] = a["divlog"]
+        return s
+
+    def copy(self) -> State:
+        return dataclasses.replace(self, **{f.name: getattr(self, f.name).copy()
+                                            for f in dataclasses.fields(self)})
