@@ -1,0 +1,634 @@
+"""Sheet, front height, baseline, fingers, roughness, one-cell protrusions and detachments.
+
+All geometry is measured on the generalized Voronoi mask (:mod:`.voronoi`), never on the highest
+element of a column: the edge of this tissue is a thinning gradient with loose cells in it.
+
+Pipeline for one frame (:func:`analyze_front`):
+
+1. **Components** of the tissue mask (4-connected; joined across the seam when periodic in x).
+   The **sheet** is the largest one; every other component is *detached* and is classified as
+   ``"small"`` (fewer than ``cluster_min`` cells: loose cells and chains) or ``"cluster"``.
+2. **Body**: the sheet after a morphological opening with a disk of radius ``open_radius``
+   (default 0.75 l0), which removes every structure narrower than 1.5 l0 (one-cell chains). The
+   removed, attached pieces are the **one-cell protrusions** (width <= 1.5 l0; counted when at
+   least ``min_length`` = 3 l0 long, measured as their largest distance from the body).
+3. **Front** h(x): per pixel column, the top edge of the highest body pixel; averaged over 1 l0
+   bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not when periodic).
+4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0); the
+   baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
+   to a fixed point. A finger's mask is the part of the body above ``y_b`` connected to its core,
+   limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
+   (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
+   or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
+   construction (it is part of the sheet). ``L_f = y_tip - y_b``; the axis runs from the base
+   point (centroid of the finger's lowest 1 l0 above ``y_b``, at ``y_b``) to the tip point
+   (centroid of its top 1 l0, at ``y_tip``); ``W_f`` is the chord at mid-height through the axis,
+   times ``|e_f . y|`` (the perpendicular width of a tilted strip).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from .frames import TYPE_LEADER, Frame
+from .voronoi import VoronoiImage, voronoi
+
+__all__ = [
+    "TissueParts",
+    "Component",
+    "FrontProfile",
+    "Finger",
+    "FrontAnalysis",
+    "tissue_parts",
+    "body_mask",
+    "front_profile",
+    "find_fingers",
+    "protrusions",
+    "analyze_front",
+    "detachment_series",
+    "front_roughness",
+]
+
+_FOUR = ndimage.generate_binary_structure(2, 1)
+_EIGHT = ndimage.generate_binary_structure(2, 2)
+
+
+@dataclass
+class Component:
+    """A detached component of the tissue mask."""
+
+    cells: np.ndarray
+    area: float
+    centroid: tuple[float, float]
+    kind: str  # "small" or "cluster"
+    has_leader: bool
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.cells.size)
+
+
+@dataclass
+class TissueParts:
+    """The tissue mask split into the sheet and detached components.
+
+    ``cell_component[c]`` is 0 for sheet cells, k >= 1 for the k-th detached component, -1 for a
+    cell that owns no pixel.
+    """
+
+    sheet: np.ndarray
+    components: list[Component]
+    cell_component: np.ndarray
+    sheet_cells: np.ndarray
+
+    @property
+    def n_detached_cells(self) -> int:
+        return int(sum(c.n_cells for c in self.components))
+
+    def count(self, kind: str) -> int:
+        return sum(1 for c in self.components if c.kind == kind)
+
+
+def _label_components(mask: np.ndarray, periodic_x: bool, structure=_FOUR):
+    lab, n = ndimage.label(mask, structure=structure)
+    if periodic_x and n > 1:
+        # union components that touch across the x seam
+        parent = np.arange(n + 1)
+
+        def find(a):
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+
+        left, right = lab[:, 0], lab[:, -1]
+        for a, b in zip(left[(left > 0) & (right > 0)], right[(left > 0) & (right > 0)]):
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+        roots = np.array([find(a) for a in range(n + 1)])
+        uniq, new = np.unique(roots, return_inverse=True)
+        lab = new[lab].astype(np.int32)
+        n = len(uniq) - 1
+    return lab, n
+
+
+def tissue_parts(
+    frame: Frame, vimg: VoronoiImage, *, cluster_min: int = 10
+) -> TissueParts:
+    """Split the mask into the sheet (largest component) and detached components."""
+    lab, n = _label_components(vimg.mask, vimg.periodic_x)
+    ncell = frame.n_cells
+    cell_comp = np.full(ncell, -1, np.int64)
+    if n == 0:
+        return TissueParts(np.zeros_like(vimg.mask), [], cell_comp, np.zeros(0, np.int64))
+    areas = np.bincount(lab.ravel(), minlength=n + 1)[1:]
+    sheet_label = int(np.argmax(areas)) + 1
+    # each cell -> the component holding most of its pixels
+    owned = vimg.labels >= 0
+    cl = vimg.labels[owned]
+    co = lab[owned]
+    order = np.lexsort((co, cl))
+    cl, co = cl[order], co[order]
+    # mode per cell: count (cell, comp) pairs
+    key = cl.astype(np.int64) * (n + 1) + co
+    uk, cnt = np.unique(key, return_counts=True)
+    kc, kk = uk // (n + 1), uk % (n + 1)
+    best = np.lexsort((-cnt, kc))  # per cell, largest count first
+    kc_s, kk_s = kc[best], kk[best]
+    first = np.ones(kc_s.size, bool)
+    first[1:] = kc_s[1:] != kc_s[:-1]
+    cell_label = np.zeros(ncell, np.int64)
+    cell_label[kc_s[first]] = kk_s[first]
+    # cells owning no pixel: the component at their centre
+    none = np.ones(ncell, bool)
+    none[kc_s[first]] = False
+    if none.any():
+        r, c = vimg.pixel_of(frame.cell_centre[none])
+        cell_label[none] = lab[r, c]
+    # renumber: sheet -> 0, others -> 1.. in label order, no pixel -> -1
+    comps: list[Component] = []
+    ctype = frame.cell_type
+    remap = {sheet_label: 0}
+    com = ndimage.center_of_mass(np.ones_like(lab), lab, index=np.arange(1, n + 1))
+    for k in range(1, n + 1):
+        if k == sheet_label:
+            continue
+        cells = np.flatnonzero(cell_label == k)
+        if cells.size == 0:
+            continue
+        remap[k] = len(comps) + 1
+        cy, cx = com[k - 1]
+        comps.append(
+            Component(
+                cells=cells,
+                area=float(areas[k - 1] * vimg.dx * vimg.dy),
+                centroid=(float((cx + 0.5) * vimg.dx), float(vimg.y0 + (cy + 0.5) * vimg.dy)),
+                kind="cluster" if cells.size >= cluster_min else "small",
+                has_leader=bool((ctype[cells] == TYPE_LEADER).any()),
+            )
+        )
+    for c in range(ncell):
+        cell_comp[c] = remap.get(int(cell_label[c]), -1) if cell_label[c] > 0 else -1
+    sheet = lab == sheet_label
+    return TissueParts(sheet, comps, cell_comp, np.flatnonzero(cell_comp == 0))
+
+
+def _disk(radius_px: float) -> np.ndarray:
+    r = int(np.floor(radius_px))
+    y, x = np.mgrid[-r : r + 1, -r : r + 1]
+    return (x * x + y * y) <= radius_px * radius_px + 1e-9
+
+
+def body_mask(
+    sheet: np.ndarray,
+    dx: float,
+    open_radius: float = 0.75,
+    periodic_x: bool = False,
+    close_radius: float = 0.3,
+):
+    """The sheet body: interstices filled, then opened with a disk of radius ``open_radius`` [l0].
+
+    The Voronoi mask of a confluent sheet has small holes where three or four cells meet (D
+    exceeds D_max there); they are filled first (holes enclosed by the sheet, then gaps narrower
+    than ``2 close_radius`` by a closing) so that the opening removes only structures narrower
+    than ``2 open_radius``. ``open_radius = 0`` skips the opening.
+    """
+    pad = int(np.ceil(max(open_radius, close_radius) / dx)) + 2
+    if periodic_x:
+        m = np.pad(sheet, ((pad, pad), (pad, pad)), mode="wrap")
+        m[:pad] = False
+        m[-pad:] = False
+    else:
+        m = np.pad(sheet, pad, mode="constant")
+    if close_radius > 0:
+        m = ndimage.binary_closing(m, structure=_disk(close_radius / dx))
+    m = ndimage.binary_fill_holes(m)
+    if open_radius > 0:
+        m = ndimage.binary_opening(m, structure=_disk(open_radius / dx))
+    return m[pad:-pad, pad:-pad]
+
+
+@dataclass
+class FrontProfile:
+    """h(x) of the sheet body.
+
+    ``x``, ``h``: bin centres and heights [l0] (``nan`` where the bin holds no body); ``valid``:
+    bins used for statistics (outside the wall margins, finite h). ``col_top``: per pixel column.
+    """
+
+    x: np.ndarray
+    h: np.ndarray
+    valid: np.ndarray
+    col_x: np.ndarray
+    col_top: np.ndarray
+    bin_width: float
+
+
+def front_profile(
+    body: np.ndarray,
+    vimg: VoronoiImage,
+    *,
+    bin_width: float = 1.0,
+    wall_margin: float = 5.0,
+) -> FrontProfile:
+    """Front height h(x): top edge of the highest body pixel per column, averaged per bin."""
+    ny, nx = body.shape
+    has = body.any(axis=0)
+    top_row = ny - 1 - np.argmax(body[::-1, :], axis=0)
+    col_top = np.where(has, vimg.y0 + (top_row + 1) * vimg.dy, np.nan)
+    col_x = vimg.x_centres()
+    Lx = nx * vimg.dx
+    nb = max(1, int(round(Lx / bin_width)))
+    bw = Lx / nb
+    b = np.minimum((col_x / bw).astype(np.int64), nb - 1)
+    s = np.bincount(b, weights=np.where(has, col_top, 0.0), minlength=nb)
+    c = np.bincount(b, weights=has.astype(float), minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h = np.where(c > 0, s / np.maximum(c, 1), np.nan)
+    x = (np.arange(nb) + 0.5) * bw
+    valid = np.isfinite(h)
+    if not vimg.periodic_x:
+        valid &= (x > wall_margin) & (x < Lx - wall_margin)
+    return FrontProfile(x, h, valid, col_x, col_top, bw)
+
+
+@dataclass
+class Finger:
+    """One attached finger.
+
+    Attributes
+    ----------
+    length : float
+        L_f = y_tip - y_b [l0].
+    width : float
+        W_f, perpendicular width at mid-height [l0].
+    tip, base : (2,) float
+        Tip and base points [l0]; ``axis`` (2,) unit vector base -> tip (e_f); ``normal`` (2,)
+        the transverse unit vector e_t (e_f rotated by -90 degrees: +x for a vertical finger).
+    baseline : float
+        y_b [l0].
+    mask : (ny, nx) bool
+        Finger pixels (body above y_b connected to the core).
+    cells, elements : int arrays
+        Cells / elements whose pixel lies in the mask.
+    leaders : int array
+        Cells of the finger that are leaders now.
+    x_window : (float, float)
+        Base window [l0].
+    """
+
+    length: float
+    width: float
+    tip: np.ndarray
+    base: np.ndarray
+    axis: np.ndarray
+    normal: np.ndarray
+    baseline: float
+    mask: np.ndarray
+    cells: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    elements: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    leaders: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    had_leader: bool = False
+    x_window: tuple[float, float] = (0.0, 0.0)
+    _runs: tuple | None = None
+
+    @property
+    def aspect(self) -> float:
+        return self.length / self.width if self.width > 0 else float("inf")
+
+    @property
+    def y_tip(self) -> float:
+        return float(self.tip[1])
+
+
+def _runs_of(mask: np.ndarray):
+    """Horizontal runs of a mask: (run label image, left col, right col) per run."""
+    lab, n = ndimage.label(mask, structure=np.array([[0, 0, 0], [1, 1, 1], [0, 0, 0]]))
+    sl = ndimage.find_objects(lab)
+    left = np.array([s[1].start for s in sl], np.int64)
+    right = np.array([s[1].stop - 1 for s in sl], np.int64)
+    return lab, left, right
+
+
+def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
+    """Base window (first, last column) of each core; shared windows split at the lowest column."""
+    above = np.isfinite(col_top) & (col_top > yb + tol)
+    nx = col_top.size
+    out = []
+    for lo, hi in core_cols:
+        a = lo
+        while a > 0 and above[a - 1]:
+            a -= 1
+        b = hi
+        while b < nx - 1 and above[b + 1]:
+            b += 1
+        out.append([a, b])
+    order = np.argsort([c[0] for c in core_cols])
+    for i, j in zip(order[:-1], order[1:]):
+        if out[j][0] <= core_cols[i][1] or out[i][1] >= core_cols[j][0]:
+            lo, hi = core_cols[i][1], core_cols[j][0]
+            if hi > lo:
+                seg = np.where(np.isfinite(col_top[lo : hi + 1]), col_top[lo : hi + 1], -np.inf)
+                cut = lo + int(np.argmin(seg))
+            else:
+                cut = lo
+            out[i][1] = min(out[i][1], cut - 1)
+            out[j][0] = max(out[j][0], cut + 1)
+    return out
+
+
+def find_fingers(
+    body: np.ndarray,
+    vimg: VoronoiImage,
+    front: FrontProfile,
+    frame: Frame | None = None,
+    *,
+    threshold: float = 3.0,
+    wall_margin: float = 5.0,
+    require_leader: bool = True,
+    leader_ids: set | np.ndarray | None = None,
+    tip_depth: float = 1.0,
+    max_iter: int = 10,
+) -> tuple[list[Finger], float]:
+    """Fingers of the body and the baseline y_b.
+
+    Parameters
+    ----------
+    require_leader : bool
+        Keep only regions holding a leader now, or a cell whose id is in ``leader_ids`` (cells
+        that have been leaders: "containing, or having contained, a leader").
+    Returns
+    -------
+    fingers : list of Finger, sorted by x
+    y_b : float
+        The baseline (median h over valid bins outside the fingers' windows).
+    """
+    ny, nx = body.shape
+    dx, dy = vimg.dx, vimg.dy
+    Lx = nx * dx
+    col_top = front.col_top
+    col_x = front.col_x
+    yrow_top = vimg.y0 + (np.arange(ny) + 1) * dy  # top edge of each row
+    yrow_c = vimg.y0 + (np.arange(ny) + 0.5) * dy
+    if not front.valid.any():
+        return [], float("nan")
+    yb = float(np.median(front.h[front.valid]))
+    cores, windows = [], []
+    for _ in range(max_iter):
+        core_lab, ncore = ndimage.label(body & (yrow_c[:, None] > yb + threshold), structure=_FOUR)
+        cores = []
+        for k, sl in enumerate(ndimage.find_objects(core_lab), start=1):
+            if sl is None:
+                continue
+            cols = np.flatnonzero((core_lab[sl] == k).any(axis=0)) + sl[1].start
+            xc = col_x[cols].mean()
+            if not vimg.periodic_x and (xc < wall_margin or xc > Lx - wall_margin):
+                continue
+            cores.append((k, int(cols.min()), int(cols.max())))
+        windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
+        outside = front.valid.copy()
+        for a, b in windows:
+            outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
+        if not outside.any():
+            break
+        new = float(np.median(front.h[outside]))
+        if abs(new - yb) < 1e-9:
+            break
+        yb = new
+    leader_cells = None
+    if frame is not None:
+        ids = set() if leader_ids is None else set(np.asarray(list(leader_ids)).tolist())
+        ctype = frame.cell_type
+        cid = frame.cell_id[0::2]
+        now = ctype == TYPE_LEADER
+        ever = now | np.isin(cid, np.fromiter(ids, np.int64, len(ids))) if ids else now
+        leader_cells = (now, ever)
+    fingers = []
+    above_b = body & (yrow_c[:, None] > yb)
+    for (k, lo, hi), (a, b) in zip(cores, windows):
+        core = core_lab == k
+        colmask = np.zeros(nx, bool)
+        colmask[a : b + 1] = True
+        region = above_b & (colmask[None, :] | (yrow_c[:, None] > yb + threshold))
+        rl, _ = ndimage.label(region, structure=_FOUR)
+        ids_here = np.unique(rl[core & region])
+        ids_here = ids_here[ids_here > 0]
+        mask = np.isin(rl, ids_here) | core
+        rows = np.flatnonzero(mask.any(axis=1))
+        jtop = rows.max()
+        y_tip = float(yrow_top[jtop])
+        length = y_tip - yb
+        tip_rows = yrow_top[:, None] >= y_tip - tip_depth
+        jj, ii = np.nonzero(mask & tip_rows)
+        tip = np.array([col_x[ii].mean(), y_tip])
+        base_sel = mask & (yrow_c[:, None] <= yb + 1.0)
+        if not base_sel.any():
+            base_sel = mask & (yrow_c[:, None] <= yrow_c[rows.min()] + 1.0)
+        jj, ii = np.nonzero(base_sel)
+        base = np.array([col_x[ii].mean(), yb])
+        ax = tip - base
+        ax = ax / np.hypot(*ax) if np.hypot(*ax) > 0 else np.array([0.0, 1.0])
+        normal = np.array([ax[1], -ax[0]])
+        # width at mid-height
+        ymid = yb + 0.5 * length
+        jm = int(np.clip(np.floor((ymid - vimg.y0) / dy), 0, ny - 1))
+        row = mask[jm]
+        width = 0.0
+        if row.any():
+            rlab, nr = ndimage.label(row)
+            xa = base[0] + (ymid - base[1]) * (ax[0] / ax[1] if ax[1] != 0 else 0.0)
+            ia = int(np.clip(np.floor(xa / dx), 0, nx - 1))
+            if rlab[ia] > 0:
+                run = rlab[ia]
+            else:
+                run = int(np.argmax(np.bincount(rlab[rlab > 0]))) if nr else 0
+            width = float((rlab == run).sum() * dx * abs(ax[1]))
+        f = Finger(
+            length=float(length),
+            width=width,
+            tip=tip,
+            base=base,
+            axis=ax,
+            normal=normal,
+            baseline=yb,
+            mask=mask,
+            x_window=(float(col_x[a] - 0.5 * dx), float(col_x[b] + 0.5 * dx)),
+        )
+        if frame is not None:
+            r, c = vimg.pixel_of(frame.pos)
+            inside = mask[r, c]
+            f.elements = np.flatnonzero(inside)
+            lab_in = vimg.labels[mask]
+            f.cells = np.unique(lab_in[lab_in >= 0])
+            now, ever = leader_cells
+            f.leaders = f.cells[now[f.cells]]
+            f.had_leader = bool(ever[f.cells].any())
+            if require_leader and not f.had_leader:
+                continue
+        elif require_leader:
+            continue
+        fingers.append(f)
+    fingers.sort(key=lambda f: f.tip[0])
+    return fingers, yb
+
+
+def protrusions(
+    sheet: np.ndarray,
+    body: np.ndarray,
+    vimg: VoronoiImage,
+    *,
+    max_width: float = 1.5,
+    min_length: float = 3.0,
+    wall_margin: float = 5.0,
+) -> list[dict]:
+    """One-cell-wide protrusions: attached pieces of the sheet outside the body.
+
+    Each is a dict with ``length`` (largest distance from the body [l0]), ``width`` (twice the
+    largest distance to the outside of the sheet [l0]), ``x``, ``y`` (its farthest point). Only
+    pieces with ``width <= max_width`` and ``length >= min_length`` away from the wall margins.
+    """
+    thin = sheet & ~body
+    if not thin.any() or not body.any():
+        return []
+    lab, n = ndimage.label(thin, structure=_EIGHT)
+    dist_body = ndimage.distance_transform_edt(~body, sampling=(vimg.dy, vimg.dx))
+    dist_out = ndimage.distance_transform_edt(sheet, sampling=(vimg.dy, vimg.dx))
+    touching = ndimage.binary_dilation(body, structure=_EIGHT)
+    nx = sheet.shape[1]
+    Lx = nx * vimg.dx
+    out = []
+    for k, sl in enumerate(ndimage.find_objects(lab), start=1):
+        if sl is None:
+            continue
+        m = lab[sl] == k
+        if not (touching[sl] & m).any():
+            continue
+        db = np.where(m, dist_body[sl], -1.0)
+        length = float(db.max())
+        width = float(2.0 * dist_out[sl][m].max())
+        if length < min_length or width > max_width + 1e-9:
+            continue
+        j, i = np.unravel_index(np.argmax(db), m.shape)
+        x = (i + sl[1].start + 0.5) * vimg.dx
+        y = vimg.y0 + (j + sl[0].start + 0.5) * vimg.dy
+        if not vimg.periodic_x and (x < wall_margin or x > Lx - wall_margin):
+            continue
+        out.append({"length": length, "width": width, "x": float(x), "y": float(y)})
+    return out
+
+
+def front_roughness(front: FrontProfile, fingers: list[Finger] | None = None) -> float:
+    """std(h) [l0] over valid bins outside the fingers' base windows."""
+    sel = front.valid.copy()
+    for f in fingers or []:
+        a, b = f.x_window
+        sel &= ~((front.x >= a) & (front.x <= b))
+    return float(np.std(front.h[sel])) if sel.any() else float("nan")
+
+
+@dataclass
+class FrontAnalysis:
+    """Everything :func:`analyze_front` measures on one frame."""
+
+    frame: Frame
+    vimg: VoronoiImage
+    parts: TissueParts
+    body: np.ndarray
+    front: FrontProfile
+    baseline: float
+    fingers: list[Finger]
+    protrusions: list[dict]
+    params: dict
+
+    @property
+    def front_std(self) -> float:
+        return front_roughness(self.front, self.fingers)
+
+    @property
+    def front_width(self) -> float:
+        """Width of the front used for statistics [l0] (valid bins)."""
+        return float(self.front.valid.sum() * self.front.bin_width)
+
+    def protrusions_per_100(self) -> float:
+        w = self.front_width
+        return 100.0 * len(self.protrusions) / w if w > 0 else float("nan")
+
+
+def analyze_front(
+    frame: Frame,
+    *,
+    vimg: VoronoiImage | None = None,
+    resolution: float = 0.1,
+    d_max: float = 0.75,
+    open_radius: float = 0.75,
+    bin_width: float = 1.0,
+    wall_margin: float = 5.0,
+    threshold: float = 3.0,
+    require_leader: bool = True,
+    leader_ids=None,
+    cluster_min: int = 10,
+    protrusion_min_length: float = 3.0,
+    protrusion_max_width: float = 1.5,
+) -> FrontAnalysis:
+    """Run the whole front pipeline on one frame (defaults: the CLAIMS.md definitions)."""
+    if vimg is None:
+        vimg = voronoi(frame, resolution=resolution, d_max=d_max)
+    parts = tissue_parts(frame, vimg, cluster_min=cluster_min)
+    body = body_mask(parts.sheet, vimg.dx, open_radius, vimg.periodic_x)
+    front = front_profile(body, vimg, bin_width=bin_width, wall_margin=wall_margin)
+    fingers, yb = find_fingers(
+        body,
+        vimg,
+        front,
+        frame,
+        threshold=threshold,
+        wall_margin=wall_margin,
+        require_leader=require_leader,
+        leader_ids=leader_ids,
+    )
+    prot = protrusions(
+        parts.sheet,
+        body,
+        vimg,
+        max_width=protrusion_max_width,
+        min_length=protrusion_min_length,
+        wall_margin=wall_margin,
+    )
+    params = dict(
+        resolution=resolution,
+        d_max=d_max,
+        open_radius=open_radius,
+        bin_width=bin_width,
+        wall_margin=wall_margin,
+        threshold=threshold,
+        require_leader=require_leader,
+    )
+    return FrontAnalysis(frame, vimg, parts, body, front, yb, fingers, prot, params)
+
+
+def detachment_series(traj, *, every: int = 1, cluster_min: int = 10, **kw) -> dict:
+    """Detached material over time.
+
+    Returns a dict of arrays over the frames visited: ``time``, ``n_small`` (loose cells and
+    chains), ``n_clusters`` (components of >= ``cluster_min`` cells), ``cells_detached``,
+    ``clusters_with_leader``, ``fraction_detached`` (of all cells).
+    """
+    out = {k: [] for k in ("time", "n_small", "n_clusters", "cells_detached",
+                           "clusters_with_leader", "fraction_detached")}
+    for i in range(0, len(traj), every):
+        fr = traj[i]
+        vimg = voronoi(fr, **{k: v for k, v in kw.items() if k in ("resolution", "d_max")})
+        parts = tissue_parts(fr, vimg, cluster_min=cluster_min)
+        out["time"].append(fr.time)
+        out["n_small"].append(parts.count("small"))
+        out["n_clusters"].append(parts.count("cluster"))
+        out["cells_detached"].append(parts.n_detached_cells)
+        out["clusters_with_leader"].append(
+            sum(1 for c in parts.components if c.kind == "cluster" and c.has_leader)
+        )
+        out["fraction_detached"].append(parts.n_detached_cells / max(fr.n_cells, 1))
+    return {k: np.asarray(v) for k, v in out.items()}
