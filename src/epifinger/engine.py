@@ -41,6 +41,9 @@ from .state import BOUNDARY, I_CURSOR, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED, I_NCE
 __all__ = ["Simulation", "SimulationError", "build_parameters"]
 
 
+SERIAL_BELOW = 6000  # elements; measured crossover of the serial and 2-thread kernels
+
+
 class SimulationError(RuntimeError):
     """The model blew up; the message names the cell, the step and the cause."""
 
@@ -118,6 +121,7 @@ class Simulation:
         self.rng = rng
         self.threads = int(threads or numba.get_num_threads())
         self.kernels = K.kernels(self.threads)
+        self._serial = K.kernels(1)
         self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
         nbx, nby = K.grid_shape(self.P)
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
@@ -175,9 +179,12 @@ class Simulation:
         s = self.state
         target = self.step + nsteps
         t = self.tables
+        # Small tissues step faster on one thread (the parallel regions' start-up dominates);
+        # the kernels give bitwise the same results either way.
+        kern = self._serial if s.n_elements < SERIAL_BELOW else self.kernels
         with numba_threads(self.threads):
             while self.step < target:
-                code = self.kernels.advance(
+                code = kern.advance(
                     self.P, t["fcontr"], t["xi"], t["mextra"], t["fadh"], t["rdiv"], s.ints,
                     target - self.step, s.x, s.v, s.m, s.T, s.g, s.mext, s.xref, s.ctype,
                     s.motile, s.front, s.vm, s.tag, s.clen, s.invrcc, s.status, s.divflag,

@@ -335,6 +335,8 @@ class PrepareParams(_Section):
                               "that counts as steady", lo=0.0, lo_open=True, hi=1.0)
     max_time: float = param(20000.0, "proliferate: give up (error) after this long", "t0",
                             lo=1.0)
+    output_interval: float = param(50.0, "time between frames of the preparation trajectory",
+                                   "t0", lo=0.0, lo_open=True)
 
 
 @section("output")

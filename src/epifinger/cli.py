@@ -1,0 +1,185 @@
+"""The ``epifinger`` command: parses arguments, then calls the same functions a notebook would."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .params import ConfigError
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_BLOWUP, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+
+def _config(args, protocol: str | None = None):
+    from .io.config import load
+    sets = list(args.set or [])
+    if getattr(args, "protocol", None):
+        sets.append(f'prepare.protocol="{args.protocol}"')
+    if getattr(args, "until", None) is not None:
+        sets.append(f"run.until={args.until!r}")
+    return load(args.config, sets)
+
+
+def _report(res, quiet: bool) -> int:
+    if not quiet:
+        print(f"{res.path}: {res.exit_reason} after {res.steps} steps, {res.cells_start} -> "
+              f"{res.cells_end} cells, {res.wall_time_s:.1f} s stepping"
+              + (f" ({res.message})" if res.message else ""))
+    if res.exit_reason == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from .runner import run
+    cfg = _config(args)
+    return _report(run(cfg, args.output, from_dir=args.from_dir, force=args.force,
+                       quiet=args.quiet, threads=args.threads), args.quiet)
+
+
+def cmd_prepare(args) -> int:
+    from .runner import prepare
+    cfg = _config(args)
+    return _report(prepare(cfg, args.output, force=args.force, quiet=args.quiet,
+                           threads=args.threads), args.quiet)
+
+
+def cmd_resume(args) -> int:
+    from .runner import resume
+    return _report(resume(args.folder, until=args.until, quiet=args.quiet,
+                          threads=args.threads), args.quiet)
+
+
+def cmd_presets(args) -> int:
+    from .io.config import presets
+    for name, desc in presets().items():
+        print(f"{name:<10} {desc}")
+    return EXIT_OK
+
+
+def cmd_config(args) -> int:
+    from .io.config import to_toml
+    print(to_toml(_config(args)), end="")
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    from .bench import bench
+    import numba
+    if args.threads > numba.config.NUMBA_NUM_THREADS:
+        raise ConfigError(f"--threads {args.threads}: at most NUMBA_NUM_THREADS = "
+                          f"{numba.config.NUMBA_NUM_THREADS} threads here")
+    for n in args.n:
+        if n < 100:
+            raise ConfigError(f"--n {n}: must be >= 100 particles")
+    results = [bench(n, threads=args.threads, seconds=args.seconds) for n in args.n]
+    for r in results:
+        if args.json:
+            print(json.dumps({"n": r["n"], "threads": r["threads"],
+                              "particle_steps_per_s": r["particle_steps_per_s"]}))
+        else:
+            print(f"N = {r['n']:>8}  threads = {r['threads']}  "
+                  f"{r['particle_steps_per_s']:.3g} particle-steps/s  "
+                  f"({r['state_bytes_per_particle']:.0f} B/particle of state)")
+    return EXIT_OK
+
+
+def cmd_demo(args) -> int:
+    from .demo import demo
+    return demo(args.output, force=args.force, quiet=args.quiet)
+
+
+def _common_run_args(p, config=True):
+    if config:
+        p.add_argument("config", metavar="CONFIG|PRESET",
+                       help="a TOML file or a preset name (`epifinger presets`)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override one key; repeatable (e.g. --set run.seed=3)")
+    p.add_argument("--protocol", choices=("fill", "proliferate"),
+                   help="how the strip is prepared (overrides prepare.protocol)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads (default: NUMBA_NUM_THREADS); results do not depend on it")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="epifinger", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"epifinger {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)")
+    _common_run_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
+    p.add_argument("--from", dest="from_dir", type=Path,
+                   help="start from the strip prepared in this folder (`epifinger prepare`)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from")
+    _common_run_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.set_defaults(func=cmd_prepare, until=None)
+
+    p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint")
+    p.add_argument("folder", type=Path)
+    p.add_argument("--until", type=float, help="new end time, t0 since release")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--threads", type=int, default=None)
+    p.set_defaults(func=cmd_resume)
+
+    p = sub.add_parser("presets", help="list the built-in presets")
+    p.set_defaults(func=cmd_presets)
+
+    p = sub.add_parser("config", help="print the fully resolved TOML of a preset or file")
+    p.add_argument("config", metavar="CONFIG|PRESET")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    p.set_defaults(func=cmd_config, until=None, protocol=None)
+
+    p = sub.add_parser("bench", help="throughput of the step at the paper's density")
+    p.add_argument("--n", type=int, nargs="+", default=[10000, 50000],
+                   help="numbers of particles (elements), one or more")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--seconds", type=float, default=2.0, help="timed seconds per size")
+    p.add_argument("--json", action="store_true", help="one JSON object per size")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures")
+    p.add_argument("-o", "--output", type=Path, default=Path("demo_out"))
+    p.add_argument("--force", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_demo)
+
+    for mod, fn in (("epifinger.analysis.cli", "add_parsers"),
+                    ("epifinger.continuum.cli", "add_parser")):
+        try:
+            module = __import__(mod, fromlist=[fn])
+        except ImportError:
+            continue
+        if hasattr(module, fn):
+            getattr(module, fn)(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .engine import SimulationError
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as e:
+        print(f"epifinger: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationError as e:
+        print(f"epifinger: blow-up: {e}", file=sys.stderr)
+        return EXIT_BLOWUP
+    except KeyboardInterrupt:
+        print("epifinger: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

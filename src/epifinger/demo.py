@@ -1,0 +1,56 @@
+"""The quick demo: prepare a small strip, release it, run, and draw what came out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .io.config import load
+from .runner import run
+
+__all__ = ["demo", "snapshot"]
+
+
+def snapshot(run_dir: str | Path, path: str | Path | None = None, frame: int = -1) -> Path:
+    """A PNG of one trajectory frame: elements coloured by cell type, motile fronts marked."""
+    import gsd.hoomd
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    run_dir = Path(run_dir)
+    path = Path(path) if path else run_dir / "snapshot.png"
+    with gsd.hoomd.open(str(run_dir / "trajectory.gsd"), "r") as t:
+        fr = t[frame]
+    lx, ly = fr.configuration.box[:2]
+    x = fr.particles.position[:, 0] + lx / 2
+    y = fr.particles.position[:, 1] + ly / 2
+    fig, ax = plt.subplots(figsize=(8, 8 * ly / lx))
+    colours = np.array(["tab:blue", "tab:green", "tab:red"])[fr.particles.typeid]
+    ax.plot(np.c_[x[0::2], x[1::2]].T, np.c_[y[0::2], y[1::2]].T, "-", color="0.6", lw=0.6)
+    ax.scatter(x, y, s=4, c=colours)
+    fronts = fr.log["particles/front"].astype(bool)
+    ax.scatter(x[fronts], y[fronts], s=6, c="k")
+    ax.set(xlim=(0, lx), ylim=(0, ly), aspect="equal", xlabel="x [l0]", ylabel="y [l0]",
+           title=f"t = {float(fr.log['time'][0]):.0f} t0, {fr.particles.N // 2} cells")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def demo(out: str | Path = "demo_out", force: bool = False, quiet: bool = False) -> int:
+    out = Path(out)
+    res = run(load("demo"), out, force=force, quiet=quiet)
+    if res.exit_reason != "completed":
+        return 130
+    written = [out / "trajectory.gsd", snapshot(out)]
+    try:
+        from .render import write_demo_outputs
+    except ImportError:
+        write_demo_outputs = None
+    if write_demo_outputs is not None:
+        written += list(write_demo_outputs(out))
+    print("demo outputs:")
+    for p in written:
+        print(f"  {p}")
+    return 0

@@ -1,0 +1,126 @@
+"""The trajectory file: GSD (HOOMD schema), readable by the gsd package, OVITO and freud.
+
+One frame per ``output.interval``.  Positions follow the HOOMD convention (the box is centred
+at the origin): simulation coordinates are ``position + box / 2``.  The schema (docs/OUTPUT.md):
+
+- ``configuration/box`` = [Lx, Ly, 1, 0, 0, 0], ``configuration/dimensions`` = 2,
+  ``configuration/step``;
+- ``particles/N``, ``particles/position`` (z = 0), ``particles/velocity``,
+  ``particles/types`` = ["regular", "boundary", "leader"], ``particles/typeid``;
+- ``log/particles/cell`` int32 (cell tag, equal for the two elements of a cell),
+  ``log/particles/front`` uint8, ``log/particles/motile`` uint8, ``log/particles/traction``
+  float32 (N, 2) with T = xi v - m, ``log/particles/g`` float32;
+- ``log/time`` float64 (t0 since release, negative before), ``log/divisions`` float32 (K, 2),
+  ``log/periodic_x`` uint8.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import gsd.fl
+import gsd.hoomd
+import numpy as np
+
+from ..state import TYPE_NAMES, State
+
+__all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps"]
+
+
+def make_frame(state: State, box: tuple[float, float], time: float, divisions: np.ndarray,
+               periodic_x: bool) -> gsd.hoomd.Frame:
+    """A GSD frame of the live state."""
+    n = state.n_cells
+    ne = 2 * n
+    lx, ly = box
+    f = gsd.hoomd.Frame()
+    f.configuration.step = state.step
+    f.configuration.box = [lx, ly, 1.0, 0.0, 0.0, 0.0]
+    f.configuration.dimensions = 2
+    pos = np.zeros((ne, 3), np.float32)
+    pos[:, 0] = state.x[:ne, 0] - 0.5 * lx
+    pos[:, 1] = state.x[:ne, 1] - 0.5 * ly
+    vel = np.zeros((ne, 3), np.float32)
+    vel[:, :2] = state.v[:ne]
+    f.particles.N = ne
+    f.particles.position = pos
+    f.particles.velocity = vel
+    f.particles.types = list(TYPE_NAMES)
+    f.particles.typeid = np.repeat(state.ctype[:n], 2).astype(np.uint32)
+    motile = state.motile[:n]
+    front = np.zeros(ne, np.uint8)
+    idx = 2 * np.arange(n) + state.front[:n]
+    front[idx] = motile
+    f.log["particles/cell"] = np.repeat(state.tag[:n], 2).astype(np.int32)
+    f.log["particles/front"] = front
+    f.log["particles/motile"] = np.repeat(motile, 2).astype(np.uint8)
+    f.log["particles/traction"] = state.T[:ne].astype(np.float32)
+    f.log["particles/g"] = state.g[:ne].astype(np.float32)
+    f.log["time"] = np.array([time], np.float64)
+    f.log["divisions"] = np.asarray(divisions, np.float32).reshape(-1, 2)
+    f.log["periodic_x"] = np.array([1 if periodic_x else 0], np.uint8)
+    return f
+
+
+def frame_steps(path: str | Path) -> list[int]:
+    """The step of every frame in a GSD file (cheap: reads one chunk per frame)."""
+    with gsd.fl.open(str(path), "r") as f:
+        out = []
+        last = 0
+        for i in range(f.nframes):
+            if f.chunk_exists(frame=i, name="configuration/step"):
+                last = int(f.read_chunk(frame=i, name="configuration/step")[0])
+            out.append(last)
+        return out
+
+
+def truncate_after(path: str | Path, step: int) -> int:
+    """Drop the frames written after ``step`` (after a resume from an older checkpoint).
+
+    The kept frames are copied to a temporary file that replaces the original atomically.
+    Returns the number of frames kept.
+    """
+    path = Path(path)
+    steps = frame_steps(path)
+    keep = sum(1 for s in steps if s <= step)
+    if keep == len(steps):
+        return keep
+    tmp = path.with_suffix(".gsd.tmp")
+    with gsd.hoomd.open(str(path), "r") as src, gsd.hoomd.open(str(tmp), "w") as dst:
+        for i in range(keep):
+            dst.append(src[i])
+    os.replace(tmp, path)
+    return keep
+
+
+class TrajectoryWriter:
+    """Appends frames to a GSD file and flushes each one, so a killed run loses no frame."""
+
+    def __init__(self, path: str | Path, append: bool = False):
+        self.path = Path(path)
+        self._f = gsd.hoomd.open(str(self.path), "a" if append else "w")
+
+    def write(self, frame: gsd.hoomd.Frame) -> None:
+        self._f.append(frame)
+        self._f.flush()
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def shift_times(path: str | Path, shift: float) -> None:
+    """Add ``shift`` to ``log/time`` of every frame (rewrites the file atomically)."""
+    path = Path(path)
+    tmp = path.with_suffix(".gsd.tmp")
+    with gsd.hoomd.open(str(path), "r") as src, gsd.hoomd.open(str(tmp), "w") as dst:
+        for fr in src:
+            fr.log["time"] = np.asarray(fr.log["time"], np.float64) + shift
+            dst.append(fr)
+    os.replace(tmp, path)

@@ -1,0 +1,423 @@
+"""Run folders: preparing a strip, releasing and running it, resuming; output, checkpoints, signals.
+
+A *prepare folder* holds ``config.toml``, ``prepare.gsd`` (frames of the preparation, times
+negative: t0 before release), ``checkpoint/``, ``summary.json`` and, when done, ``strip.npz``
+(the walled strip at the moment of release).  A *run folder* holds ``config.toml``,
+``trajectory.gsd`` (from the release, t = 0), ``checkpoint/``, ``summary.json`` and ``strip/``
+(the prepare folder it started from, or a copy of the strip it was given with ``--from``), so a
+run can be repeated from its folder alone.
+
+Randomness: each phase has one ``numpy.random.Generator``, seeded from the config as
+``default_rng(SeedSequence([run.seed, phase]))`` (phase 0: preparation, 1: run); its state is in
+every checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .engine import Simulation, SimulationError
+from .io.checkpoint import checkpoint_path, load_state, save_state
+from .io.config import load_toml, to_toml
+from .io.trajectory import TrajectoryWriter, make_frame, truncate_after
+from .params import Config, ConfigError
+from .protocols import initial_state
+from .state import I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP
+
+__all__ = ["prepare", "run", "resume", "RunResult", "OutputExists", "PHASE_PREPARE",
+           "PHASE_RUN"]
+
+PHASE_PREPARE, PHASE_RUN = 0, 1
+STRIP_FILE = "strip.npz"
+
+
+class OutputExists(ConfigError):
+    """The output folder exists and ``force`` was not given."""
+
+
+@dataclass
+class RunResult:
+    path: Path
+    exit_reason: str
+    steps: int
+    wall_time_s: float
+    cells_start: int
+    cells_end: int
+    message: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def phase_rng(seed: int, phase: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([seed, phase]))
+
+
+def _rng_state(rng: np.random.Generator) -> dict:
+    return rng.bit_generator.state
+
+
+def _restore_rng(state: dict) -> np.random.Generator:
+    rng = np.random.default_rng()
+    rng.bit_generator.state = state
+    return rng
+
+
+def _steps(t: float, dt: float) -> int:
+    return int(round(t / dt))
+
+
+def _new_folder(out: Path, force: bool) -> None:
+    if out.exists():
+        if not force:
+            raise OutputExists(f"output folder {str(out)!r} exists; use --force to overwrite it")
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def load_config(folder: Path) -> Config:
+    return Config.from_dict(load_toml(folder / "config.toml"))
+
+
+# ---------------------------------------------------------------------------- signals
+class _Interrupt:
+    """SIGINT / SIGTERM set a flag; the driver stops between chunks and checkpoints."""
+
+    def __init__(self):
+        self.caught = None
+
+    def __enter__(self):
+        self.old = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self.old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: no handlers
+                pass
+        return self
+
+    def _handle(self, signum, frame):
+        self.caught = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        for sig, h in self.old.items():
+            signal.signal(sig, h)
+
+
+# ---------------------------------------------------------------------------- progress
+class _Progress:
+    def __init__(self, total_t: float, t0: float, quiet: bool, desc: str):
+        self.bar = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=round(total_t, 6), initial=round(t0, 6), unit="t0", desc=desc,
+                            dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t0 "
+                            "[{elapsed}<{remaining}{postfix}]")
+        self.t = t0
+
+    def update(self, t: float, cells: int, rate: float):
+        if self.bar is not None:
+            self.bar.update(round(t - self.t, 6))
+            self.bar.set_postfix_str(f"cells={cells}, {rate:.3g} particle-steps/s",
+                                     refresh=False)
+        self.t = t
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+# ---------------------------------------------------------------------------- the driver
+class _Driver:
+    """Advances a Simulation of one folder, writing frames, checkpoints and the summary."""
+
+    def __init__(self, folder: Path, sim: Simulation, phase: int, meta: dict, traj_name: str,
+                 append: bool, quiet: bool):
+        self.folder = folder
+        self.sim = sim
+        self.phase = phase
+        self.meta = meta
+        self.cfg = sim.cfg
+        self.quiet = quiet
+        self.writer = TrajectoryWriter(folder / traj_name, append=append)
+
+    # meta keys: origin_step (time zero), end_step, wall_time_s, particle_steps,
+    # cells_start, frame_every, checkpoint_every, (prepare) counts
+    def time(self, step: int | None = None) -> float:
+        step = self.sim.step if step is None else step
+        return (step - self.meta["origin_step"]) * self.sim.dt
+
+    def write_frame(self) -> None:
+        s = self.sim
+        b = self.cfg.box
+        self.writer.write(make_frame(s.state, (b.width, b.height), self.time(),
+                                     s.pending_divisions(), b.periodic_x))
+
+    def checkpoint(self, reason: str = "running") -> None:
+        self.meta["rng"] = _rng_state(self.sim.rng)
+        save_state(checkpoint_path(self.folder), self.sim.state, self.meta)
+        self.summary(reason)
+
+    def summary(self, reason: str, message: str = "") -> dict:
+        m = self.meta
+        wall = m["wall_time_s"]
+        data = {
+            "seed": self.cfg.run.seed,
+            "version": __version__,
+            "steps": self.sim.step - m["start_step"],
+            "wall_time_s": wall,
+            "particle_steps_per_s": m["particle_steps"] / wall if wall > 0 else 0.0,
+            "cells_start": m["cells_start"],
+            "cells_end": self.sim.n_cells,
+            "exit_reason": reason,
+            "phase": "prepare" if self.phase == PHASE_PREPARE else "run",
+            "time": self.time(),
+            "threads": self.sim.threads,
+        }
+        if message:
+            data["message"] = message
+        _write_json(self.folder / "summary.json", data)
+        return data
+
+    def _next_event(self, step: int, every: int) -> int:
+        o = self.meta["origin_step"]
+        return o + (math.floor((step - o) / every) + 1) * every
+
+    def drive(self, end_step: int, stop_check=None) -> str:
+        """Run to ``end_step`` (or until ``stop_check(step)`` says done at a window end)."""
+        sim, meta = self.sim, self.meta
+        fe, ce = meta["frame_every"], meta["checkpoint_every"]
+        win = meta.get("window_every")
+        prog = _Progress(self.time(end_step), self.time(), self.quiet,
+                         "prepare" if self.phase == PHASE_PREPARE else "run")
+        chunk = 50
+        reason = "completed"
+        try:
+            with _Interrupt() as intr:
+                while sim.step < end_step:
+                    targets = [end_step, self._next_event(sim.step, fe),
+                               self._next_event(sim.step, ce), sim.step + chunk]
+                    if win:
+                        targets.append(self._next_event(sim.step, win))
+                    target = min(targets)
+                    n0, s0 = sim.n_cells, sim.step
+                    t0 = time.perf_counter()
+                    sim.advance(target - s0)
+                    el = time.perf_counter() - t0
+                    meta["wall_time_s"] += el
+                    meta["particle_steps"] += 2 * n0 * (sim.step - s0)
+                    # aim at about 0.3 s of stepping per chunk so signals are seen quickly
+                    chunk = int(min(max(10, chunk * (0.3 / max(el, 1e-4))), 20000))
+                    s = sim.step
+                    if (s - meta["origin_step"]) % fe == 0:
+                        self.write_frame()
+                    prog.update(self.time(), sim.n_cells,
+                                meta["particle_steps"] / max(meta["wall_time_s"], 1e-9))
+                    if win and (s - meta["origin_step"]) % win == 0 and stop_check(s):
+                        reason = "steady"
+                        break
+                    if s < end_step and (s - meta["origin_step"]) % ce == 0:
+                        self.checkpoint()
+                    if intr.caught:
+                        reason = "interrupted"
+                        break
+        except SimulationError as e:
+            prog.close()
+            self.writer.close()
+            self.summary("blowup", str(e))
+            raise
+        prog.close()
+        self.checkpoint(reason)
+        self.writer.close()
+        return reason
+
+
+# ---------------------------------------------------------------------------- preparation
+def _prepare_meta(cfg: Config, n_cells: int) -> dict:
+    dt, p = cfg.run.dt, cfg.prepare
+    fill = p.protocol == "fill"
+    relax = _steps(p.relax_time, dt)
+    return dict(
+        kind="prepare", phase=PHASE_PREPARE, version=__version__,
+        origin_step=relax if fill else 0,  # provisional for proliferate: fixed at the end
+        end_step=relax if fill else _steps(p.max_time, dt),
+        frame_every=max(1, _steps(p.output_interval, dt)),
+        checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, dt)),
+        window_every=None if fill else max(1, _steps(p.steady_window, dt)),
+        start_step=0, counts=[n_cells], wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
+    )
+
+
+def _finish_prepare(drv: _Driver) -> RunResult:
+    cfg, meta, sim = drv.cfg, drv.meta, drv.sim
+    tol = cfg.prepare.steady_tol
+
+    def steady(step: int) -> bool:
+        counts = meta["counts"]
+        counts.append(sim.n_cells)
+        return len(counts) >= 3 and (counts[-1] - counts[-2]) <= tol * counts[-2]
+
+    reason = drv.drive(meta["end_step"], steady)
+    res = RunResult(drv.folder, reason, sim.step, meta["wall_time_s"], meta["cells_start"],
+                    sim.n_cells)
+    if reason == "interrupted":
+        return res
+    if cfg.prepare.protocol == "proliferate":
+        if reason != "steady":
+            msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
+                   f"{cfg.prepare.max_time} t0 (counts per window: {meta['counts'][-4:]})")
+            drv.summary("not steady", msg)
+            raise SimulationError(msg)
+        shift = -(sim.step - meta["origin_step"]) * sim.dt
+        meta["origin_step"] = sim.step
+        from .io.trajectory import shift_times
+        shift_times(drv.folder / "prepare.gsd", shift)
+    meta["rng"] = _rng_state(sim.rng)
+    save_state(drv.folder / STRIP_FILE, sim.state, meta)
+    drv.checkpoint("completed")
+    res.exit_reason = "completed"
+    return res
+
+
+def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = False,
+            threads: int | None = None) -> RunResult:
+    """Prepare a walled strip in folder ``out`` by ``cfg.prepare.protocol``.
+
+    fill: the strip at ``prepare.density`` relaxed walled for ``prepare.relax_time``;
+    proliferate: a seeded block grows until the cell count rose by less than
+    ``prepare.steady_tol`` over the last ``prepare.steady_window`` (docs/PROTOCOLS.md).
+    """
+    out = Path(out)
+    _new_folder(out, force)
+    (out / "config.toml").write_text(to_toml(cfg))
+    rng = phase_rng(cfg.run.seed, PHASE_PREPARE)
+    state = initial_state(cfg, rng)
+    sim = Simulation(cfg, state, rng, threads)
+    sim.refresh()
+    sim.refill_rng()
+    drv = _Driver(out, sim, PHASE_PREPARE, _prepare_meta(cfg, sim.n_cells), "prepare.gsd",
+                  append=False, quiet=quiet)
+    drv.write_frame()
+    return _finish_prepare(drv)
+
+
+# ---------------------------------------------------------------------------- the run
+_BOX_KEYS = ("width", "height", "strip_height", "periodic_x")
+
+
+def _check_strip(cfg: Config, strip_cfg: Config, where: Path) -> None:
+    for k in _BOX_KEYS:
+        a, b = getattr(cfg.box, k), getattr(strip_cfg.box, k)
+        if a != b:
+            raise ConfigError(f"box.{k} = {a} differs from the strip in {where} (box.{k} = {b}); "
+                              "a run keeps the box of its strip")
+
+
+def _start_run(out: Path, cfg: Config, quiet: bool, threads: int | None) -> RunResult:
+    state, _ = load_state(out / "strip" / STRIP_FILE)
+    rng = phase_rng(cfg.run.seed, PHASE_RUN)
+    state.ints[I_WALL_TOP] = 1
+    sim = Simulation(cfg, state, rng, threads)
+    sim.release()
+    state.ints[I_REBUILD] = 1
+    state.ints[I_NDIVLOG] = 0  # divisions of the preparation are not part of the run
+    sim.refill_rng()
+    origin = sim.step
+    meta = dict(kind="run", phase=PHASE_RUN, version=__version__, origin_step=origin,
+                start_step=origin,
+                end_step=origin + _steps(cfg.run.until, cfg.run.dt),
+                frame_every=max(1, _steps(cfg.output.interval, cfg.run.dt)),
+                checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, cfg.run.dt)),
+                wall_time_s=0.0, particle_steps=0, cells_start=sim.n_cells)
+    drv = _Driver(out, sim, PHASE_RUN, meta, "trajectory.gsd", append=False, quiet=quiet)
+    drv.write_frame()
+    reason = drv.drive(meta["end_step"])
+    return RunResult(out, reason, sim.step - origin, meta["wall_time_s"], meta["cells_start"],
+                     sim.n_cells)
+
+
+def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force: bool = False,
+        quiet: bool = False, threads: int | None = None) -> RunResult:
+    """Release a strip and run it to ``cfg.run.until`` in folder ``out``.
+
+    With ``from_dir`` (a finished prepare folder) the strip is copied into ``out/strip``;
+    otherwise it is prepared there first by ``cfg.prepare``.
+    """
+    out = Path(out)
+    if from_dir is not None:
+        from_dir = Path(from_dir)
+        if not (from_dir / STRIP_FILE).is_file():
+            raise ConfigError(f"--from {str(from_dir)!r}: no prepared strip there (expected "
+                              f"{from_dir / STRIP_FILE}; make one with `epifinger prepare`)")
+        _check_strip(cfg, load_config(from_dir), from_dir)
+    _new_folder(out, force)
+    (out / "config.toml").write_text(to_toml(cfg))
+    if from_dir is not None:
+        (out / "strip").mkdir()
+        for name in (STRIP_FILE, "config.toml", "summary.json"):
+            if (from_dir / name).exists():
+                shutil.copy2(from_dir / name, out / "strip" / name)
+    else:
+        res = prepare(cfg, out / "strip", quiet=quiet, threads=threads)
+        if res.exit_reason != "completed":
+            return res
+    return _start_run(out, cfg, quiet, threads)
+
+
+def resume(out: str | Path, until: float | None = None, quiet: bool = False,
+           threads: int | None = None) -> RunResult:
+    """Continue a prepare or run folder from its last checkpoint (optionally to a new end)."""
+    out = Path(out)
+    if not (out / "config.toml").is_file():
+        raise ConfigError(f"{str(out)!r} is not a run folder (no config.toml)")
+    cfg = load_config(out)
+    if until is not None:
+        cfg = cfg.replace(run={"until": until})
+    ck = checkpoint_path(out)
+    if not ck.is_file():
+        if (out / "strip").is_dir() and not (out / "strip" / STRIP_FILE).is_file():
+            res = resume(out / "strip", quiet=quiet, threads=threads)
+            if res.exit_reason != "completed":
+                return res
+            (out / "config.toml").write_text(to_toml(cfg))
+            return _start_run(out, cfg, quiet, threads)
+        if (out / "strip" / STRIP_FILE).is_file():
+            (out / "config.toml").write_text(to_toml(cfg))
+            return _start_run(out, cfg, quiet, threads)
+        raise ConfigError(f"nothing to resume in {str(out)!r}: no checkpoint")
+    state, meta = load_state(ck)
+    phase = meta["phase"]
+    if phase == PHASE_PREPARE and (out / STRIP_FILE).is_file():
+        return RunResult(out, "completed", int(state.ints[I_STEP]), meta["wall_time_s"],
+                         meta["cells_start"], state.n_cells, "the strip is already prepared")
+    sim = Simulation(cfg, state, _restore_rng(meta["rng"]), threads)
+    if not state.ints[I_REBUILD]:
+        sim.rebuild_from_reference()
+    if phase == PHASE_RUN:
+        meta["end_step"] = meta["origin_step"] + _steps(cfg.run.until, cfg.run.dt)
+        if meta["end_step"] <= sim.step:
+            raise ConfigError(f"run.until = {cfg.run.until} is not after the checkpoint's time "
+                              f"{(sim.step - meta['origin_step']) * cfg.run.dt:.6g} t0")
+        (out / "config.toml").write_text(to_toml(cfg))
+    traj = "prepare.gsd" if phase == PHASE_PREPARE else "trajectory.gsd"
+    truncate_after(out / traj, sim.step)
+    drv = _Driver(out, sim, phase, meta, traj, append=True, quiet=quiet)
+    if phase == PHASE_PREPARE:
+        return _finish_prepare(drv)
+    reason = drv.drive(meta["end_step"])
+    return RunResult(out, reason, sim.step - meta["origin_step"], meta["wall_time_s"],
+                     meta["cells_start"], sim.n_cells)
