@@ -20,7 +20,7 @@ import numpy as np
 from .params import AlertParams, ParameterError
 
 __all__ = ["alert_roots", "alert_A3", "alert_front_velocity", "alert_front_velocity_printed",
-           "alert_front_velocity_limits"]
+           "alert_upper_bound"]
 
 
 def _check_q(q):
@@ -64,35 +64,30 @@ def alert_front_velocity_printed(q, p: AlertParams | None = None):
 def alert_front_velocity(q, p: AlertParams | None = None):
     """Front velocity per unit displacement of the paper's Alert check, stable form [1/s].
 
-    Same algebra as the printed A1, A2 with the cancelling differences rewritten
-    (``k_j - q = (k_j^2 - q^2) / (k_j + q)``)::
+    The printed A1, A2 solved exactly, with every cancelling difference removed
+    (``k_j - q = (k_j^2 - q^2) / (k_j + q)``), ``m = 1 / lambda^2``::
 
-        d  = 2 q^2 (k1 - k2) - k2 m,   n3 = 2 q^2 (k2 - q) - k2 m,   m = 1 / lambda^2
-        A1 = (-gamma q^4 / eta + A3 n3) / d
-        V  = A1 + A2 + A3 = (m / (2 q^2)) (A3 - A1)      (tangential condition)
+        V = -gamma q^2 (k1 + k2) / (2 eta (k1 k2 + m/2))
+            + A3 m^2 / (2 (k1 k2 + m/2) (k1 + q) (k2 + q)),   A3 = T0 q^3 lambda^4 / (h eta)
+
+    so ``V -> 0`` as ``q -> 0``, ``V ~ -gamma q / eta + T0 / (8 h eta q)`` for ``q lambda >> 1``, and
+    ``V <= T0 lambda / (8 sqrt(2) h eta)`` for every q (:func:`alert_upper_bound`).
     """
     p = p or AlertParams()
     q = _check_q(q)
     m = 1.0 / p.lam**2
     k1, k2, _ = alert_roots(q, p)
     A3 = alert_A3(q, p)
-    d = 2 * q * q * (m / 2) / (k1 + k2) - k2 * m  # 2 q^2 (k1 - k2) - k2 m
-    n3 = 2 * q * q * (m / 2) / (k2 + q) - k2 * m  # 2 q^2 (k2 - q) - k2 m
-    A1 = (-p.gamma * q**4 / p.eta + A3 * n3) / d
-    return (m / (2 * q * q)) * (A3 - A1)
+    K = k1 * k2 + m / 2
+    return (-p.gamma * q * q * (k1 + k2) / (2 * p.eta * K)
+            + A3 * m * m / (2 * K * (k1 + q) * (k2 + q)))
 
 
-def alert_front_velocity_limits(p: AlertParams | None = None) -> dict[str, float]:
-    """Asymptotes of V(q): ``q -> 0`` and the large-q slope, from the stable form's expansion.
+def alert_upper_bound(p: AlertParams | None = None) -> float:
+    """A q-independent upper bound of V(q): ``T0 lambda / (8 sqrt(2) h eta)`` [1/s].
 
-    Returns ``{"V_q0": lim_{q->0} V, "V_large_q_slope": lim_{q->inf} V / q}`` [1/s], [um/s].
-    For ``q lambda >> 1``: ``V ~ -(gamma / (4 eta) + T0 lambda^2 / (8 h eta)) q``... evaluated
-    numerically from the stable form at large q (documented in docs/CONTINUUM.md).
+    From ``k1 k2 >= q^2``, ``(k1 + q)(k2 + q) >= 4 q^2`` and ``max_q q / (q^2 + m/2) = lambda/sqrt(2)``;
+    the surface-tension term is never positive.
     """
     p = p or AlertParams()
-    qs = 1e-6 / p.lam
-    ql = 1e6 / p.lam
-    return {
-        "V_q0": float(alert_front_velocity(qs, p)),
-        "V_large_q_slope": float(alert_front_velocity(ql, p) / ql),
-    }
+    return float(p.T0 * p.lam / (8 * np.sqrt(2) * p.h * p.eta))

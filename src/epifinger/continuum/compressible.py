@@ -19,7 +19,7 @@ from .dispersion import _validate, f_roots, solve_nonlinear_eigenvalue
 from .params import FrontParams
 
 __all__ = ["compressible_roots", "omega_compressible", "omega_compressible_printed",
-           "omega_compressible_full"]
+           "omega_compressible_full", "a1_critical_longwave_compressible"]
 
 
 def compressible_roots(q, p: FrontParams):
@@ -87,3 +87,14 @@ def omega_compressible_full(q: float, a1: float, p: FrontParams | None = None) -
         lambda w: complex(_omega_from_r3(float(q), a1, p, f_roots(float(q), p, omega=complex(w))[0])),
         w0,
     )
+
+
+def a1_critical_longwave_compressible(p: FrontParams | None = None) -> float:
+    """Long-wave threshold of the compressible front with coupling, ``gamma (r3(0) + sqrt(a0/mu)) / v0``.
+
+    Identified from the closed form at small q (agrees to 1e-9 over parameter changes of
+    gamma, mu, a0, b, D_f, alpha; see tests) [Pa s/um].
+    """
+    p = p or FrontParams()
+    r30, _ = f_roots(np.array(0.0), p)
+    return float(p.gamma * (r30 + np.sqrt(p.a0 / p.mu)) / p.v0)

@@ -18,19 +18,21 @@ class ParameterError(ValueError):
     """A parameter is outside its allowed range (the message names it and the range)."""
 
 
-def _check(name: str, value: float, *, lo: float, lo_open: bool, hi: float = math.inf) -> None:
+def _check(name: str, value: float, *, lo: float, lo_open: bool, hi: float = math.inf,
+           unit: str = "") -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"{name} must be a real number, got {value!r}")
     v = float(value)
     bad = (not math.isfinite(v)) or (v <= lo if lo_open else v < lo) or v > hi
     if bad:
         lo_txt = f"> {lo:g}" if lo_open else f">= {lo:g}"
-        raise ParameterError(f"{name} must be finite and {lo_txt}, got {value!r}")
+        u = f" [{unit}]" if unit else ""
+        raise ParameterError(f"{name} must be finite and {lo_txt}{u}, got {value!r}")
 
 
 def check_wavenumber(q: float, name: str = "q") -> float:
     """Validate a wavenumber [1/um]: finite and > 0. Returns it as a float."""
-    _check(name, q, lo=0.0, lo_open=True)
+    _check(name, q, lo=0.0, lo_open=True, unit="1/um")
     return float(q)
 
 
@@ -109,13 +111,13 @@ class FrontParams(_Base):
     L: float = 100.0
 
     def __post_init__(self) -> None:
-        _check("mu", self.mu, lo=0.0, lo_open=True)
-        _check("gamma", self.gamma, lo=0.0, lo_open=False)
-        _check("a0", self.a0, lo=0.0, lo_open=True)
-        _check("b", self.b, lo=0.0, lo_open=True)
-        _check("D_f", self.D_f, lo=0.0, lo_open=True)
-        _check("alpha", self.alpha, lo=0.0, lo_open=False)
-        _check("L", self.L, lo=0.0, lo_open=True)
+        _check("mu", self.mu, lo=0.0, lo_open=True, unit="Pa s")
+        _check("gamma", self.gamma, lo=0.0, lo_open=False, unit="Pa um")
+        _check("a0", self.a0, lo=0.0, lo_open=True, unit="Pa s um^-2")
+        _check("b", self.b, lo=0.0, lo_open=True, unit="Pa s^3 um^-4")
+        _check("D_f", self.D_f, lo=0.0, lo_open=True, unit="um^2 s^-1")
+        _check("alpha", self.alpha, lo=0.0, lo_open=False, unit="s^-1")
+        _check("L", self.L, lo=0.0, lo_open=True, unit="um")
 
     @property
     def v0(self) -> float:
@@ -157,8 +159,8 @@ class AlertParams(_Base):
     gamma: float = 1.0e3
 
     def __post_init__(self) -> None:
-        _check("eta", self.eta, lo=0.0, lo_open=True)
-        _check("lam", self.lam, lo=0.0, lo_open=True)
-        _check("T0", self.T0, lo=0.0, lo_open=False)
-        _check("h", self.h, lo=0.0, lo_open=True)
-        _check("gamma", self.gamma, lo=0.0, lo_open=False)
+        _check("eta", self.eta, lo=0.0, lo_open=True, unit="Pa s")
+        _check("lam", self.lam, lo=0.0, lo_open=True, unit="um")
+        _check("T0", self.T0, lo=0.0, lo_open=False, unit="Pa")
+        _check("h", self.h, lo=0.0, lo_open=True, unit="um")
+        _check("gamma", self.gamma, lo=0.0, lo_open=False, unit="Pa um")

@@ -1,0 +1,167 @@
+"""One entry point for every variant, and the derived quantities (threshold, q*, band).
+
+``geometry``: ``"semi-infinite"`` or ``"strip"`` (rear wall at ``xi = -L``, no slip);
+``wall_f``: ``"zero"`` (f = 0 at the wall) or ``"flux"`` (df/dx = 0); ``compressible``: the SI variant;
+``full``: keep omega in the decay rate of f (nonlinear eigenvalue) instead of the paper's reduction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from . import compressible as _comp
+from . import dispersion as _disp
+from . import numerics as _num
+from .params import FrontParams, ParameterError, check_a1, check_wavenumber
+
+__all__ = ["GEOMETRIES", "omega", "a1_critical", "threshold", "most_unstable", "Threshold",
+           "MostUnstable"]
+
+GEOMETRIES = ("semi-infinite", "strip")
+
+
+def _check_variant(geometry: str, wall_f: str) -> None:
+    if geometry not in GEOMETRIES:
+        raise ParameterError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    if wall_f not in _disp.WALL_F:
+        raise ParameterError(f"wall_f must be one of {_disp.WALL_F}, got {wall_f!r}")
+
+
+def omega(q: float, a1: float, params: FrontParams | None = None, *,
+          geometry: str = "semi-infinite", wall_f: str = "zero", compressible: bool = False,
+          full: bool = False) -> complex:
+    """Growth rate ``omega`` [1/s] of a front mode of wavenumber ``q`` [1/um] at coupling ``a1``.
+
+    Closed forms where they exist (semi-infinite, incompressible or compressible; analytic normal
+    modes for the incompressible strip); the compressible strip uses the boundary-condition
+    determinant of :mod:`.numerics`. Raises :class:`ParameterError` on bad input.
+    """
+    p = params or FrontParams()
+    q = check_wavenumber(q)
+    a1 = check_a1(a1)
+    _check_variant(geometry, wall_f)
+    if geometry == "semi-infinite":
+        if compressible:
+            if full:
+                return _comp.omega_compressible_full(q, a1, p)
+            return complex(_comp.omega_compressible(q, a1, p))
+        if full:
+            return _disp.omega_semi_infinite_full(q, a1, p)
+        return complex(_disp.omega_semi_infinite(q, a1, p))
+    if compressible:
+        return _num.omega_det(q, a1, p, geometry="strip", wall_f=wall_f, compressible=True,
+                              full=full)
+    return _disp.omega_strip(q, a1, p, wall_f=wall_f, full=full)
+
+
+def a1_critical(q: float, params: FrontParams | None = None, *, geometry: str = "semi-infinite",
+                wall_f: str = "zero", compressible: bool = False) -> float:
+    """Critical coupling ``a1c(q)`` [Pa s/um] at which ``Re omega(q)`` changes sign.
+
+    In the reduced problem the f field does not depend on the flow, so omega is affine in a1:
+    ``a1c = -omega(q, 0) / (omega(q, 1) - omega(q, 0))``. At a real crossing omega = 0, so the
+    full problem has the same threshold. ``inf`` where a1 does not destabilise.
+    """
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible)
+    w0 = omega(q, 0.0, params, **kw).real
+    w1 = omega(q, 1.0, params, **kw).real - w0
+    if w1 <= 0:
+        return float("inf")
+    return float(-w0 / w1)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Onset of the instability: the smallest a1 with an unstable mode, and where in q it appears.
+
+    ``q_limit = 0.0`` means the infimum is the long-wave limit ``q -> 0``.
+    """
+
+    a1_critical: float
+    q_limit: float
+
+
+def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infinite",
+              wall_f: str = "zero", compressible: bool = False, qmin: float = 1e-6,
+              qmax: float = 10.0, n: int = 121) -> Threshold:
+    """``inf_q a1c(q)`` and the q where it is reached.
+
+    Semi-infinite incompressible front: ``a1c`` increases with q (checked on the grid) and the
+    infimum is the analytic long-wave limit ``gamma r3(0) / v0``. Otherwise ``a1c`` is minimised on
+    a log grid ``[qmin, qmax]`` [1/um]; a minimum at the smallest q is extrapolated to ``q -> 0``
+    (Richardson, error linear in q) and reported with ``q_limit = 0``.
+    """
+    p = params or FrontParams()
+    _check_variant(geometry, wall_f)
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible)
+    qs = np.logspace(np.log10(qmin), np.log10(qmax), n)
+    a = np.array([a1_critical(q, p, **kw) for q in qs])
+    i = int(np.argmin(a))
+    if geometry == "semi-infinite" and i == 0:
+        if compressible:
+            return Threshold(_comp.a1_critical_longwave_compressible(p), 0.0)
+        return Threshold(_disp.a1_critical_longwave(p), 0.0)
+    if i == 0:
+        # below ~1e-7 1/um the strip's 6x6 solve loses digits; the error of a1c is linear in q
+        q1 = max(qmin, 1e-6)
+        a_1, a_2 = a1_critical(q1, p, **kw), a1_critical(q1 / 2, p, **kw)
+        return Threshold(float(2 * a_2 - a_1), 0.0)
+    if i == n - 1:
+        return Threshold(float(a[i]), float(qs[i]))
+    res = minimize_scalar(lambda lq: a1_critical(10.0**lq, p, **kw),
+                          bounds=(np.log10(qs[i - 1]), np.log10(qs[i + 1])), method="bounded",
+                          options={"xatol": 1e-10})
+    return Threshold(float(res.fun), float(10.0**res.x))
+
+
+@dataclass(frozen=True)
+class MostUnstable:
+    """Most unstable wavenumber ``q_star`` [1/um], its growth rate ``omega_star`` [1/s] and the
+    unstable band ``(qmin, qmax)`` [1/um] (``qmin = 0`` for a long-wave band). All ``None`` when no
+    mode grows."""
+
+    q_star: float | None
+    omega_star: float | None
+    band: tuple[float, float] | None
+
+
+def most_unstable(a1: float, params: FrontParams | None = None, *,
+                  geometry: str = "semi-infinite", wall_f: str = "zero",
+                  compressible: bool = False, full: bool = False, qmin: float = 1e-5,
+                  qmax: float = 10.0, n: int = 241) -> MostUnstable:
+    """Maximum of ``Re omega(q)`` over ``q`` in ``[qmin, qmax]`` and the band where it is positive."""
+    p = params or FrontParams()
+    a1 = check_a1(a1)
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, full=full)
+
+    def g(q):
+        return omega(q, a1, p, **kw).real
+
+    qs = np.logspace(np.log10(qmin), np.log10(qmax), n)
+    if geometry == "semi-infinite" and not compressible and not full:
+        w = np.asarray(_disp.omega_semi_infinite(qs, a1, p))
+    else:
+        w = np.array([g(q) for q in qs])
+    if not np.any(w > 0):
+        return MostUnstable(None, None, None)
+    i = int(np.argmax(w))
+    lo, hi = max(i - 1, 0), min(i + 1, n - 1)
+    res = minimize_scalar(lambda lq: -g(10.0**lq), bounds=(np.log10(qs[lo]), np.log10(qs[hi])),
+                          method="bounded", options={"xatol": 1e-10})
+    q_star, w_star = float(10.0**res.x), float(-res.fun)
+    if w[i] > w_star:
+        q_star, w_star = float(qs[i]), float(w[i])
+    # band edges around the maximum
+    j = i
+    while j > 0 and w[j - 1] > 0:
+        j -= 1
+    b_lo = 0.0 if j == 0 else float(brentq(g, qs[j - 1], qs[j], xtol=1e-14, rtol=1e-12))
+    k = i
+    while k < n - 1 and w[k + 1] > 0:
+        k += 1
+    b_hi = float(qs[k]) if k == n - 1 else float(brentq(g, qs[k], qs[k + 1], xtol=1e-14,
+                                                       rtol=1e-12))
+    return MostUnstable(q_star, w_star, (b_lo, b_hi))
