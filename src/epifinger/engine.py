@@ -219,10 +219,14 @@ class Simulation:
         c = int(s.ints[I_ERR_CELL])
         elems = (2 * c, 2 * c + 1)
         where = ", ".join(f"({s.x[e, 0]:.3f}, {s.x[e, 1]:.3f})" for e in elems)
+        cause = K.ERROR_TEXT.get(code, str(code))
+        if code == K.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
+            cause += (f" through the top (box.height = {self.cfg.box.height}): the box is too "
+                      "small for this run")
         return SimulationError(
             f"blow-up at step {self.step + 1} (t = {self.cfg.run.dt * (self.step + 1):.4g} t0 "
             f"since the start): cell {c} (tag {int(s.tag[c])}, elements {elems[0]} and "
-            f"{elems[1]} at {where}, length {s.clen[c]:.4g}): {K.ERROR_TEXT.get(code, code)}")
+            f"{elems[1]} at {where}, length {s.clen[c]:.4g}): {cause}")
 
     # ------------------------------------------------------------------ observables
     def pending_divisions(self) -> np.ndarray:

@@ -1,0 +1,147 @@
+"""Exact restart and thread independence: bitwise equality of whole runs."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gsd.hoomd
+import numba
+import numpy as np
+import pytest
+
+from epifinger.io.checkpoint import checkpoint_path, load_state
+from epifinger.io.config import load
+from epifinger.runner import prepare, resume, run
+
+from helpers import config, tissue
+
+# small, busy strip: fast divisions and switching so every rule acts in a short run
+SMALL = ["box.width=14.0", "box.height=24.0", "box.strip_height=8.0", "prepare.relax_time=5.0",
+         "cell.k_div=0.5", "cell.k_plus=1.0", "cell.k_minus0=1.0", "output.interval=0.5",
+         "output.checkpoint_interval=2.0", "run.until=6.0", "run.dt=0.01"]
+
+
+def small_cfg(*extra):
+    return load("demo", SMALL + list(extra))
+
+
+def assert_same_state(a_dir: Path, b_dir: Path):
+    sa, ma = load_state(checkpoint_path(a_dir))
+    sb, mb = load_state(checkpoint_path(b_dir))
+    aa, ab = sa.to_arrays(), sb.to_arrays()
+    assert aa.keys() == ab.keys()
+    for k in aa:
+        np.testing.assert_array_equal(aa[k], ab[k], err_msg=k)
+    assert ma["rng"] == mb["rng"]
+
+
+def assert_same_trajectory(a: Path, b: Path):
+    with gsd.hoomd.open(str(a)) as ta, gsd.hoomd.open(str(b)) as tb:
+        assert len(ta) == len(tb)
+        for fa, fb in zip(ta, tb):
+            assert fa.configuration.step == fb.configuration.step
+            np.testing.assert_array_equal(fa.particles.position, fb.particles.position)
+            for key in fa.log:
+                np.testing.assert_array_equal(fa.log[key], fb.log[key], err_msg=key)
+
+
+def test_run_to_T_equals_run_to_half_T_resumed(tmp_path):
+    cfg = small_cfg()
+    full = run(cfg, tmp_path / "full", quiet=True)
+    assert full.exit_reason == "completed"
+    assert full.cells_end > full.cells_start  # divisions happened
+    half = run(cfg.replace(run={"until": 3.0}), tmp_path / "half", quiet=True)
+    assert half.exit_reason == "completed"
+    res = resume(tmp_path / "half", until=6.0, quiet=True)
+    assert res.exit_reason == "completed"
+    assert_same_state(tmp_path / "full", tmp_path / "half")
+    assert_same_trajectory(tmp_path / "full" / "trajectory.gsd",
+                           tmp_path / "half" / "trajectory.gsd")
+
+
+def test_prepared_strip_reused_by_later_runs(tmp_path):
+    cfg = small_cfg()
+    prepare(cfg, tmp_path / "strip", quiet=True)
+    a = run(cfg, tmp_path / "a", from_dir=tmp_path / "strip", quiet=True)
+    b = run(cfg, tmp_path / "b", quiet=True)  # prepares inline with the same config
+    assert a.exit_reason == b.exit_reason == "completed"
+    assert_same_state(tmp_path / "a", tmp_path / "b")
+    c = run(cfg.replace(run={"seed": 2}), tmp_path / "c", from_dir=tmp_path / "strip",
+            quiet=True)
+    sa, _ = load_state(checkpoint_path(tmp_path / "a"))
+    sc, _ = load_state(checkpoint_path(tmp_path / "c"))
+    assert not np.array_equal(sa.x[:100], sc.x[:100])  # another seed, another run
+    with gsd.hoomd.open(str(tmp_path / "a" / "trajectory.gsd")) as t:
+        times = [float(f.log["time"][0]) for f in t]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(6.0)
+    with gsd.hoomd.open(str(tmp_path / "strip" / "prepare.gsd")) as t:
+        ptimes = [float(f.log["time"][0]) for f in t]
+    assert ptimes[0] == pytest.approx(-5.0) and ptimes[-1] <= 0.0
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_one_thread_equals_two_threads_bitwise():
+    from epifinger.engine import SERIAL_BELOW
+    cfg = config(box={"width": 60.0, "height": 62.0, "strip_height": 61.0},
+                 cell={"k_div": 0.1, "k_plus": 1.0, "R_div": 0.6})
+    sims = [tissue(cfg, 0.0, 0.0, 60.0, 60.0, seed=4, threads=t) for t in (1, 2)]
+    assert sims[0].state.n_elements > SERIAL_BELOW  # the parallel kernels are used
+    assert sims[1].kernels.parallel and not sims[0].kernels.parallel
+    for s in sims:
+        s.advance(300)
+    a, b = sims[0].state.to_arrays(), sims[1].state.to_arrays()
+    assert sims[0].n_cells > 3600
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "epifinger.cli", *args], capture_output=True,
+                          text=True, **kw)
+
+
+def _start(args, out):
+    return subprocess.Popen([sys.executable, "-m", "epifinger.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path: Path, timeout=120.0):
+    t0 = time.time()
+    while not path.exists():
+        if time.time() - t0 > timeout:
+            raise TimeoutError(path)
+        time.sleep(0.05)
+
+
+def _long_args(out):
+    keep = ("box.", "prepare.", "run.dt")  # the paper's rates: a long, well-behaved run
+    sets = [a for s in SMALL if s.startswith(keep) for a in ("--set", s)]
+    return ["run", "demo", "-o", str(out), "--quiet", *sets, "--set", "run.until=400.0",
+            "--set", "box.periodic_x=true", "--set", "box.height=200.0",
+            "--set", "output.checkpoint_interval=5.0", "--set", "output.interval=2.0"]
+
+
+@pytest.mark.parametrize("how", ["kill9", "sigint"])
+def test_interrupted_run_resumes_to_the_same_result(tmp_path, how):
+    ref = tmp_path / "ref"
+    r = _cli(*_long_args(ref))
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "out"
+    p = _start(_long_args(out), out)
+    _wait_for(checkpoint_path(out))
+    time.sleep(0.2)
+    p.send_signal(signal.SIGKILL if how == "kill9" else signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    if how == "sigint":
+        assert p.returncode == 130, err
+        import json
+        assert json.loads((out / "summary.json").read_text())["exit_reason"] == "interrupted"
+    else:
+        assert p.returncode == -signal.SIGKILL
+    r = _cli("resume", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert_same_state(ref, out)
+    assert_same_trajectory(ref / "trajectory.gsd", out / "trajectory.gsd")
