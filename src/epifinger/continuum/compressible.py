@@ -85,7 +85,7 @@ def omega_compressible_full(q: float, a1: float, p: FrontParams | None = None) -
     w0 = complex(omega_compressible(float(q), a1, p))
     return solve_nonlinear_eigenvalue(
         lambda w: complex(_omega_from_r3(float(q), a1, p, f_roots(float(q), p, omega=complex(w))[0])),
-        w0,
+        w0, atol=1e-14 * abs(complex(omega_compressible(float(q), 0.0, p))),
     )
 
 

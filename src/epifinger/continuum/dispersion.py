@@ -140,11 +140,11 @@ def _printed(q, a1, p: FrontParams, corrected: bool):
     return FA - (T1 + sign * T2) / den
 
 
-def solve_nonlinear_eigenvalue(fun, omega0, *, rtol=1e-13, maxiter=60):
+def solve_nonlinear_eigenvalue(fun, omega0, *, rtol=1e-13, atol=0.0, maxiter=60):
     """Solve ``omega = fun(omega)`` (complex) by the secant method started at ``omega0``.
 
     Used for the full problem, where omega enters the f decay rate. Raises RuntimeError if it
-    does not converge.
+    does not converge. ``atol`` [1/s] matters near a threshold, where omega ~ 0.
     """
     w0 = complex(omega0)
     g0 = w0 - fun(w0)
@@ -154,7 +154,7 @@ def solve_nonlinear_eigenvalue(fun, omega0, *, rtol=1e-13, maxiter=60):
         if g1 == g0:
             return w1
         w2 = w1 - g1 * (w1 - w0) / (g1 - g0)
-        if abs(w2 - w1) <= rtol * max(abs(w2), 1e-300) + 1e-300:
+        if abs(w2 - w1) <= rtol * abs(w2) + atol + 1e-300:
             return w2
         w0, g0, w1 = w1, g1, w2
         g1 = w1 - fun(w1)
@@ -176,7 +176,8 @@ def omega_semi_infinite_full(q, a1, p: FrontParams | None = None) -> complex:
         r3, _ = f_roots(q, p, omega=complex(w))
         return complex(_omega_semi_from_r3(q, a1, p, r3))
 
-    return solve_nonlinear_eigenvalue(fun, w_red)
+    atol = 1e-14 * abs(float(omega_semi_infinite(q, 0.0, p)))
+    return solve_nonlinear_eigenvalue(fun, w_red, atol=atol)
 
 
 def _strip_front_velocity(q: float, a1: float, p: FrontParams, wall_f: str, w_r3) -> complex:
@@ -242,8 +243,9 @@ def omega_strip(q: float, a1: float, p: FrontParams | None = None, wall_f: str =
     w_red = _strip_front_velocity(float(q), float(a1), p, wall_f, 0.0)
     if not full:
         return w_red
+    atol = 1e-14 * abs(_strip_front_velocity(float(q), 0.0, p, wall_f, 0.0))
     return solve_nonlinear_eigenvalue(
-        lambda w: _strip_front_velocity(float(q), float(a1), p, wall_f, w), w_red
+        lambda w: _strip_front_velocity(float(q), float(a1), p, wall_f, w), w_red, atol=atol
     )
 
 

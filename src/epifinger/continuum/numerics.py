@@ -153,8 +153,11 @@ def omega_det(q: float, a1: float, p: FrontParams | None = None, *, geometry: st
     d0, d1 = d(0.0, False), d(1.0, False)
     w_red = -d0 / (d1 - d0)
     if not full:
-        # one polishing secant step on the determinant itself
         return complex(w_red)
+    # absolute scale for convergence near a threshold (omega ~ 0): the a1 = 0 growth rate
+    e0, e1 = _det_K(q, 0.0, p, 0.0, geometry, wall_f, compressible, False)[0], \
+        _det_K(q, 0.0, p, 1.0, geometry, wall_f, compressible, False)[0]
+    atol = 1e-14 * abs(e0 / (e1 - e0))
     w0 = complex(w_red if omega0 is None else omega0)
     w1 = w0 * (1 + 1e-6) + 1e-10
     g0, g1 = d(w0, True), d(w1, True)
@@ -162,7 +165,7 @@ def omega_det(q: float, a1: float, p: FrontParams | None = None, *, geometry: st
         if g1 == g0:
             return w1
         w2 = w1 - g1 * (w1 - w0) / (g1 - g0)
-        if abs(w2 - w1) <= rtol * max(abs(w2), 1e-300):
+        if abs(w2 - w1) <= rtol * abs(w2) + atol + 1e-300:
             return complex(w2)
         w0, g0, w1 = w1, g1, w2
         g1 = d(w1, True)

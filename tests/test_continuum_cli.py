@@ -1,0 +1,77 @@
+"""The `stability` command: JSON contract and error handling."""
+
+import json
+
+import pytest
+
+from epifinger.continuum import FrontParams, a1_critical_longwave
+from epifinger.continuum.cli import main
+
+
+def run(capsys, *argv):
+    rc = main(["stability", *argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_omega_single_and_list(capsys):
+    rc, out, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert set(d) == {"q", "a1", "omega_re", "omega_im"} and d["omega_re"] > 0
+    rc, out, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "--q", "0.1", "--geometry", "strip",
+                     "--L", "80", "--wall-f", "flux", "--full", "--json")
+    rows = json.loads(out)
+    assert rc == 0 and isinstance(rows, list) and [r["q"] for r in rows] == [0.05, 0.1]
+    rc, out, _ = run(capsys, "omega", "--a1", "0", "--q-range", "0.01", "0.1", "4", "--compressible",
+                     "--set", "gamma=500", "--json")
+    rows = json.loads(out)
+    assert rc == 0 and len(rows) == 4 and all(r["omega_re"] < 0 for r in rows)
+
+
+def test_threshold_and_most_unstable(capsys):
+    rc, out, _ = run(capsys, "threshold", "--json")
+    d = json.loads(out)
+    assert rc == 0 and set(d) == {"a1_critical", "q_limit"}
+    assert d["a1_critical"] == pytest.approx(a1_critical_longwave(FrontParams()), rel=1e-12)
+    rc, out, _ = run(capsys, "most-unstable", "--a1", "200", "--json")
+    d = json.loads(out)
+    assert rc == 0 and set(d) == {"q_star", "omega_star", "band"}
+    assert d["band"][0] <= d["q_star"] <= d["band"][1] and d["omega_star"] > 0
+    rc, out, _ = run(capsys, "most-unstable", "--a1", "10", "--json")
+    assert json.loads(out) == {"q_star": None, "omega_star": None, "band": None}
+
+
+@pytest.mark.parametrize("argv,word", [
+    (["omega", "--a1", "1", "--q", "-0.1"], "q"),
+    (["omega", "--a1", "1", "--q", "0"], "q"),
+    (["omega", "--a1", "1", "--q", "0.1", "--set", "mu=-5"], "mu"),
+    (["omega", "--a1", "1", "--q", "0.1", "--set", "viscosity=5"], "viscosity"),
+    (["threshold", "--set", "L=-1", "--geometry", "strip"], "L"),
+])
+def test_bad_input_exit_2_one_line(capsys, argv, word):
+    rc, out, err = run(capsys, *argv, "--json")
+    assert rc == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and (">" in lines[0] or "allowed" in lines[0])
+
+
+def test_figures_written(tmp_path, capsys):
+    rc, out, _ = run(capsys, "figures", "-o", str(tmp_path / "figs"))
+    assert rc == 0
+    names = {p.name for p in (tmp_path / "figs").iterdir()}
+    for stem in ("fig7_omega_vs_q", "si_compressible", "si_alert_check", "errata_eq_S4"):
+        assert {f"{stem}.png", f"{stem}.pdf", f"{stem}.csv"} <= names
+    header = (tmp_path / "figs" / "fig7_omega_vs_q.csv").read_text().splitlines()[0]
+    assert header.startswith("q_per_um,re_omega_a1_0")
+
+
+def test_plot_functions_take_and_return_axes():
+    import matplotlib.pyplot as plt
+
+    from epifinger.continuum import figures
+
+    fig, ax = plt.subplots()
+    assert figures.plot_fig7(ax=ax) is ax
+    assert figures.plot_alert() is not None
+    plt.close("all")
