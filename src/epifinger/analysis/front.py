@@ -20,10 +20,12 @@ Pipeline for one frame (:func:`analyze_front`):
    limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
    (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
    or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
-   construction (it is part of the sheet). ``L_f = y_tip - y_b``; the axis runs from the base
-   point (centroid of the finger's lowest 1 l0 above ``y_b``, at ``y_b``) to the tip point
-   (centroid of its top 1 l0, at ``y_tip``); ``W_f`` is the chord at mid-height through the axis,
-   times ``|e_f . y|`` (the perpendicular width of a tilted strip).
+   construction (it is part of the sheet). ``L_f = y_tip - y_b`` with ``y_tip`` the top of the
+   finger's mask; the axis e_f runs from the base point (centroid of the finger's lowest 1 l0
+   above ``y_b``, at ``y_b``) to the tip point, the far end of the finger along its own axis
+   (found by a short fixed-point iteration from the centroid of its top 1 l0, so that a tilted
+   finger gets a tilted axis); ``W_f`` is the chord at mid-height through the axis, times
+   ``|e_f . y|`` (the perpendicular width of a tilted strip).
 """
 
 from __future__ import annotations
@@ -333,7 +335,8 @@ def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
             lo, hi = core_cols[i][1], core_cols[j][0]
             if hi > lo:
                 seg = np.where(np.isfinite(col_top[lo : hi + 1]), col_top[lo : hi + 1], -np.inf)
-                cut = lo + int(np.argmin(seg))
+                lowest = np.flatnonzero(seg == seg.min())
+                cut = lo + int(lowest[lowest.size // 2])  # middle of a flat saddle
             else:
                 cut = lo
             out[i][1] = min(out[i][1], cut - 1)
@@ -422,14 +425,28 @@ def find_fingers(
         jtop = rows.max()
         y_tip = float(yrow_top[jtop])
         length = y_tip - yb
-        tip_rows = yrow_top[:, None] >= y_tip - tip_depth
-        jj, ii = np.nonzero(mask & tip_rows)
-        tip = np.array([col_x[ii].mean(), y_tip])
         base_sel = mask & (yrow_c[:, None] <= yb + 1.0)
         if not base_sel.any():
             base_sel = mask & (yrow_c[:, None] <= yrow_c[rows.min()] + 1.0)
         jj, ii = np.nonzero(base_sel)
         base = np.array([col_x[ii].mean(), yb])
+        # the tip: start from the centroid of the top tip_depth of the finger, then move it to
+        # the far end along the current axis (centroid of the pixels within tip_depth of the
+        # largest projection) a few times; for a tilted finger this converges onto its axis
+        jj, ii = np.nonzero(mask)
+        px, py = col_x[ii], yrow_c[jj]
+        top = py >= yrow_c[jtop] - tip_depth
+        tip = np.array([px[top].mean(), y_tip])
+        for _ in range(8):
+            ax = tip - base
+            ax = ax / max(np.hypot(*ax), 1e-12)
+            proj = (px - base[0]) * ax[0] + (py - base[1]) * ax[1]
+            far = proj >= proj.max() - tip_depth
+            c = np.array([px[far].mean(), py[far].mean()])
+            new_tip = base + ax * (proj.max() + 0.5 * dy) + (c - base - ax * ((c - base) @ ax))
+            if np.hypot(*(new_tip - tip)) < 1e-6:
+                break
+            tip = new_tip
         ax = tip - base
         ax = ax / np.hypot(*ax) if np.hypot(*ax) > 0 else np.array([0.0, 1.0])
         normal = np.array([ax[1], -ax[0]])

@@ -1,0 +1,143 @@
+"""Sheet, front, fingers, protrusions and detachments on synthetic fronts with known geometry."""
+
+import numpy as np
+import pytest
+
+from epifinger.analysis.front import analyze_front, find_fingers, front_profile, front_roughness
+from epifinger.analysis.synthetic import gaussian_front, lattice_sheet
+from epifinger.analysis.voronoi import VoronoiImage
+
+FWHM = 2.0 * np.sqrt(2.0 * np.log(2.0))
+
+
+def _mask_image(h, Lx=80.0, Ly=50.0, res=0.1):
+    """A body mask that is exactly {y < h(x)} sampled at pixel centres."""
+    nx, ny = int(round(Lx / res)), int(round(Ly / res))
+    x = (np.arange(nx) + 0.5) * res
+    y = (np.arange(ny) + 0.5) * res
+    mask = y[:, None] < h(x)[None, :]
+    lab = np.where(mask, 0, -1).astype(np.int32)
+    return mask, VoronoiImage(lab, lab.copy(), np.zeros(mask.shape, np.float32), res, res)
+
+
+def _fingers(h, **kw):
+    mask, vimg = _mask_image(h, **kw)
+    front = front_profile(mask, vimg)
+    fingers, yb = find_fingers(mask, vimg, front, require_leader=False)
+    return fingers, yb, front
+
+
+def test_flat_front_has_no_finger_and_zero_roughness():
+    fingers, yb, front = _fingers(gaussian_front(20.0, []))
+    assert fingers == []
+    assert yb == pytest.approx(20.0, abs=0.05)
+    assert front_roughness(front) == pytest.approx(0.0, abs=1e-9)
+    # bins within 5 l0 of the side walls are left out
+    assert not front.valid[:5].any() and not front.valid[-5:].any() and front.valid[5:-5].all()
+
+
+def test_one_gaussian_bump_gives_its_length_and_width():
+    A, sig = 12.0, 3.0
+    fingers, yb, front = _fingers(gaussian_front(20.0, [(40.0, A, sig)]))
+    assert len(fingers) == 1
+    f = fingers[0]
+    assert yb == pytest.approx(20.0, abs=0.05)
+    assert f.length == pytest.approx(A, abs=0.15)
+    assert f.width == pytest.approx(FWHM * sig, abs=0.25)
+    assert f.tip[0] == pytest.approx(40.0, abs=0.1)
+    np.testing.assert_allclose(f.axis, [0.0, 1.0], atol=0.01)
+    np.testing.assert_allclose(f.normal, [1.0, 0.0], atol=0.01)
+    # roughness outside the finger stays zero: the bump is excluded
+    assert front_roughness(front, fingers) == pytest.approx(0.0, abs=0.02)
+
+
+def test_two_bumps_give_two_fingers():
+    bumps = [(25.0, 10.0, 2.5), (55.0, 7.0, 3.5)]
+    fingers, yb, _ = _fingers(gaussian_front(18.0, bumps))
+    assert len(fingers) == 2
+    for f, (x0, A, sig) in zip(fingers, bumps):
+        assert f.tip[0] == pytest.approx(x0, abs=0.1)
+        assert f.length == pytest.approx(A, abs=0.15)
+        assert f.width == pytest.approx(FWHM * sig, abs=0.25)
+    # a bump below the 3 l0 threshold is not a finger
+    fingers, _, _ = _fingers(gaussian_front(18.0, [(40.0, 2.5, 3.0)]))
+    assert fingers == []
+
+
+def test_close_bumps_are_split_at_the_saddle():
+    fingers, yb, _ = _fingers(gaussian_front(18.0, [(35.0, 10.0, 2.0), (45.0, 10.0, 2.0)]))
+    assert len(fingers) == 2
+    assert 39.7 <= fingers[0].x_window[1] <= fingers[1].x_window[0] <= 40.3
+    assert not (fingers[0].mask & fingers[1].mask).any()
+
+
+def test_tilted_finger_axis_and_perpendicular_width():
+    # a straight strip of perpendicular width 6 tilted by 30 degrees from vertical
+    ang = np.radians(30.0)
+    Lx, Ly, res = 80.0, 50.0, 0.1
+    nx, ny = int(Lx / res), int(Ly / res)
+    x = (np.arange(nx) + 0.5) * res
+    y = (np.arange(ny) + 0.5) * res
+    X, Y = np.meshgrid(x, y)
+    u = (X - 40.0) * np.cos(ang) - (Y - 20.0) * np.sin(ang)  # across the strip
+    along = (X - 40.0) * np.sin(ang) + (Y - 20.0) * np.cos(ang)
+    top = 14.0 / np.cos(ang)
+    cap = (u**2 + (along - top) ** 2) < 9.0  # a round tip
+    mask = (Y < 20.0) | (((np.abs(u) < 3.0) & (along < top) | cap) & (Y >= 20.0))
+    lab = np.where(mask, 0, -1).astype(np.int32)
+    vimg = VoronoiImage(lab, lab, np.zeros(mask.shape, np.float32), res, res)
+    fingers, yb = find_fingers(mask, vimg, front_profile(mask, vimg), require_leader=False)
+    assert len(fingers) == 1
+    f = fingers[0]
+    assert np.degrees(np.arctan2(f.axis[0], f.axis[1])) == pytest.approx(30.0, abs=3.0)
+    assert f.width == pytest.approx(6.0, abs=0.4)
+    # the tip is the far end of the axis; L_f stays the vertical height of the top
+    tip = [40.0 + (top + 3) * np.sin(ang), 20.0 + (top + 3) * np.cos(ang)]
+    np.testing.assert_allclose(f.tip, tip, atol=0.3)
+    assert yb == pytest.approx(20.0, abs=0.05)
+    assert f.length == pytest.approx(14.0 + 3.0, abs=0.15)
+
+
+def test_cell_sheet_fingers_need_a_leader_and_match_the_bump():
+    h = gaussian_front(15.3, [(20.0, 10.0, 2.5), (45.0, 8.0, 3.0)])
+    fr = lattice_sheet(60.0, 40.0, h, leaders_at=[(20.0, 24.5)])
+    fa = analyze_front(fr)
+    assert len(fa.fingers) == 1  # the second bump holds no leader
+    f = fa.fingers[0]
+    assert f.length == pytest.approx(10.0, abs=1.0)
+    assert f.width == pytest.approx(FWHM * 2.5, abs=1.2)
+    assert f.leaders.size == 1
+    # "having contained a leader": a past leader's cell id keeps the region a finger
+    fr2 = lattice_sheet(60.0, 40.0, h)
+    assert analyze_front(fr2).fingers == []
+    c = fa.frame.cell_id[0::2][f.leaders[0]]
+    assert len(analyze_front(fr2, leader_ids={int(c)}).fingers) == 1
+    assert len(analyze_front(fr2, require_leader=False).fingers) == 2
+
+
+def test_detached_cluster_loose_cells_and_protrusion():
+    h = gaussian_front(15.3, [])
+    blob = np.array([[x, y] for x in np.arange(40.5, 44.5) for y in np.arange(28.5, 32.5)])
+    loose = np.array([[10.5, 30.5], [52.5, 25.5]])
+    chain = np.array([[30.5, 15.5 + k] for k in range(5)])  # a one-cell chain on the front
+    extra = np.vstack([blob, loose, chain])
+    fr = lattice_sheet(60.0, 40.0, h, extra_cells=extra, leaders_at=[(42.5, 30.5)])
+    fa = analyze_front(fr)
+    assert fa.fingers == []  # the leader's cluster has pinched off: a detachment, not a finger
+    kinds = sorted(c.kind for c in fa.parts.components)
+    assert kinds == ["cluster", "small", "small"]
+    cl = [c for c in fa.parts.components if c.kind == "cluster"][0]
+    assert cl.n_cells == 16 and cl.has_leader
+    assert fa.parts.n_detached_cells == 18
+    # the chain is part of the sheet but not of the body: one protrusion about 5 l0 long
+    assert len(fa.protrusions) == 1
+    assert 3.0 <= fa.protrusions[0]["length"] <= 6.0
+    assert fa.protrusions[0]["width"] <= 1.5
+    # ... and it does not roughen h(x)
+    assert fa.front_std < 0.1
+    assert fa.protrusions_per_100() == pytest.approx(100.0 / 50.0)
+
+
+def test_bump_at_the_side_wall_is_not_a_finger():
+    fingers, _, _ = _fingers(gaussian_front(18.0, [(2.0, 10.0, 1.5)]))
+    assert fingers == []

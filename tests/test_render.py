@@ -1,0 +1,172 @@
+"""Movies and figures of a short synthetic run."""
+
+import numpy as np
+import pytest
+
+from epifinger.analysis.frames import open_trajectory
+from epifinger.analysis.voronoi import voronoi
+from epifinger.render import write_demo_outputs
+from epifinger.render.figures import (
+    make_figures,
+    plot_division_map,
+    plot_front,
+    plot_orientation,
+    plot_profile,
+    plot_traction_pattern,
+    plot_velocity_field,
+    plot_voronoi,
+)
+from epifinger.render.movie import BACKGROUND, LEADER_RGB, movie_frame, render_movie, voronoi_rgb
+
+from test_analysis_claims import synthetic_run  # noqa: E402
+
+
+def _read_movie(path):
+    """(meta, frames) of an MP4, decoded by the ffmpeg that imageio-ffmpeg ships.
+
+    (``imageio_ffmpeg.read_frames`` leaves its pipes to the garbage collector, which the strict
+    warning filter of the test suite turns into errors.)
+    """
+    import re
+    import subprocess
+
+    import imageio_ffmpeg
+
+    res = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path), "-f", "rawvideo",
+         "-pix_fmt", "rgb24", "-"],
+        capture_output=True, check=True,
+    )
+    err = res.stderr.decode(errors="replace")
+    m = re.search(r"Stream #0.*Video:.*?(\d{2,5})x(\d{2,5})", err)
+    w, h = int(m.group(1)), int(m.group(2))
+    fps = float(re.search(r"([\d.]+) fps", err).group(1))
+    raw = np.frombuffer(res.stdout, np.uint8)
+    assert raw.size % (w * h * 3) == 0
+    frames = list(raw.reshape(-1, h, w, 3))
+    return {"size": (w, h), "fps": fps}, frames
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    folder = synthetic_run(tmp_path_factory.mktemp("render_run"), n=7, demote_at=5)
+    # cable bonds in some frames, none in others
+    from epifinger.analysis.frames import write_trajectory
+
+    with open_trajectory(folder) as traj:
+        frames = list(traj)
+    for k, fr in enumerate(frames):
+        if k % 2 == 0:
+            fr.bonds = np.array([[0, 40], [40, 80]])
+    write_trajectory(folder / "trajectory.gsd", frames)
+    return folder
+
+
+def test_movie_has_expected_frames_and_size(run, tmp_path):
+    path = render_movie(run, tmp_path / "m.mp4", fps=10, resolution=0.2, progress=False)
+    meta, frames = _read_movie(path)
+    assert len(frames) == 7
+    # 60 l0 at 0.2 l0 per pixel = 300 px, padded to a multiple of 16; the height is cropped
+    # to 3 l0 above the highest element (about 29.6 l0 -> ~163 px, padded to 176)
+    assert meta["size"][0] == 304 and meta["size"][1] % 16 == 0
+    with open_trajectory(run) as traj:
+        ytop = max(fr.pos[:, 1].max() for fr in traj) + 3.0
+    assert meta["size"][1] == -(-int(round(ytop / 0.2)) // 16) * 16
+    assert meta["fps"] == 10
+    # the finger grows: more tissue pixels in the last frame than in the first
+    tissue = [np.mean(np.abs(f.astype(int) - BACKGROUND).sum(-1) > 30) for f in frames]
+    assert tissue[-1] > tissue[0]
+    # every 2nd frame, other colour modes
+    for color in ("speed", "traction", "g"):
+        p = render_movie(run, tmp_path / f"{color}.mp4", color=color, every=2, resolution=0.3,
+                         progress=False)
+        assert len(_read_movie(p)[1]) == 4
+
+
+def test_time_stamp_and_cable_are_drawn(run):
+    with open_trajectory(run) as traj:
+        fr0, fr1 = traj[0], traj[1]
+    assert fr0.bonds.shape[0] == 2 and fr1.bonds.shape[0] == 0
+    a = movie_frame(fr0, resolution=0.2, stamp=None, cable=False)
+    b = movie_frame(fr0, resolution=0.2, stamp=None, cable=True)
+    assert (a != b).any()  # the cable changed pixels
+    assert np.array_equal(movie_frame(fr1, resolution=0.2, cable=True),
+                          movie_frame(fr1, resolution=0.2, cable=False))  # no bonds: nothing
+    from epifinger.render.movie import TimeStamp
+
+    c = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14))
+    d = movie_frame(fr1, resolution=0.2, stamp=TimeStamp(14))
+    assert (c[:30, :150] != a[:30, :150]).any()  # text in the top-left corner
+    assert (c[:30, :150] != d[:30, :150]).any()  # a different time, a different stamp
+
+
+def test_voronoi_rgb_colours_the_leader_red(run):
+    with open_trajectory(run) as traj:
+        fr = traj[0]
+    v = voronoi(fr)
+    img = voronoi_rgb(fr, v, "type")
+    lead = fr.leader_cells[0]
+    assert (img[v.labels == lead] == LEADER_RGB).all(-1).mean() > 0.5
+    assert (img[v.labels < 0] == BACKGROUND).all()
+    with pytest.raises(ValueError, match="colour mode"):
+        voronoi_rgb(fr, v, "pink")
+
+
+def test_figures_for_a_short_run(run, tmp_path):
+    paths = make_figures(run, out=tmp_path / "fig", time=400.0)
+    names = {p.stem for p in paths}
+    expected = {"front", "voronoi_finger", "velocity_field", "speed_profile", "orientation",
+                "traction_pattern", "traction_longitudinal", "traction_transverse", "divisions",
+                "orientation_ablation"}
+    assert names == expected
+    for n in expected:
+        for ext in ("png", "pdf", "csv"):
+            f = tmp_path / "fig" / f"{n}.{ext}"
+            assert f.is_file() and f.stat().st_size > 0, f
+    header = (tmp_path / "fig" / "traction_transverse.csv").read_text().splitlines()[0]
+    assert header.split(",") == ["finger", "s", "T_t", "count", "sem", "T_in"]
+    rows = (tmp_path / "fig" / "speed_profile.csv").read_text().splitlines()
+    assert len(rows) == 11  # header + 10 bins for the one finger
+
+
+def test_plot_functions_take_ax_and_return_it(run):
+    import matplotlib.pyplot as plt
+
+    from epifinger.analysis.front import analyze_front
+    from epifinger.analysis.profiles import orientation, speed_profile, traction_pattern, velocity_field
+    from epifinger.render.figures import division_histogram
+
+    with open_trajectory(run) as traj:
+        fr = traj[2]
+        dh = division_histogram(traj)
+    fa = analyze_front(fr)
+    f = fa.fingers[0]
+    calls = [
+        lambda ax: plot_voronoi(fr, fa.vimg, ax=ax),
+        lambda ax: plot_front(fa, ax=ax),
+        lambda ax: plot_velocity_field(velocity_field(fr, 2.0, f.elements), ax=ax),
+        lambda ax: plot_profile(speed_profile(fr, f, fa.vimg), ax=ax),
+        lambda ax: plot_orientation(orientation(fr, f), ax=ax),
+        lambda ax: plot_traction_pattern(traction_pattern(fr, f, fa.vimg), ax=ax),
+        lambda ax: plot_division_map(dh, ax=ax),
+    ]
+    for call in calls:
+        fig, ax = plt.subplots()
+        assert call(ax) is ax
+        plt.close(fig)
+        new = call(None)
+        assert new is not None and hasattr(new, "figure")
+        plt.close(new.figure)
+
+
+def test_write_demo_outputs_and_movie_cli(run, capsys):
+    from epifinger.analysis.cli import main
+
+    paths = write_demo_outputs(run)
+    assert (run / "movie_type.mp4") in paths and all(p.exists() for p in paths)
+    assert any(p.parent.name == "figures" for p in paths)
+    assert main(["movie", str(run), "--color", "g", "--fps", "5", "--quiet"]) == 0
+    assert capsys.readouterr().out.strip().endswith("movie_g.mp4")
+    assert len(_read_movie(run / "movie_g.mp4")[1]) == 7
+    assert main(["figures", str(run)]) == 0
+    assert "figures" in capsys.readouterr().out
