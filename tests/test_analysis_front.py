@@ -141,3 +141,28 @@ def test_detached_cluster_loose_cells_and_protrusion():
 def test_bump_at_the_side_wall_is_not_a_finger():
     fingers, _, _ = _fingers(gaussian_front(18.0, [(2.0, 10.0, 1.5)]))
     assert fingers == []
+
+
+def test_detachment_series_and_empty_frames(tmp_path):
+    from epifinger.analysis.frames import frame_from_arrays, open_trajectory, write_trajectory
+    from epifinger.analysis.front import detachment_series
+
+    h = gaussian_front(10.3, [])
+    blob = np.array([[x, y] for x in np.arange(20.5, 24.5) for y in np.arange(20.5, 23.5)])
+    frames = [
+        lattice_sheet(40.0, 30.0, h, time=0.0),
+        lattice_sheet(40.0, 30.0, h, time=1.0, extra_cells=blob, leaders_at=[(22.5, 21.5)]),
+        lattice_sheet(40.0, 30.0, h, time=2.0, extra_cells=np.r_[blob, [[5.5, 25.5]]]),
+    ]
+    write_trajectory(tmp_path / "trajectory.gsd", frames)
+    with open_trajectory(tmp_path) as traj:
+        s = detachment_series(traj)
+    np.testing.assert_array_equal(s["time"], [0, 1, 2])
+    np.testing.assert_array_equal(s["n_clusters"], [0, 1, 1])
+    np.testing.assert_array_equal(s["n_small"], [0, 0, 1])
+    np.testing.assert_array_equal(s["cells_detached"], [0, 12, 13])
+    np.testing.assert_array_equal(s["clusters_with_leader"], [0, 1, 0])
+    # a frame without cells analyses to nothing, without errors
+    empty = frame_from_arrays(np.zeros((0, 2)), np.zeros((0, 2)), 20.0, 10.0)
+    fa = analyze_front(empty)
+    assert fa.fingers == [] and fa.parts.components == [] and np.isnan(fa.front_std)

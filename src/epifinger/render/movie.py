@@ -33,12 +33,16 @@ def _lut(name: str) -> np.ndarray:
     return (matplotlib.colormaps[name](np.linspace(0, 1, 256))[:, :3] * 255).astype(np.uint8)
 
 
-def _regular_palette(n: int) -> np.ndarray:
-    """Pale, varied colours per cell (visual only: "the coloring is just for visualization")."""
-    rng = np.random.default_rng(12345)
-    base = np.array([[233, 214, 170], [214, 226, 181], [240, 200, 170], [220, 210, 225],
-                     [200, 225, 215], [238, 226, 196]], float)
-    pal = base[rng.integers(0, len(base), n)] + rng.uniform(-12, 12, (n, 3))
+_PALE = np.array([[233, 214, 170], [214, 226, 181], [240, 200, 170], [220, 210, 225],
+                  [200, 225, 215], [238, 226, 196]], float)
+
+
+def _regular_palette(cell_id: np.ndarray) -> np.ndarray:
+    """Pale, varied colours keyed by cell id, so a cell keeps its colour through a movie
+    (visual only: "the coloring is just for visualization")."""
+    h = (np.asarray(cell_id, np.uint64) * np.uint64(2654435761)) % np.uint64(2**32)
+    h = h.astype(np.int64)
+    pal = _PALE[h % len(_PALE)] + ((h >> 8) % 25 - 12)[:, None]
     return np.clip(pal, 0, 255).astype(np.uint8)
 
 
@@ -69,8 +73,7 @@ def voronoi_rgb(
     out = np.empty(lab.shape + (3,), np.uint8)
     out[:] = BACKGROUND
     if color == "type":
-        ncell = frame.n_cells
-        pal = _regular_palette(max(ncell, 1))
+        pal = _regular_palette(frame.cell_id[0::2])
         ct = frame.cell_type
         pal[ct == TYPE_BOUNDARY] = BOUNDARY_RGB
         pal[ct == TYPE_LEADER] = LEADER_RGB
@@ -190,7 +193,7 @@ def render_movie(
     max_pixels: int = 1280,
     every: int = 1,
     progress: bool | None = None,
-    quality: int = 7,
+    quality: int = 6,
 ) -> Path:
     """Write an MP4 of the Voronoi picture of every ``every``-th frame of a run.
 
