@@ -79,7 +79,11 @@ def test_prepared_strip_reused_by_later_runs(tmp_path):
     assert times[0] == 0.0 and times[-1] == pytest.approx(6.0)
     with gsd.hoomd.open(str(tmp_path / "strip" / "prepare.gsd")) as t:
         ptimes = [float(f.log["time"][0]) for f in t]
-    assert ptimes[0] == pytest.approx(-5.0) and ptimes[-1] <= 0.0
+    import json
+    prep_steps = json.loads((tmp_path / "strip" / "summary.json").read_text())["steps"]
+    # the preparation's frames count negative time up to the release at t = 0
+    assert ptimes[0] == pytest.approx(-prep_steps * cfg.run.dt) and ptimes[-1] == 0.0
+    assert all(b > a for a, b in zip(ptimes, ptimes[1:]))
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")

@@ -319,22 +319,26 @@ class CableParams(_Section):
 class PrepareParams(_Section):
     """How the walled strip is prepared before release (docs/PROTOCOLS.md)."""
 
-    protocol: str = param("fill", "fill: fill the strip at the steady density and relax it "
-                          "walled; proliferate: seed cells in the centre and let them divide "
-                          "until the cell count is steady", choices=("fill", "proliferate"))
-    density: float = param(1.0, "fill: cells per unit area", "1/l0^2", lo=0.05, hi=3.0)
-    cell_length: float = param(0.63, "fill: initial cell length", "l0", lo=0.05, hi=2.0)
-    relax_time: float = param(600.0, "fill: walled relaxation (divisions on) before release",
-                              "t0", lo=0.0)
+    protocol: str = param("fill", "fill: fill the whole strip just below the steady density "
+                          "and let it proliferate walled until the cell count is steady; "
+                          "proliferate: seed cells in the centre and let them divide until the "
+                          "cell count is steady", choices=("fill", "proliferate"))
+    density: float = param(0.8, "initial cells per unit area (fill: of the strip; proliferate: "
+                           "of the seeded block)", "1/l0^2", lo=0.05, hi=3.0)
+    cell_length: float = param(0.63, "fill: mean initial cell length", "l0", lo=0.05, hi=2.0)
+    length_spread: float = param(0.15, "fill: initial lengths are uniform in cell_length +- "
+                                 "length_spread", "l0", lo=0.0, hi=1.0)
+    relax_time: float = param(600.0, "fill: shortest walled relaxation (divisions on) before "
+                              "release", "t0", lo=0.0)
     seed_width: float = param(4.0, "proliferate: width of the seeded block in the box centre",
                               "l0", lo=0.5)
     seed_height: float = param(4.0, "proliferate: height of the seeded block", "l0", lo=0.5)
-    steady_window: float = param(500.0, "proliferate: the count is steady when it grew by less "
-                                 "than steady_tol over the last window", "t0", lo=1.0)
-    steady_tol: float = param(0.02, "proliferate: relative growth of the cell count per window "
-                              "that counts as steady", lo=0.0, lo_open=True, hi=1.0)
-    max_time: float = param(20000.0, "proliferate: give up (error) after this long", "t0",
-                            lo=1.0)
+    steady_window: float = param(500.0, "the count is steady when it grew by less than "
+                                 "steady_tol over the last window", "t0", lo=0.1)
+    steady_tol: float = param(0.02, "relative growth of the cell count per window that counts "
+                              "as steady", lo=0.0, hi=1.0)
+    max_time: float = param(20000.0, "give up (error) when not steady after this long", "t0",
+                            lo=0.1)
     output_interval: float = param(50.0, "time between frames of the preparation trajectory",
                                    "t0", lo=0.0, lo_open=True)
 

@@ -12,17 +12,19 @@ import math
 import numpy as np
 
 from .params import Config
-from .state import State
+from .state import I_STEP, State
 
-__all__ = ["fill_region", "initial_state"]
+__all__ = ["fill_region", "initial_state", "remove_overlaps"]
 
 
 def fill_region(x0: float, y0: float, width: float, height: float, density: float,
-                length: float, rng: np.random.Generator, margin: float = 0.3):
+                length: float, rng: np.random.Generator, margin: float = 0.3,
+                spread: float = 0.0):
     """Cells on a jittered square grid in a rectangle, random orientations.
 
     Returns front and rear positions, each (n, 2), with n = round(density * width * height)
-    cells (at least one) whose elements lie inside the rectangle shrunk by ``margin``.
+    cells (at least one) whose elements lie inside the rectangle shrunk by ``margin``; lengths
+    are uniform in ``length +- spread``.
     """
     n = max(1, round(density * width * height))
     ny = max(1, round(math.sqrt(n * height / width)))
@@ -36,7 +38,8 @@ def fill_region(x0: float, y0: float, width: float, height: float, density: floa
     cx = cx + rng.uniform(-jitter, jitter, n)
     cy = cy + rng.uniform(-jitter, jitter, n)
     ang = rng.uniform(0.0, 2.0 * math.pi, n)
-    h = 0.5 * length * np.column_stack([np.cos(ang), np.sin(ang)])
+    lengths = length + spread * rng.uniform(-1.0, 1.0, n) if spread > 0 else np.full(n, length)
+    h = 0.5 * lengths[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     c = np.column_stack([cx, cy])
     lo = np.array([x0 + margin, y0 + margin])
     hi = np.array([x0 + width - margin, y0 + height - margin])
@@ -53,7 +56,8 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> State:
     """
     b, p = cfg.box, cfg.prepare
     if p.protocol == "fill":
-        f, r = fill_region(0.0, 0.0, b.width, b.strip_height, p.density, p.cell_length, rng)
+        f, r = fill_region(0.0, 0.0, b.width, b.strip_height, p.density, p.cell_length, rng,
+                           spread=p.length_spread)
     else:
         w = min(p.seed_width, b.width)
         h = min(p.seed_height, b.strip_height)
@@ -61,3 +65,26 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> State:
                            p.cell_length, rng)
     s = State.from_cells(f, r)
     return s
+
+
+def remove_overlaps(cfg: Config, state: State, rng: np.random.Generator, time: float = 0.5,
+                    dt: float = 5e-4, threads: int | None = None) -> State:
+    """Relax the overlaps of a freshly placed tissue before its dynamics start.
+
+    Runs the model's own forces for ``time`` t0 with a small step and without motility
+    switching or division (a purely mechanical relaxation, like an energy minimisation before
+    molecular dynamics), then resets the step counter.  A random lattice packing has element
+    pairs 0.2 l0 apart whose repulsion would move them by more than ``max_displacement`` in one
+    step of the production ``dt``.
+    """
+    from .engine import Simulation
+
+    warm = cfg.replace(run={"dt": min(dt, cfg.run.dt)},
+                       cell={"k_plus": 0.0, "k_minus0": 0.0, "k_div": 0.0})
+    sim = Simulation(warm, state, rng, threads)
+    sim.refresh()
+    sim.refill_rng()
+    sim.advance(int(round(time / warm.run.dt)))
+    state.ints[I_STEP] = 0
+    state.v[:] = 0.0
+    return state

@@ -30,9 +30,9 @@ from . import __version__
 from .engine import Simulation, SimulationError
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
-from .io.trajectory import TrajectoryWriter, make_frame, truncate_after
+from .io.trajectory import TrajectoryWriter, make_frame, shift_times, truncate_after
 from .params import Config, ConfigError
-from .protocols import initial_state
+from .protocols import initial_state, remove_overlaps
 from .state import I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP
 
 __all__ = ["prepare", "run", "resume", "RunResult", "OutputExists", "PHASE_PREPARE",
@@ -249,43 +249,42 @@ class _Driver:
 # ---------------------------------------------------------------------------- preparation
 def _prepare_meta(cfg: Config, n_cells: int) -> dict:
     dt, p = cfg.run.dt, cfg.prepare
-    fill = p.protocol == "fill"
-    relax = _steps(p.relax_time, dt)
     return dict(
         kind="prepare", phase=PHASE_PREPARE, version=__version__,
-        origin_step=relax if fill else 0,  # provisional for proliferate: fixed at the end
-        end_step=relax if fill else _steps(p.max_time, dt),
+        origin_step=0,  # provisional: the release time is known only at the end
+        end_step=_steps(p.max_time, dt),
+        min_step=_steps(p.relax_time, dt) if p.protocol == "fill" else 0,
         frame_every=max(1, _steps(p.output_interval, dt)),
         checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, dt)),
-        window_every=None if fill else max(1, _steps(p.steady_window, dt)),
+        window_every=max(1, _steps(p.steady_window, dt)),
         start_step=0, counts=[n_cells], wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
     )
 
 
 def _finish_prepare(drv: _Driver) -> RunResult:
+    """Drive a preparation until the cell count is steady; save the strip; times from release."""
     cfg, meta, sim = drv.cfg, drv.meta, drv.sim
     tol = cfg.prepare.steady_tol
 
     def steady(step: int) -> bool:
         counts = meta["counts"]
         counts.append(sim.n_cells)
-        return len(counts) >= 3 and (counts[-1] - counts[-2]) <= tol * counts[-2]
+        return (step >= meta["min_step"] and len(counts) >= 3
+                and (counts[-1] - counts[-2]) <= tol * counts[-2])
 
     reason = drv.drive(meta["end_step"], steady)
     res = RunResult(drv.folder, reason, sim.step, meta["wall_time_s"], meta["cells_start"],
                     sim.n_cells)
     if reason == "interrupted":
         return res
-    if cfg.prepare.protocol == "proliferate":
-        if reason != "steady":
-            msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
-                   f"{cfg.prepare.max_time} t0 (counts per window: {meta['counts'][-4:]})")
-            drv.summary("not steady", msg)
-            raise SimulationError(msg)
-        shift = -(sim.step - meta["origin_step"]) * sim.dt
-        meta["origin_step"] = sim.step
-        from .io.trajectory import shift_times
-        shift_times(drv.folder / "prepare.gsd", shift)
+    if reason != "steady":
+        msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
+               f"{cfg.prepare.max_time} t0 (counts per window: {meta['counts'][-4:]})")
+        drv.summary("not steady", msg)
+        raise SimulationError(msg)
+    shift = -(sim.step - meta["origin_step"]) * sim.dt
+    meta["origin_step"] = sim.step
+    shift_times(drv.folder / "prepare.gsd", shift)
     meta["rng"] = _rng_state(sim.rng)
     save_state(drv.folder / STRIP_FILE, sim.state, meta)
     drv.checkpoint("completed")
@@ -297,21 +296,23 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
             threads: int | None = None) -> RunResult:
     """Prepare a walled strip in folder ``out`` by ``cfg.prepare.protocol``.
 
-    fill: the strip at ``prepare.density`` relaxed walled for ``prepare.relax_time``;
-    proliferate: a seeded block grows until the cell count rose by less than
-    ``prepare.steady_tol`` over the last ``prepare.steady_window`` (docs/PROTOCOLS.md).
+    Both protocols run the walled strip with divisions on until the cell count rose by less
+    than ``prepare.steady_tol`` over the last ``prepare.steady_window`` (docs/PROTOCOLS.md):
+    fill starts from the whole strip at ``prepare.density`` (and runs at least
+    ``prepare.relax_time``), proliferate from a seeded block in the centre.
     """
     out = Path(out)
     _new_folder(out, force)
     (out / "config.toml").write_text(to_toml(cfg))
     rng = phase_rng(cfg.run.seed, PHASE_PREPARE)
-    state = initial_state(cfg, rng)
+    state = remove_overlaps(cfg, initial_state(cfg, rng), rng, threads=threads)
     sim = Simulation(cfg, state, rng, threads)
     sim.refresh()
     sim.refill_rng()
     drv = _Driver(out, sim, PHASE_PREPARE, _prepare_meta(cfg, sim.n_cells), "prepare.gsd",
                   append=False, quiet=quiet)
     drv.write_frame()
+    drv.checkpoint()
     return _finish_prepare(drv)
 
 
@@ -345,6 +346,7 @@ def _start_run(out: Path, cfg: Config, quiet: bool, threads: int | None) -> RunR
                 wall_time_s=0.0, particle_steps=0, cells_start=sim.n_cells)
     drv = _Driver(out, sim, PHASE_RUN, meta, "trajectory.gsd", append=False, quiet=quiet)
     drv.write_frame()
+    drv.checkpoint()
     reason = drv.drive(meta["end_step"])
     return RunResult(out, reason, sim.step - origin, meta["wall_time_s"], meta["cells_start"],
                      sim.n_cells)
@@ -372,7 +374,14 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
             if (from_dir / name).exists():
                 shutil.copy2(from_dir / name, out / "strip" / name)
     else:
-        res = prepare(cfg, out / "strip", quiet=quiet, threads=threads)
+        try:
+            res = prepare(cfg, out / "strip", quiet=quiet, threads=threads)
+        except SimulationError as e:
+            _write_json(out / "summary.json", {
+                "seed": cfg.run.seed, "version": __version__, "steps": 0, "wall_time_s": 0.0,
+                "particle_steps_per_s": 0.0, "cells_start": 0, "cells_end": 0,
+                "exit_reason": "blowup", "phase": "prepare", "message": str(e)})
+            raise
         if res.exit_reason != "completed":
             return res
     return _start_run(out, cfg, quiet, threads)
