@@ -173,8 +173,10 @@ def tissue_parts(
                 has_leader=bool((ctype[cells] == TYPE_LEADER).any()),
             )
         )
-    for c in range(ncell):
-        cell_comp[c] = remap.get(int(cell_label[c]), -1) if cell_label[c] > 0 else -1
+    remap_arr = np.full(n + 1, -1, np.int64)
+    for k, v in remap.items():
+        remap_arr[k] = v
+    cell_comp = np.where(cell_label > 0, remap_arr[cell_label], -1)
     sheet = lab == sheet_label
     return TissueParts(sheet, comps, cell_comp, np.flatnonzero(cell_comp == 0))
 
