@@ -159,7 +159,8 @@ class Simulation:
             d[:, 0] -= self.cfg.box.width * np.rint(d[:, 0] / self.cfg.box.width)
         s.clen[:n] = np.hypot(d[:, 0], d[:, 1])
         a = self.cfg.adhesion
-        s.invrcc[:n] = 1.0 / np.clip(a.R_cc_factor * s.clen[:n], a.R_cc_min, a.R_cc_max)
+        s.rcc[:n] = np.clip(a.R_cc_factor * s.clen[:n], a.R_cc_min, a.R_cc_max)
+        s.invrcc[:n] = 1.0 / s.rcc[:n]
         s.ints[I_REBUILD] = 1
 
     def rebuild_from_reference(self) -> None:
@@ -187,7 +188,7 @@ class Simulation:
                 code = kern.advance(
                     self.P, t["fcontr"], t["xi"], t["mextra"], t["fadh"], t["rdiv"], s.ints,
                     target - self.step, s.x, s.v, s.m, s.T, s.g, s.mext, s.xref, s.ctype,
-                    s.motile, s.front, s.vm, s.tag, s.clen, s.invrcc, s.status, s.divflag,
+                    s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.status, s.divflag,
                     s.rng_buf, s.divlog, s.nbr, s.nn, self.bin_start, self.bin_fill,
                     self.bin_elems, self.bin_of)
                 if code == K.OK:

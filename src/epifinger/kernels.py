@@ -192,7 +192,7 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
 
 # ---------------------------------------------------------------------------- forces
 def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype, motile,
-                front, invrcc, nbr, nn):
+                front, rcc, invrcc, nbr, nn):
     """Forces, contact-inhibited propulsion, velocity and traction of every element.
 
     For element i of cell c (partner p = i ^ 1):
@@ -229,8 +229,9 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
             dx -= lx * np.rint(dx / lx)
         dy = x[p, 1] - yi
         l = max(math.sqrt(dx * dx + dy * dy), 1e-12)
-        ux = dx / l
-        uy = dy / l
+        inv_l = 1.0 / l
+        ux = dx * inv_l
+        uy = dy * inv_l
         gc = 0.5 * (gi + g[p])
         fin = intracellular_force(l, fcontr_t[t] + fcontr_ext * gc, r_contr, f_exp, l_cap)
         if l > l_cap:
@@ -241,6 +242,7 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
         ry = uy
         n = 1
         # other cells: adhesion/repulsion and contact inhibition within R_cc of the pair
+        rc_i = rcc[c]
         ir_i = invrcc[c]
         for k in range(nn[i]):
             j = nbr[i, k]
@@ -249,13 +251,15 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
                 dx -= lx * np.rint(dx / lx)
             dy = yi - x[j, 1]
             r2 = dx * dx + dy * dy
-            irc = min(ir_i, invrcc[j >> 1])
-            if r2 * irc * irc >= 1.0:
+            cj = j >> 1
+            rc = max(rc_i, rcc[cj])  # R_cc of the pair: of the longer cell
+            if r2 >= rc * rc:
                 continue
+            irc = min(ir_i, invrcc[cj])
             r = math.sqrt(r2)
             inv_r = 1.0 / r
-            f_adh = fadh_t[t, ctype[j >> 1]] + fadh_ext * 0.5 * (gi + g[j])
-            d = 1.0 / irc - r
+            f_adh = fadh_t[t, ctype[cj]] + fadh_ext * 0.5 * (gi + g[j])
+            d = rc - r
             # pair_force with the divisions hoisted: w = (1 - rrep_f) R_cc
             f = f_adh * ka * irc * d * (d * d * irc * irc * kw - 1.0)
             fx += f * dx * inv_r
@@ -277,20 +281,21 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
         else:
             m0 = P[P_M_R]
         m0 += mextra_t[t]
-        mx = -m0 * rx / n + mext[i, 0]
-        my = -m0 * ry / n + mext[i, 1]
-        xi_e = xi_t[t] + xi_ext * gi
+        mn = -m0 / n
+        mx = mn * rx + mext[i, 0]
+        my = mn * ry + mext[i, 1]
+        inv_xi = 1.0 / (xi_t[t] + xi_ext * gi)
         m[i, 0] = mx
         m[i, 1] = my
-        v[i, 0] = (fx + mx) / xi_e
-        v[i, 1] = (fy + my) / xi_e
+        v[i, 0] = (fx + mx) * inv_xi
+        v[i, 1] = (fy + my) * inv_xi
         T[i, 0] = fx
         T[i, 1] = fy
     return ncap
 
 
 # ---------------------------------------------------------------------------- per-cell rules
-def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, invrcc,
+def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
                status, divflag, rng_buf, cursor):
     """Integrate, check, update lengths and velocity memory, switch motility, flag divisions.
 
@@ -350,7 +355,8 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
         if code == 0 and not l < r_contr:
             code = ERR_LENGTH
         clen[c] = l
-        invrcc[c] = 1.0 / rcc_of_length(l, rcc_f, rcc_min, rcc_max)
+        rcc[c] = rcc_of_length(l, rcc_f, rcc_min, rcc_max)
+        invrcc[c] = 1.0 / rcc[c]
         vm[c, 0] += a_mem * (0.5 * (v[2 * c, 0] + v[2 * c + 1, 0]) - vm[c, 0])
         vm[c, 1] += a_mem * (0.5 * (v[2 * c, 1] + v[2 * c + 1, 1]) - vm[c, 1])
         t = ctype[c]
@@ -396,8 +402,8 @@ def _place_near(x, src, dst, u1, u2, radius, P):
 
 
 @njit(cache=True)
-def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, invrcc,
-            divflag, rng_buf, divlog):
+def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, rcc,
+            invrcc, divflag, rng_buf, divlog):
     """Divide the flagged cells, in cell order.
 
     Cell c = (a, b) becomes c = (a, a') and d = (b, b'), a' and b' uniform in a disk of radius
@@ -460,7 +466,8 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
                 px -= lx * np.rint(px / lx)
             py = x[2 * cc, 1] - x[2 * cc + 1, 1]
             clen[cc] = math.sqrt(px * px + py * py)
-            invrcc[cc] = 1.0 / rcc_of_length(clen[cc], P[P_RCC_F], P[P_RCC_MIN], P[P_RCC_MAX])
+            rcc[cc] = rcc_of_length(clen[cc], P[P_RCC_F], P[P_RCC_MIN], P[P_RCC_MAX])
+            invrcc[cc] = 1.0 / rcc[cc]
         ints[I_NCELLS] = d + 1
         done += 1
     ints[I_CURSOR] = base + 4 * done
@@ -469,8 +476,8 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
 
 # ---------------------------------------------------------------------------- the step loop
 def _advance(P, fcontr_t, xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m, T, g, mext,
-             xref, ctype, motile, front, vm, tag, clen, invrcc, status, divflag, rng_buf, divlog,
-             nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
+             xref, ctype, motile, front, vm, tag, clen, rcc, invrcc, status, divflag, rng_buf,
+             divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -502,11 +509,11 @@ def _advance(P, fcontr_t, xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m,
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
         ncap = force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext, ctype,
-                          motile, front, invrcc, nbr, nn)
+                          motile, front, rcc, invrcc, nbr, nn)
         if ncap > 0:
             ints[I_NCAP] += 1
         nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
-                                     invrcc, status, divflag, rng_buf, ints[I_CURSOR])
+                                     rcc, invrcc, status, divflag, rng_buf, ints[I_CURSOR])
         if nbad > 0:
             for c in range(n):
                 if status[c] != 0:
@@ -515,8 +522,8 @@ def _advance(P, fcontr_t, xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m,
                     return status[c]
         ints[I_CURSOR] += 2 * n
         if ndiv > 0:
-            _divide(P, ints, n, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, invrcc,
-                    divflag, rng_buf, divlog)
+            _divide(P, ints, n, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, rcc,
+                    invrcc, divflag, rng_buf, divlog)
             ints[I_REBUILD] = 1
         if nfar > 0:
             ints[I_REBUILD] = 1

@@ -163,6 +163,7 @@ class _Driver:
 
     def write_frame(self) -> None:
         s = self.sim
+        self.meta["last_frame_step"] = s.step
         b = self.cfg.box
         self.writer.write(make_frame(s.state, (b.width, b.height), self.time(),
                                      s.pending_divisions(), b.periodic_x))
@@ -241,6 +242,8 @@ class _Driver:
             self.summary("blowup", str(e))
             raise
         prog.close()
+        if reason != "interrupted" and meta.get("last_frame_step") != sim.step:
+            self.write_frame()  # the final state is always a frame
         self.checkpoint(reason)
         self.writer.close()
         return reason

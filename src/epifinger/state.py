@@ -35,7 +35,8 @@ I_NCAP = 12         # steps at which some cell's intracellular force was capped 
 N_INTS = 16
 
 PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref")
-PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "invrcc", "status", "divflag")
+PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "status",
+            "divflag")
 
 
 @dataclass
@@ -57,7 +58,8 @@ class State:
     vm : (C, 2) float64, velocity memory (moving average of the centre velocity) [l0/t0]
     tag : (C,) int64, unique cell id (a daughter gets a new one)
     clen : (C,) float64, cell length l [l0]
-    invrcc : (C,) float64, 1 / clamp(R_cc_factor l, R_cc_min, R_cc_max) [1/l0]
+    rcc : (C,) float64, the cell's interaction range clamp(R_cc_factor l, R_cc_min, R_cc_max) [l0]
+    invrcc : (C,) float64, 1 / rcc (both are kept: the pair loop needs both, divisions cost)
     status : (C,) int32, fault code of the last step (0: fine)
     divflag : (C,) uint8, 1 if the cell divides in this step
     ints : (N_INTS,) int64, kernel-updated scalars (I_* indices)
@@ -80,6 +82,7 @@ class State:
     vm: np.ndarray
     tag: np.ndarray
     clen: np.ndarray
+    rcc: np.ndarray
     invrcc: np.ndarray
     status: np.ndarray
     divflag: np.ndarray
@@ -99,7 +102,7 @@ class State:
             x=z2(E), v=z2(E), m=z2(E), T=z2(E), g=np.zeros(E), mext=z2(E), xref=z2(E),
             ctype=np.zeros(C, np.int32), motile=np.zeros(C, np.uint8),
             front=np.zeros(C, np.uint8), vm=z2(C), tag=np.zeros(C, np.int64),
-            clen=np.zeros(C), invrcc=np.ones(C), status=np.zeros(C, np.int32),
+            clen=np.zeros(C), rcc=np.ones(C), invrcc=np.ones(C), status=np.zeros(C, np.int32),
             divflag=np.zeros(C, np.uint8), ints=np.zeros(N_INTS, np.int64),
             rng_buf=np.zeros(rng_size), divlog=z2(divlog_size),
             nbr=np.zeros((E, nbr_width), np.int32), nn=np.zeros(E, np.int32),

@@ -1,0 +1,126 @@
+"""epifinger's whole step against LAMMPS running the same force law, side by side.
+
+LAMMPS (the ``lammps[mpi]`` wheel, ``pip install -e .[bench]``) runs the reference system of
+docs/PERFORMANCE.md: two elements per cell at 2 elements per l0^2, the intercellular force
+-A(B - r) + C(B - r)^3 as ``pair_style table`` (fixed B = R_cc_max = 1.1, f_adh = 0.7), one
+harmonic bond per cell, overdamped (``fix brownian`` at a negligible temperature, gamma = xi),
+one MPI rank, neighbour list with skin 0.3 rebuilt when needed.  epifinger runs its full step
+(all forces and rules of the regular-cell model) on the same packing.
+
+    python benchmarks/lammps_compare.py [--n 50000] [--steps 2000]
+
+Prints both throughputs (particle-steps per second) and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _load_lammps():
+    # the mpich wheel puts libmpi into <prefix>/lib, which the loader does not search
+    lib = Path(sys.prefix) / "lib" / "libmpi.so.12"
+    if lib.exists():
+        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+    import lammps
+    return lammps
+
+
+def write_table(path: Path, rcc=1.1, rrep_f=0.75, f_adh=0.7, n=2000):
+    w = (1 - rrep_f) * rcc
+    a = f_adh * 3 ** 1.5 / (2 * w)
+    c = a / w ** 2
+    r = np.linspace(0.01, rcc, n)
+    d = rcc - r
+    f = -a * d + c * d ** 3
+    e = -a * d ** 2 / 2 + c * d ** 4 / 4
+    with open(path, "w") as fh:
+        fh.write("ADH\nN %d R %.8f %.8f\n\n" % (n, r[0], r[-1]))
+        for k in range(n):
+            fh.write("%d %.10f %.10e %.10e\n" % (k + 1, r[k], e[k], f[k]))
+
+
+def write_data(path: Path, front, rear, side):
+    n = len(front)
+    with open(path, "w") as fh:
+        fh.write("epifinger packing\n\n%d atoms\n%d bonds\n1 atom types\n1 bond types\n\n" % (2 * n, n))
+        fh.write("0 %.6f xlo xhi\n0 %.6f ylo yhi\n-0.5 0.5 zlo zhi\n\nMasses\n\n1 1.0\n\nAtoms\n\n"
+                 % (side, side))
+        for c in range(n):
+            for k, p in enumerate((front[c], rear[c])):
+                fh.write("%d %d 1 %.6f %.6f 0.0\n" % (2 * c + k + 1, c + 1, p[0], p[1]))
+        fh.write("\nBonds\n\n")
+        for c in range(n):
+            fh.write("%d 1 %d %d\n" % (c + 1, 2 * c + 1, 2 * c + 2))
+
+
+def lammps_rate(n_particles: int, steps: int, coord: bool = False) -> float:
+    lammps = _load_lammps()
+    from epifinger.protocols import fill_region
+    side = float(np.sqrt(n_particles / 2.0))
+    front, rear = fill_region(0, 0, side, side, 1.0, 0.63, np.random.default_rng(1))
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        write_table(d / "t.table")
+        write_data(d / "c.data", front, rear, side)
+        lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        for cmd in [
+            "units lj", "dimension 2", "atom_style bond", "boundary p p p",
+            f"read_data {d / 'c.data'}", "special_bonds lj 0.0 1.0 1.0",
+            "pair_style table linear 2000", f"pair_coeff 1 1 {d / 't.table'} ADH 1.1",
+            "bond_style harmonic", "bond_coeff 1 2.0 0.63",
+            "neighbor 0.3 bin", "neigh_modify every 1 delay 0 check yes",
+            "fix bd all brownian 1e-12 12345 gamma_t 3.0", "fix 2d all enforce2d",
+            "timestep 0.005", "thermo 0",
+        ]:
+            lmp.command(cmd)
+        if coord:
+            lmp.command("compute cn all coord/atom cutoff 1.1")
+            lmp.command("fix cnave all ave/atom 1 1 1 c_cn")
+        lmp.command("run 100")
+        t0 = time.perf_counter()
+        lmp.command(f"run {steps}")
+        el = time.perf_counter() - t0
+        natoms = lmp.get_natoms()
+        lmp.close()
+    return natoms * steps / el
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[50000])
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    from epifinger.bench import bench
+    rows = []
+    for n in args.n:
+        ours = bench(n, threads=1, seconds=3.0)["particle_steps_per_s"]
+        try:
+            ref = lammps_rate(n, args.steps)
+        except (ImportError, OSError) as e:
+            print(f"LAMMPS not available ({e}); install with `pip install -e .[bench]`",
+                  file=sys.stderr)
+            ref = float("nan")
+        rows.append({"n": n, "epifinger_1_thread": ours, "lammps_1_rank": ref,
+                     "ratio": ours / ref})
+    for r in rows:
+        if args.json:
+            print(json.dumps(r))
+        else:
+            print(f"N = {r['n']:>8}: epifinger {r['epifinger_1_thread']:.3g}, LAMMPS "
+                  f"{r['lammps_1_rank']:.3g} particle-steps/s; ratio {r['ratio']:.2f}")
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    main()
