@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 
@@ -28,7 +27,8 @@ def peak_rss_mb(n: int) -> float:
 
 
 def baseline_rss_mb() -> float:
-    code = ("import resource, epifinger.engine, epifinger.kernels as K; K.kernels(1); K.kernels(2); "
+    code = ("import resource, epifinger.engine, epifinger.kernels as K; "
+            "K.kernels(1); K.kernels(2); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return int(out.stdout.split()[-1]) / 1024.0
@@ -58,7 +58,8 @@ def main(argv=None):
     if args.json:
         print(json.dumps({"sizes": rows, "memory": mem}, indent=2))
         return
-    print(f"{'N':>9} {'1 thread':>10} {'2 threads':>10} {'speed-up':>9} {'vs smallest':>12} {'B/particle':>11}")
+    print(f"{'N':>9} {'1 thread':>10} {'2 threads':>10} {'speed-up':>9} {'vs smallest':>12} "
+          f"{'B/particle':>11}")
     for r in rows:
         print(f"{r['n']:>9} {r['rate_1']:>10.3g} {r['rate_2']:>10.3g} {r['speedup_2']:>9.2f} "
               f"{r['rate_1_vs_smallest']:>12.2f} {r['state_bytes_per_particle']:>11.0f}")

@@ -52,7 +52,8 @@ def write_table(path: Path, rcc=1.1, rrep_f=0.75, f_adh=0.7, n=2000):
 def write_data(path: Path, front, rear, side):
     n = len(front)
     with open(path, "w") as fh:
-        fh.write("epifinger packing\n\n%d atoms\n%d bonds\n1 atom types\n1 bond types\n\n" % (2 * n, n))
+        fh.write("epifinger packing\n\n%d atoms\n%d bonds\n1 atom types\n1 bond types\n\n"
+                 % (2 * n, n))
         fh.write("0 %.6f xlo xhi\n0 %.6f ylo yhi\n-0.5 0.5 zlo zhi\n\nMasses\n\n1 1.0\n\nAtoms\n\n"
                  % (side, side))
         for c in range(n):

@@ -63,7 +63,8 @@ def main(argv=None):
         cols = []
         for k in ("speed", "front_height", "front_std"):
             v = np.array([r[k] for r in sel])
-            cols.append(f"{v.mean():.4g} +- {v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0:.2g}")
+            err = v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0
+            cols.append(f"{v.mean():.4g} +- {err:.2g}")
         print(f"{dt:>8} " + " ".join(f"{c:>18}" for c in cols))
 
 

@@ -18,7 +18,8 @@ PAIR_CASES = [(0.7, 0.7), (1.1, 0.7), (0.9, 4.2), (1.1, 5.6), (0.8, 4.8)]
 def test_pair_force_is_minus_gradient_of_energy(rcc, fadh):
     h = 1e-6
     for r in np.linspace(0.05, rcc - 1e-3, 60):
-        fd = -(K.pair_energy(r + h, rcc, 0.75, fadh) - K.pair_energy(r - h, rcc, 0.75, fadh)) / (2 * h)
+        u = K.pair_energy
+        fd = -(u(r + h, rcc, 0.75, fadh) - u(r - h, rcc, 0.75, fadh)) / (2 * h)
         assert K.pair_force(r, rcc, 0.75, fadh) == pytest.approx(fd, rel=1e-6, abs=1e-7)
     assert K.pair_force(rcc, rcc, 0.75, fadh) == 0.0
     assert K.pair_force(rcc + 0.1, rcc, 0.75, fadh) == 0.0

@@ -1,6 +1,5 @@
 """Exact restart and thread independence: bitwise equality of whole runs."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -69,8 +68,7 @@ def test_prepared_strip_reused_by_later_runs(tmp_path):
     b = run(cfg, tmp_path / "b", quiet=True)  # prepares inline with the same config
     assert a.exit_reason == b.exit_reason == "completed"
     assert_same_state(tmp_path / "a", tmp_path / "b")
-    c = run(cfg.replace(run={"seed": 2}), tmp_path / "c", from_dir=tmp_path / "strip",
-            quiet=True)
+    run(cfg.replace(run={"seed": 2}), tmp_path / "c", from_dir=tmp_path / "strip", quiet=True)
     sa, _ = load_state(checkpoint_path(tmp_path / "a"))
     sc, _ = load_state(checkpoint_path(tmp_path / "c"))
     assert not np.array_equal(sa.x[:100], sc.x[:100])  # another seed, another run

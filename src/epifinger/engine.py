@@ -35,7 +35,7 @@ import numpy as np
 
 from . import kernels as K
 from .params import Config
-from .state import BOUNDARY, I_CURSOR, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED, I_NCELLS, \
+from .state import BOUNDARY, I_CURSOR, I_ERR_CELL, I_NBR_NEED, I_NCELLS, \
     I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP, LEADER, REGULAR, State
 
 __all__ = ["Simulation", "SimulationError", "build_parameters"]
@@ -82,7 +82,8 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     P[K.P_RDIV_EXT] = cfg.graded.R_div_ext
     P[K.P_XI_EXT] = cfg.graded.xi_ext
     P[K.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
-    P[K.P_RLIST] = a.R_cc_max + cfg.engine.skin
+    P[K.P_RLIST] = a.R_cc_max + cfg.engine.range_grow + cfg.engine.skin
+    P[K.P_RANGE_GROW] = cfg.engine.range_grow
     P[K.P_MAXDIV] = cfg.engine.max_divisions_per_step
 
     types = (REGULAR, BOUNDARY, LEADER)
@@ -99,7 +100,7 @@ def build_parameters(cfg: Config, wall_top: bool = True):
                 fadh[i, j] = a.f_adh_leader
             else:
                 fadh[i, j] = pair[(min(i, j), max(i, j))]
-    return P, dict(fcontr=fcontr, xi=xi, mextra=mextra, fadh=fadh, rdiv=rdiv)
+    return P, dict(fcontr=fcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra, fadh=fadh, rdiv=rdiv)
 
 
 class Simulation:
@@ -167,12 +168,12 @@ class Simulation:
         """Rebuild the neighbour list from the reference positions (exact restart)."""
         s = self.state
         n_el = s.n_elements
-        most = self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, self.bin_start,
-                                            self.bin_fill, self.bin_elems, self.bin_of)
+        args = (self.bin_start, self.bin_fill, self.bin_elems, self.bin_of, s.rcc, s.rcc_ref,
+                True)
+        most = self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, *args)
         if most > s.nbr.shape[1]:
             s.widen_neighbors(int(most * 1.25) + 4)
-            self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, self.bin_start,
-                                         self.bin_fill, self.bin_elems, self.bin_of)
+            self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, *args)
 
     # ------------------------------------------------------------------ stepping
     def advance(self, nsteps: int) -> None:
@@ -186,9 +187,11 @@ class Simulation:
         with numba_threads(self.threads):
             while self.step < target:
                 code = kern.advance(
-                    self.P, t["fcontr"], t["xi"], t["mextra"], t["fadh"], t["rdiv"], s.ints,
+                    self.P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["rdiv"],
+                    s.ints,
                     target - self.step, s.x, s.v, s.m, s.T, s.g, s.mext, s.xref, s.ctype,
-                    s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.status, s.divflag,
+                    s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status,
+                    s.divflag,
                     s.rng_buf, s.divlog, s.nbr, s.nn, self.bin_start, self.bin_fill,
                     self.bin_elems, self.bin_of)
                 if code == K.OK:

@@ -24,15 +24,15 @@ from numba import njit, prange
 
 from .state import (
     I_CURSOR, I_DEFERRED, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS,
-    I_NDIVLOG, I_NEXT_TAG, I_REBUILD, I_STEP, I_WALL_TOP, LEADER, REGULAR,
+    I_NDIVLOG, I_NEXT_TAG, I_REBUILD, I_STEP, LEADER, REGULAR,
 )
 
 # ---------------------------------------------------------------------------- parameter vector
 (P_DT, P_LX, P_LY, P_YTOP, P_WALL_K, P_WALL_R, P_RCC_F, P_RCC_MIN, P_RCC_MAX, P_RREP_F,
  P_RCONTR, P_LCAP, P_FEXP, P_M_FM, P_M_FN, P_M_R, P_P_PLUS, P_KMINUS0, P_CTRANS, P_TRELAX,
  P_P_DIV, P_DIV_R, P_SKIN, P_MAXDISP, P_FADH_EXT, P_FCONTR_EXT, P_RDIV_EXT, P_XI_EXT,
- P_PERIODIC, P_RLIST, P_MAXDIV) = range(31)
-N_PARAMS = 31
+ P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW) = range(32)
+N_PARAMS = 32
 
 # ---------------------------------------------------------------------------- return codes
 OK = 0
@@ -51,6 +51,9 @@ ERROR_TEXT = {
     ERR_BOX: "an element left the box",
     ERR_LENGTH: "the cell reached the divergence of the intracellular force (l >= R_contr)",
 }
+
+# 1/n for the contact-inhibition count n (a small integer): a look-up instead of a division
+INV_N = np.concatenate((np.zeros(1), 1.0 / np.arange(1, 129)))
 
 # 3^(3/2) / 2: A = f_adh * 3^(3/2) / (2 (R_cc - R_rep)) puts the force minimum at exactly -f_adh.
 KA = 3.0 ** 1.5 / 2.0
@@ -104,7 +107,7 @@ def intracellular_energy(l, f_contr, r_contr, f_exp):
 
 @njit(cache=True, inline="always")
 def wall_force(d, k, rng):
-    """Soft wall: F = k (range - d) for an element at distance d < range from a wall, away from it."""
+    """Soft wall: F = k (range - d) at distance d < range from a wall, pointing away from it."""
     return k * (rng - d) if d < rng else 0.0
 
 
@@ -125,17 +128,25 @@ def grid_shape(P):
     return nbx, nby
 
 
-def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
-    """Full neighbour list: for every element, the other cells' elements within P_RLIST.
+def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_of, rcc,
+                     rcc_ref, keep_ref):
+    """Full neighbour list: for every element, the other cells' elements that may interact.
 
-    A stable counting sort by bin, then each element gathers from its 3x3 surrounding bins in a
-    fixed order, so every list has the same content and order whatever the thread count.
-    Returns the largest neighbour count (more than ``nbr.shape[1]`` means overflow).
+    j is listed for i if |x_i - x_j| < max(R_cc,i, R_cc,j) + range_grow + skin, with the R_cc
+    of the build (``rcc_ref``; set from ``rcc`` unless ``keep_ref``, the exact restart).  The
+    cell pass asks for a rebuild when an element moved more than skin/2 or a cell's R_cc grew
+    by more than range_grow, so every pair within its R_cc is listed.  A stable counting sort
+    by bin (side R_cc_max + range_grow + skin), then each element gathers from its 3x3
+    surrounding bins in a fixed order: every list has the same content and order whatever the
+    thread count.  Returns the largest count (more than ``nbr.shape[1]`` means overflow).
     """
     lx = P[P_LX]
     ly = P[P_LY]
-    rl2 = P[P_RLIST] * P[P_RLIST]
+    pad = P[P_RANGE_GROW] + P[P_SKIN]
     periodic = P[P_PERIODIC] > 0.5
+    if not keep_ref:
+        for c in prange(n_el >> 1):
+            rcc_ref[c] = rcc[c]
     nbx, nby = grid_shape(P)
     nbins = nbx * nby
     width = nbr.shape[1]
@@ -161,6 +172,7 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
         ci = i >> 1
         xi = pos[i, 0]
         yi = pos[i, 1]
+        rci = rcc_ref[ci] + pad
         cnt = 0
         for oy in range(-1, 2):
             y = by + oy
@@ -181,7 +193,8 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
                     if periodic:
                         dx -= lx * np.rint(dx / lx)
                     dy = yi - pos[j, 1]
-                    if dx * dx + dy * dy < rl2:
+                    rl = max(rci, rcc_ref[j >> 1] + pad)
+                    if dx * dx + dy * dy < rl * rl:
                         if cnt < width:
                             nbr[i, cnt] = j
                         cnt += 1
@@ -191,7 +204,8 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
 
 
 # ---------------------------------------------------------------------------- forces
-def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype, motile,
+def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
+                motile,
                 front, rcc, invrcc, nbr, nn):
     """Forces, contact-inhibited propulsion, velocity and traction of every element.
 
@@ -215,6 +229,7 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
     fadh_ext = P[P_FADH_EXT]
     fcontr_ext = P[P_FCONTR_EXT]
     xi_ext = P[P_XI_EXT]
+    inv_n = INV_N
     ncap = 0
     for i in prange(n_el):
         c = i >> 1
@@ -233,7 +248,11 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
         ux = dx * inv_l
         uy = dy * inv_l
         gc = 0.5 * (gi + g[p])
-        fin = intracellular_force(l, fcontr_t[t] + fcontr_ext * gc, r_contr, f_exp, l_cap)
+        # intracellular_force with one division fewer (f_exp / l from 1 / l)
+        if l > l_cap:
+            fin = intracellular_force(l, fcontr_t[t] + fcontr_ext * gc, r_contr, f_exp, l_cap)
+        else:
+            fin = -(fcontr_t[t] + fcontr_ext * gc) * l / (r_contr - l) + f_exp * inv_l
         if l > l_cap:
             ncap += 1
         fx = -fin * ux
@@ -281,10 +300,10 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
         else:
             m0 = P[P_M_R]
         m0 += mextra_t[t]
-        mn = -m0 / n
+        mn = -m0 * inv_n[n] if n < len(inv_n) else -m0 / n
         mx = mn * rx + mext[i, 0]
         my = mn * ry + mext[i, 1]
-        inv_xi = 1.0 / (xi_t[t] + xi_ext * gi)
+        inv_xi = inv_xi_t[t] if gi == 0.0 else 1.0 / (xi_t[t] + xi_ext * gi)
         m[i, 0] = mx
         m[i, 1] = my
         v[i, 0] = (fx + mx) * inv_xi
@@ -296,7 +315,7 @@ def _force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, 
 
 # ---------------------------------------------------------------------------- per-cell rules
 def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
-               status, divflag, rng_buf, cursor):
+               rcc_ref, status, divflag, rng_buf, cursor):
     """Integrate, check, update lengths and velocity memory, switch motility, flag divisions.
 
     Cell c reads uniforms rng_buf[cursor + 2c] (switching) and rng_buf[cursor + 2c + 1]
@@ -308,6 +327,7 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
     periodic = P[P_PERIODIC] > 0.5
     maxd2 = P[P_MAXDISP] * P[P_MAXDISP]
     half_skin2 = 0.25 * P[P_SKIN] * P[P_SKIN]
+    grow = P[P_RANGE_GROW]
     r_contr = P[P_RCONTR]
     rcc_f = P[P_RCC_F]
     rcc_min = P[P_RCC_MIN]
@@ -357,6 +377,8 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
         clen[c] = l
         rcc[c] = rcc_of_length(l, rcc_f, rcc_min, rcc_max)
         invrcc[c] = 1.0 / rcc[c]
+        if rcc[c] > rcc_ref[c] + grow:
+            far = 1
         vm[c, 0] += a_mem * (0.5 * (v[2 * c, 0] + v[2 * c + 1, 0]) - vm[c, 0])
         vm[c, 1] += a_mem * (0.5 * (v[2 * c, 1] + v[2 * c + 1, 1]) - vm[c, 1])
         t = ctype[c]
@@ -475,15 +497,19 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
 
 
 # ---------------------------------------------------------------------------- the step loop
-def _advance(P, fcontr_t, xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m, T, g, mext,
-             xref, ctype, motile, front, vm, tag, clen, rcc, invrcc, status, divflag, rng_buf,
-             divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
+# The kernels _advance calls are bound per variant (serial / parallel) by Kernels below.
+build_neighbors = force_pass = cell_pass = None
+def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m, T, g,
+             mext,
+             xref, ctype, motile, front, vm, tag, clen, rcc, invrcc, rcc_ref, status, divflag,
+             rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
       0. resources: free cell slots, random uniforms and division-log room for this step, else
          return NEED_* *before* touching the state (the caller grows and calls again);
-      1. neighbour list, if flagged (after divisions, or an element moved > skin/2);
+      1. neighbour list, if flagged (after divisions, an element moved > skin/2, or a cell's
+         R_cc grew by more than range_grow);
       2. force pass (parallel over elements): forces, propulsion, velocity, traction;
       3. cell pass (parallel over cells): Euler update, fault checks, lengths, R_cc, velocity
          memory, motility switching, division flags;
@@ -501,19 +527,22 @@ def _advance(P, fcontr_t, xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m,
         if ints[I_NDIVLOG] + maxdiv > len(divlog):
             return NEED_DIVLOG
         if ints[I_REBUILD]:
-            most = build_neighbors(P, x, 2 * n, nbr, nn, bin_start, bin_fill, bin_elems, bin_of)
+            most = build_neighbors(P, x, 2 * n, nbr, nn, bin_start, bin_fill, bin_elems, bin_of,
+                                   rcc, rcc_ref, False)
             if most > nbr.shape[1]:
                 ints[I_NBR_NEED] = most
                 return NEED_NBR
             xref[: 2 * n] = x[: 2 * n]
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
-        ncap = force_pass(P, fcontr_t, xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext, ctype,
+        ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext,
+                          ctype,
                           motile, front, rcc, invrcc, nbr, nn)
         if ncap > 0:
             ints[I_NCAP] += 1
         nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
-                                     rcc, invrcc, status, divflag, rng_buf, ints[I_CURSOR])
+                                     rcc, invrcc, rcc_ref, status, divflag, rng_buf,
+                                     ints[I_CURSOR])
         if nbad > 0:
             for c in range(n):
                 if status[c] != 0:

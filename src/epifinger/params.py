@@ -356,9 +356,11 @@ class OutputParams(_Section):
 class EngineParams(_Section):
     """Numerical settings of the engine that do not change the model."""
 
-    skin: float = param(0.3, "Verlet skin: the neighbour list holds pairs within R_cc_max + skin "
-                        "and is rebuilt when an element moved more than skin / 2", "l0", lo=0.01,
-                        hi=2.0)
+    skin: float = param(0.3, "Verlet skin: the neighbour list holds pairs within their R_cc + "
+                        "range_grow + skin and is rebuilt when an element moved more than "
+                        "skin / 2", "l0", lo=0.01, hi=2.0)
+    range_grow: float = param(0.1, "growth of a cell's R_cc allowed before the neighbour list "
+                              "is rebuilt", "l0", lo=0.0, hi=1.0)
     max_displacement: float = param(0.1, "largest displacement of an element in one step; more "
                                     "stops the run (reduce run.dt)", "l0", lo=0.0, lo_open=True,
                                     hi=0.5)

@@ -35,8 +35,8 @@ I_NCAP = 12         # steps at which some cell's intracellular force was capped 
 N_INTS = 16
 
 PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref")
-PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "status",
-            "divflag")
+PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "rcc_ref",
+            "status", "divflag")
 
 
 @dataclass
@@ -60,6 +60,7 @@ class State:
     clen : (C,) float64, cell length l [l0]
     rcc : (C,) float64, the cell's interaction range clamp(R_cc_factor l, R_cc_min, R_cc_max) [l0]
     invrcc : (C,) float64, 1 / rcc (both are kept: the pair loop needs both, divisions cost)
+    rcc_ref : (C,) float64, rcc at the last neighbour-list build [l0]
     status : (C,) int32, fault code of the last step (0: fine)
     divflag : (C,) uint8, 1 if the cell divides in this step
     ints : (N_INTS,) int64, kernel-updated scalars (I_* indices)
@@ -84,6 +85,7 @@ class State:
     clen: np.ndarray
     rcc: np.ndarray
     invrcc: np.ndarray
+    rcc_ref: np.ndarray
     status: np.ndarray
     divflag: np.ndarray
     ints: np.ndarray
@@ -102,7 +104,8 @@ class State:
             x=z2(E), v=z2(E), m=z2(E), T=z2(E), g=np.zeros(E), mext=z2(E), xref=z2(E),
             ctype=np.zeros(C, np.int32), motile=np.zeros(C, np.uint8),
             front=np.zeros(C, np.uint8), vm=z2(C), tag=np.zeros(C, np.int64),
-            clen=np.zeros(C), rcc=np.ones(C), invrcc=np.ones(C), status=np.zeros(C, np.int32),
+            clen=np.zeros(C), rcc=np.ones(C), invrcc=np.ones(C), rcc_ref=np.ones(C),
+            status=np.zeros(C, np.int32),
             divflag=np.zeros(C, np.uint8), ints=np.zeros(N_INTS, np.int64),
             rng_buf=np.zeros(rng_size), divlog=z2(divlog_size),
             nbr=np.zeros((E, nbr_width), np.int32), nn=np.zeros(E, np.int32),
