@@ -45,7 +45,8 @@ def test_coordinates_d_and_s_span_the_finger():
     assert fc["s"].min() < -0.35 and fc["s"].max() > 0.35
     # d is 1 - height above the base / length for a vertical finger
     y = fr.pos[fc["elements"], 1]
-    np.testing.assert_allclose(fc["d"], np.clip(1 - (y - f.base[1]) / np.hypot(*(f.tip - f.base)), 0, 1))
+    length = np.hypot(*(f.tip - f.base))
+    np.testing.assert_allclose(fc["d"], np.clip(1 - (y - f.base[1]) / length, 0, 1))
     # s is antisymmetric about the finger's middle
     x = fr.pos[fc["elements"], 0]
     assert np.all(np.sign(fc["s"][np.abs(x - X0) > 0.5]) == np.sign(x - X0)[np.abs(x - X0) > 0.5])
@@ -75,7 +76,8 @@ def test_orientation_histogram_and_f30():
     ax = np.array([0.0, 1.0])
     along = orientation_of(np.tile([[0.1, 1.0]], (50, 1)), ax)
     assert along.f30 == 1.0 and along.sideways == 0.0 and along.n == 50
-    side = orientation_of(np.r_[np.tile([[1.0, 0.0]], (10, 1)), np.tile([[-1.0, 0.1]], (10, 1))], ax)
+    sideways_vel = np.r_[np.tile([[1.0, 0.0]], (10, 1)), np.tile([[-1.0, 0.1]], (10, 1))]
+    side = orientation_of(sideways_vel, ax)
     assert side.f30 == 0.0 and side.sideways == 1.0
     np.testing.assert_allclose(side.theta[:10], -90.0)  # +x is clockwise from +y
     rng = np.random.default_rng(0)

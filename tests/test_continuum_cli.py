@@ -19,12 +19,12 @@ def test_omega_single_and_list(capsys):
     assert rc == 0
     d = json.loads(out)
     assert set(d) == {"q", "a1", "omega_re", "omega_im"} and d["omega_re"] > 0
-    rc, out, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "--q", "0.1", "--geometry", "strip",
-                     "--L", "80", "--wall-f", "flux", "--full", "--json")
+    rc, out, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "--q", "0.1",
+                     "--geometry", "strip", "--L", "80", "--wall-f", "flux", "--full", "--json")
     rows = json.loads(out)
     assert rc == 0 and isinstance(rows, list) and [r["q"] for r in rows] == [0.05, 0.1]
-    rc, out, _ = run(capsys, "omega", "--a1", "0", "--q-range", "0.01", "0.1", "4", "--compressible",
-                     "--set", "gamma=500", "--json")
+    rc, out, _ = run(capsys, "omega", "--a1", "0", "--q-range", "0.01", "0.1", "4",
+                     "--compressible", "--set", "gamma=500", "--json")
     rows = json.loads(out)
     assert rc == 0 and len(rows) == 4 and all(r["omega_re"] < 0 for r in rows)
 

@@ -22,7 +22,8 @@ def rel(a, b):
 
 # ---------------------------------------------------------------- parameters
 def test_defaults_are_the_papers_values():
-    assert (P.mu, P.gamma, P.a0, P.b, P.D_f, P.alpha, P.L) == (1e4, 1e3, 60.0, 100.0, 1e4, 10.0, 100.0)
+    got = (P.mu, P.gamma, P.a0, P.b, P.D_f, P.alpha, P.L)
+    assert got == (1e4, 1e3, 60.0, 100.0, 1e4, 10.0, 100.0)
     assert math.isclose(P.v0, math.sqrt(0.6))
 
 
@@ -52,7 +53,9 @@ def test_bad_wavenumber_raises(q):
 QGRID = np.logspace(-5, 2, 36)
 
 
-@pytest.mark.parametrize("kw", [dict(), dict(gamma=10.0), dict(mu=1e3, a0=5.0), dict(D_f=10.0, alpha=0.0)])
+@pytest.mark.parametrize(
+    "kw", [dict(), dict(gamma=10.0), dict(mu=1e3, a0=5.0), dict(D_f=10.0, alpha=0.0)]
+)
 def test_a1_zero_stable_semi_infinite(kw):
     p = P.with_overrides(kw)
     w = ds.omega_semi_infinite(QGRID, 0.0, p)
@@ -90,7 +93,8 @@ def test_semi_infinite_closed_form_matches_bc_determinant():
 
 def test_literal_corrected_eq_S4_equals_real_form():
     q, a = np.logspace(-4, 1, 50), 321.0
-    assert np.max(np.abs(ds.omega_semi_infinite_literal(q, a, P).real / ds.omega_semi_infinite(q, a, P) - 1)) < 1e-10
+    ratio = ds.omega_semi_infinite_literal(q, a, P).real / ds.omega_semi_infinite(q, a, P)
+    assert np.max(np.abs(ratio - 1)) < 1e-10
 
 
 def test_printed_eq_S4_is_wrong_for_nonzero_a1():
@@ -100,12 +104,14 @@ def test_printed_eq_S4_is_wrong_for_nonzero_a1():
     wn = np.array([nm.omega_det(x, 200.0, P).real for x in q])
     assert np.all(np.abs(wp / wn - 1) > 0.05)
     # ...and it is exact at a1 = 0 (the term is proportional to F_A)
-    assert np.allclose(ds.omega_semi_infinite_printed(q, 0.0, P).real, ds.omega_semi_infinite(q, 0.0, P), rtol=1e-12)
+    assert np.allclose(ds.omega_semi_infinite_printed(q, 0.0, P).real,
+                       ds.omega_semi_infinite(q, 0.0, P), rtol=1e-12)
 
 
 def test_semi_infinite_full_matches_determinant_root():
     pts = qa_points(20, 1e-3, 3.0, seed=2)
-    errs = [rel(ds.omega_semi_infinite_full(q, a, P), nm.omega_det(q, a, P, full=True)) for q, a in pts]
+    errs = [rel(ds.omega_semi_infinite_full(q, a, P), nm.omega_det(q, a, P, full=True))
+            for q, a in pts]
     assert max(errs) < RTOL
 
 
@@ -113,14 +119,16 @@ def test_strip_normal_modes_match_bc_determinant():
     pts = qa_points(50, 1e-3, 5.0, seed=3)
     for i, (q, a) in enumerate(pts):
         wf = "zero" if i % 2 else "flux"
-        assert rel(ds.omega_strip(q, a, P, wall_f=wf), nm.omega_det(q, a, P, geometry="strip", wall_f=wf)) < RTOL
+        numeric = nm.omega_det(q, a, P, geometry="strip", wall_f=wf)
+        assert rel(ds.omega_strip(q, a, P, wall_f=wf), numeric) < RTOL
 
 
 def test_strip_normal_modes_match_chebyshev_eigenproblem():
     pts = qa_points(52, 2e-3, 0.5, seed=4)
     for i, (q, a) in enumerate(pts):
         wf = "zero" if i % 2 else "flux"
-        assert rel(ds.omega_strip(q, a, P, wall_f=wf), nm.omega_chebyshev(q, a, P, wall_f=wf)) < RTOL
+        numeric = nm.omega_chebyshev(q, a, P, wall_f=wf)
+        assert rel(ds.omega_strip(q, a, P, wall_f=wf), numeric) < RTOL
     for i, (q, a) in enumerate(pts[:12]):
         wf = "zero" if i % 2 else "flux"
         assert rel(ds.omega_strip(q, a, P, wall_f=wf, full=True),
@@ -154,7 +162,8 @@ def test_compressible_closed_form_matches_bc_determinant():
     c4 = P.a0 / P.mu / 4  # avoid the double root at q^2 = a0 / (4 mu)
     pts = [(q, a) for q, a in qa_points(56, 1e-4, 20.0, seed=5) if abs(q * q / c4 - 1) > 1e-2]
     assert len(pts) >= 50
-    errs = [rel(cp.omega_compressible(q, a, P), nm.omega_det(q, a, P, compressible=True)) for q, a in pts]
+    errs = [rel(cp.omega_compressible(q, a, P), nm.omega_det(q, a, P, compressible=True))
+            for q, a in pts]
     assert max(errs) < RTOL
 
 
@@ -237,7 +246,8 @@ def test_strip_threshold_is_longwave_and_above_semi_infinite():
     for wf in ("zero", "flux"):
         th = threshold(P, geometry="strip", wall_f=wf)
         assert th.q_limit == 0.0
-        assert ds.a1_critical_longwave(P) < th.a1_critical < a1_critical(0.01, P, geometry="strip", wall_f=wf)
+        a1c_short = a1_critical(0.01, P, geometry="strip", wall_f=wf)
+        assert ds.a1_critical_longwave(P) < th.a1_critical < a1c_short
 
 
 def test_most_unstable_mode_and_band():

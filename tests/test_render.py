@@ -133,7 +133,12 @@ def test_plot_functions_take_ax_and_return_it(run):
     import matplotlib.pyplot as plt
 
     from epifinger.analysis.front import analyze_front
-    from epifinger.analysis.profiles import orientation, speed_profile, traction_pattern, velocity_field
+    from epifinger.analysis.profiles import (
+        orientation,
+        speed_profile,
+        traction_pattern,
+        velocity_field,
+    )
     from epifinger.render.figures import division_histogram
 
     with open_trajectory(run) as traj:

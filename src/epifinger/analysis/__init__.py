@@ -3,7 +3,14 @@
 Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine.
 """
 
-from .frames import Frame, Trajectory, frame_from_arrays, open_trajectory, read_frame, write_trajectory
+from .frames import (
+    Frame,
+    Trajectory,
+    frame_from_arrays,
+    open_trajectory,
+    read_frame,
+    write_trajectory,
+)
 from .front import FrontAnalysis, Finger, analyze_front
 from .voronoi import VoronoiImage, voronoi, voronoi_arrays
 

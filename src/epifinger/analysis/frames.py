@@ -178,7 +178,9 @@ def _frame_from_snapshot(snap) -> Frame:
             group = group[tid == types.index("cable")]
         bonds = group
     if n % 2:
-        raise ValueError(f"frame at step {snap.configuration.step} has an odd number of elements ({n})")
+        raise ValueError(
+            f"frame at step {snap.configuration.step} has an odd number of elements ({n})"
+        )
     return Frame(
         time=time,
         step=int(snap.configuration.step),
@@ -341,10 +343,20 @@ def frame_from_arrays(
         cell_id=np.repeat(cid, 2),
         front=np.tile([True, False], c),
         motile=np.zeros(n, bool),
-        traction=np.zeros((n, 2)) if traction is None else np.asarray(traction, np.float64).reshape(n, 2),
+        traction=(
+            np.zeros((n, 2)) if traction is None else np.asarray(traction, np.float64).reshape(n, 2)
+        ),
         g=np.zeros(n) if g is None else np.asarray(g, np.float64).reshape(n),
-        divisions=np.zeros((0, 2)) if divisions is None else np.asarray(divisions, np.float64).reshape(-1, 2),
-        bonds=np.zeros((0, 2), np.int64) if bonds is None else np.asarray(bonds, np.int64).reshape(-1, 2),
+        divisions=(
+            np.zeros((0, 2))
+            if divisions is None
+            else np.asarray(divisions, np.float64).reshape(-1, 2)
+        ),
+        bonds=(
+            np.zeros((0, 2), np.int64)
+            if bonds is None
+            else np.asarray(bonds, np.int64).reshape(-1, 2)
+        ),
     )
 
 

@@ -1,4 +1,4 @@
-"""Profiles of a finger: speed vs d, velocity orientation, traction T_l(d) and T_t(s), fields, divisions.
+"""Profiles of a finger: speed vs d, orientation, traction T_l(d) and T_t(s), fields, divisions.
 
 Coordinates of an element in a finger (CLAIMS.md):
 

@@ -1,4 +1,6 @@
-"""The surface-tension check of Alert et al.'s model (SI, "Adding surface tension in Alert et al.'s model").
+"""The surface-tension check of Alert et al.'s model.
+
+SI section "Adding surface tension in Alert et al.'s model".
 
 The paper's linear problem, reproduced as printed (Alert et al.'s own equations S44-S47 are not
 re-derived here): in ``x < 0`` a compressible viscous layer with friction,
@@ -54,10 +56,14 @@ def alert_front_velocity_printed(q, p: AlertParams | None = None):
     lam, eta, T0, h, g = p.lam, p.eta, p.T0, p.h, p.gamma
     k1, k2, _ = alert_roots(q, p)
     A3 = alert_A3(q, p)
-    A1 = (-g * q**4 / eta + lam**4 * T0 * q**3 / (h * eta) * (-2 * q**3 + 2 * q**2 * k2 - k2 / lam**2)) / (
-        2 * q**2 * k1 - 2 * q**2 * k2 - k2 / lam**2
+    num1 = -g * q**4 / eta + lam**4 * T0 * q**3 / (h * eta) * (
+        -2 * q**3 + 2 * q**2 * k2 - k2 / lam**2
     )
-    A2 = -lam**4 * T0 * q / (2 * h * eta) * (2 * q**2 - 1 / lam**2) - (1 + 1 / (2 * q**2 * lam**2)) * A1
+    A1 = num1 / (2 * q**2 * k1 - 2 * q**2 * k2 - k2 / lam**2)
+    A2 = (
+        -lam**4 * T0 * q / (2 * h * eta) * (2 * q**2 - 1 / lam**2)
+        - (1 + 1 / (2 * q**2 * lam**2)) * A1
+    )
     return A1 + A2 + A3
 
 
@@ -70,8 +76,9 @@ def alert_front_velocity(q, p: AlertParams | None = None):
         V = -gamma q^2 (k1 + k2) / (2 eta (k1 k2 + m/2))
             + A3 m^2 / (2 (k1 k2 + m/2) (k1 + q) (k2 + q)),   A3 = T0 q^3 lambda^4 / (h eta)
 
-    so ``V -> 0`` as ``q -> 0``, ``V ~ -gamma q / eta + T0 / (8 h eta q)`` for ``q lambda >> 1``, and
-    ``V <= T0 lambda / (8 sqrt(2) h eta)`` for every q (:func:`alert_upper_bound`).
+    so ``V -> 0`` as ``q -> 0``, ``V ~ -gamma q / eta + T0 / (8 h eta q)`` for
+    ``q lambda >> 1``, and ``V <= T0 lambda / (8 sqrt(2) h eta)`` for every q
+    (:func:`alert_upper_bound`).
     """
     p = p or AlertParams()
     q = _check_q(q)
@@ -86,8 +93,8 @@ def alert_front_velocity(q, p: AlertParams | None = None):
 def alert_upper_bound(p: AlertParams | None = None) -> float:
     """A q-independent upper bound of V(q): ``T0 lambda / (8 sqrt(2) h eta)`` [1/s].
 
-    From ``k1 k2 >= q^2``, ``(k1 + q)(k2 + q) >= 4 q^2`` and ``max_q q / (q^2 + m/2) = lambda/sqrt(2)``;
-    the surface-tension term is never positive.
+    From ``k1 k2 >= q^2``, ``(k1 + q)(k2 + q) >= 4 q^2`` and
+    ``max_q q / (q^2 + m/2) = lambda/sqrt(2)``; the surface-tension term is never positive.
     """
     p = p or AlertParams()
     return float(p.T0 * p.lam / (8 * np.sqrt(2) * p.h * p.eta))

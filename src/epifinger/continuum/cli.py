@@ -146,10 +146,12 @@ def _common(sp, *, a1: bool, full: bool = True) -> None:
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``stability`` with sub-commands ``omega``, ``threshold``, ``most-unstable``, ``figures``."""
+    """Add ``stability``: sub-commands ``omega``, ``threshold``, ``most-unstable``, ``figures``."""
     st = subparsers.add_parser("stability", help="continuum front stability (active-fluid model)",
                                description="Linear stability of the active-fluid front.")
-    sub = st.add_subparsers(dest="stability_command", metavar="{omega,threshold,most-unstable,figures}")
+    sub = st.add_subparsers(
+        dest="stability_command", metavar="{omega,threshold,most-unstable,figures}"
+    )
     sub.required = True
 
     om = sub.add_parser("omega", help="growth rate omega(q) [1/s]")

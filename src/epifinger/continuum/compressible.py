@@ -83,17 +83,20 @@ def omega_compressible_full(q: float, a1: float, p: FrontParams | None = None) -
     p = p or FrontParams()
     _validate(q, a1)
     w0 = complex(omega_compressible(float(q), a1, p))
+    qf = float(q)
     return solve_nonlinear_eigenvalue(
-        lambda w: complex(_omega_from_r3(float(q), a1, p, f_roots(float(q), p, omega=complex(w))[0])),
+        lambda w: complex(_omega_from_r3(qf, a1, p, f_roots(qf, p, omega=complex(w))[0])),
         w0, atol=1e-14 * abs(complex(omega_compressible(float(q), 0.0, p))),
     )
 
 
 def a1_critical_longwave_compressible(p: FrontParams | None = None) -> float:
-    """Long-wave threshold of the compressible front with coupling, ``gamma (r3(0) + sqrt(a0/mu)) / v0``.
+    """Long-wave threshold of the compressible front with coupling [Pa s/um].
+
+    ``a1c = gamma (r3(0) + sqrt(a0/mu)) / v0``.
 
     Identified from the closed form at small q (agrees to 1e-9 over parameter changes of
-    gamma, mu, a0, b, D_f, alpha; see tests) [Pa s/um].
+    gamma, mu, a0, b, D_f, alpha; see tests).
     """
     p = p or FrontParams()
     r30, _ = f_roots(np.array(0.0), p)

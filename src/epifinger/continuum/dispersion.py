@@ -53,7 +53,10 @@ def f_roots(q, p: FrontParams, omega=0.0):
     """
     q = np.asarray(q, dtype=float)
     disc = p.v0**2 + 4.0 * p.D_f * (p.D_f * q * q + p.alpha + omega)
-    s = np.sqrt(disc + 0j) if np.iscomplexobj(omega) or np.any(np.asarray(disc) < 0) else np.sqrt(disc)
+    if np.iscomplexobj(omega) or np.any(np.asarray(disc) < 0):
+        s = np.sqrt(disc + 0j)
+    else:
+        s = np.sqrt(disc)
     rp = (-p.v0 + s) / (2.0 * p.D_f)
     # -v0 - s has no cancellation; r3+ via the product of roots is better conditioned when s ~ v0
     rm = (-p.v0 - s) / (2.0 * p.D_f)
@@ -101,7 +104,8 @@ def omega_semi_infinite(q, a1, p: FrontParams | None = None):
     Corrected closed form (docs/CONTINUUM.md, eq. C1)::
 
         omega = -gamma q^2 S / (mu (4 rho + kappa^2))
-                + F_A [1 - (S r3 (3 q^2 - r3^2) - (q^2 + r3^2)(q^2 - rho)) / (q^2 (4 rho + kappa^2))]
+                + F_A [1 - (S r3 (3 q^2 - r3^2) - (q^2 + r3^2)(q^2 - rho))
+                           / (q^2 (4 rho + kappa^2))]
 
     with ``S = r1 + r2``, ``rho = r1 r2 = q sqrt(q^2 + kappa^2)``, ``F_A = q^2 A(r3)``. Real.
     """
@@ -131,7 +135,9 @@ def _printed(q, a1, p: FrontParams, corrected: bool):
     FA = -a1 * v0 * q * q / (
         (1 - r3**2 / q**2) * (mu * (r3**2 - q * q) + a0 - b * v0**2) - 2 * b * v0**2
     )
-    T1 = (q * q / mu) * (r2**2 - r1**2) * (p.gamma * q * q + mu * r3 / q**2 * (3 * q * q - r3**2) * FA)
+    T1 = (q * q / mu) * (r2**2 - r1**2) * (
+        p.gamma * q * q + mu * r3 / q**2 * (3 * q * q - r3**2) * FA
+    )
     T2 = (q * q + r3**2) * FA * (3 * q * q * (r2 - r1) - (r2**3 - r1**3))
     den = (r1 - r2) * (
         3 * q**4 - q * q * r1**2 - 4 * q * q * r1 * r2 - q * q * r2**2 - r1**2 * r2**2
@@ -201,7 +207,10 @@ def _strip_front_velocity(q: float, a1: float, p: FrontParams, wall_f: str, w_r3
         raise ParameterError(f"wall_f must be one of {WALL_F}, got {wall_f!r}")
     Fp, Fm = np.linalg.solve(M, np.array([q * q, 0.0], dtype=complex))
     # forced Stokes response of each f mode
-    sA = [(rp, forced_amplitude(rp, q, a1, p) * Fp, 0.0), (rm, forced_amplitude(rm, q, a1, p) * Fm, -L)]
+    sA = [
+        (rp, forced_amplitude(rp, q, a1, p) * Fp, 0.0),
+        (rm, forced_amplitude(rm, q, a1, p) * Fm, -L),
+    ]
     # homogeneous modes: exponent, origin (value 1 at xi = origin)
     modes = [(r1, 0.0), (r2, 0.0), (-r1, -L), (-r2, -L)]
 

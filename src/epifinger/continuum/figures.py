@@ -75,7 +75,7 @@ def plot_fig7_strip(ax=None, p: FrontParams | None = None, a1: float = 200.0):
 
 
 def plot_threshold(ax=None, p: FrontParams | None = None):
-    """Critical coupling ``a1c(q)`` for the semi-infinite front and the strip, with the long-wave limit."""
+    """Critical coupling ``a1c(q)``, semi-infinite front and strip, with the long-wave limit."""
     p = p or FrontParams()
     ax = _ax(ax)
     q = np.logspace(-5, 0, 120)
@@ -97,7 +97,8 @@ def plot_compressible(ax=None, p: FrontParams | None = None):
     p = p or FrontParams()
     ax = _ax(ax)
     q = np.logspace(-4, 1, 300)
-    ax.loglog(q, -np.real(_comp.omega_compressible(q, 0.0, p)), label="compressible (corrected roots)")
+    ax.loglog(q, -np.real(_comp.omega_compressible(q, 0.0, p)),
+              label="compressible (corrected roots)")
     ax.loglog(q, -np.real(_comp.omega_compressible_printed(q, p)), ls="--",
               label=r"as printed ($a_0$ for $a_0/\mu$)")
     ax.loglog(q, -_disp.omega_semi_infinite(q, 0.0, p), ls=":", label="incompressible, $a_1$=0")

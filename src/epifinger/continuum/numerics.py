@@ -7,12 +7,14 @@ Nothing here uses the hand-derived roots, mode shapes or closed forms of :mod:`.
    as a first-order system ``Y' = M(q, omega) Y``; its eigenvalues and eigenvectors are computed
    numerically (``numpy.linalg.eig``), the decaying ones (semi-infinite) or all of them (strip) are
    combined, and the determinant of the boundary conditions, ``det K(omega)``, is driven to zero by
-   a complex secant iteration (root finding). Works for the incompressible and the compressible model.
+   a complex secant iteration (root finding). Works for the incompressible and the compressible
+   model.
 2. **Chebyshev collocation** of the strip (:func:`omega_chebyshev`): stream function ``psi``
    (``u_x = i q psi``, ``u_y = -psi'``) and ``f`` on Chebyshev-Gauss-Lobatto points, boundary rows
    replacing end-point rows, and the front height ``h`` as an extra unknown. The result is a
-   generalised eigenproblem ``A x = omega B x`` solved by ``scipy.linalg.eig``. In the reduced problem
-   ``B`` has a single non-zero entry (the kinematic row), in the full problem also the ``f`` rows.
+   generalised eigenproblem ``A x = omega B x`` solved by ``scipy.linalg.eig``. In the reduced
+   problem ``B`` has a single non-zero entry (the kinematic row), in the full problem also the
+   ``f`` rows.
 """
 
 from __future__ import annotations
@@ -173,7 +175,10 @@ def omega_det(q: float, a1: float, p: FrontParams | None = None, *, geometry: st
 
 
 def cheb(N: int):
-    """Chebyshev differentiation matrix and points on [-1, 1] (Trefethen, Spectral Methods, 2000)."""
+    """Chebyshev differentiation matrix and points on [-1, 1].
+
+    Trefethen, Spectral Methods in MATLAB (2000), program ``cheb``.
+    """
     x = np.cos(np.pi * np.arange(N + 1) / N)
     c = np.hstack([2.0, np.ones(N - 1), 2.0]) * (-1.0) ** np.arange(N + 1)
     X = np.tile(x, (N + 1, 1)).T
@@ -224,7 +229,8 @@ def _cheb_system(q, a1, p: FrontParams, N: int, wall_f: str, full: bool):
     A[front, front] = 2 * q * q
     # wall: u_x = i q psi = 0
     A[wall, wall] = 1.0
-    # front normal stress: d3 psi - (3 q^2 - cy) d psi = d zeta - (2 q^2 - cy) d psi, + i gamma q^3 h / mu
+    # front normal stress: d3 psi - (3 q^2 - cy) d psi = d zeta - (2 q^2 - cy) d psi,
+    # + i gamma q^3 h / mu
     A[n + front, Z] = D1[front]
     A[n + front, S] = -(2 * q * q - cy) * D1[front]
     A[n + front, H] = 1j * p.gamma / mu * q**3
@@ -298,8 +304,8 @@ def alert_front_velocity_modes(q: float, p=None) -> complex:
 
     The homogeneous force balance is written as ``Y' = M Y`` with ``Y = (v_x, v_x', v_y, v_y')``;
     its two decaying eigenvectors are found numerically. The polarity mode ``exp(q x)`` enters with
-    the printed amplitude ``A3`` and ``B3 = i (q^2 - 1/lambda^2) A3 / q^2`` (the printed A-B relation
-    at ``k = q``). The two stress conditions are then solved with ``numpy.linalg.solve``.
+    the printed amplitude ``A3`` and ``B3 = i (q^2 - 1/lambda^2) A3 / q^2`` (the printed A-B
+    relation at ``k = q``). The two stress conditions are then solved with ``numpy.linalg.solve``.
     """
     from .params import AlertParams
 

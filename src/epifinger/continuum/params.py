@@ -1,8 +1,9 @@
 """Parameters of the active-fluid front model, frozen and validated when built.
 
 Units follow the paper (supplement, "Stability analysis"): lengths in micrometres (um), times in
-seconds (s), stresses in pascals (Pa). The fluid is two-dimensional, so the "viscosity" ``mu`` and the
-coefficients ``a``, ``b`` carry the units printed in the paper; only their ratios enter the growth rate.
+seconds (s), stresses in pascals (Pa). The fluid is two-dimensional, so the "viscosity" ``mu`` and
+the coefficients ``a``, ``b`` carry the units printed in the paper; only their ratios enter the
+growth rate.
 """
 
 from __future__ import annotations

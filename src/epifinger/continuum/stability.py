@@ -1,8 +1,9 @@
 """One entry point for every variant, and the derived quantities (threshold, q*, band).
 
 ``geometry``: ``"semi-infinite"`` or ``"strip"`` (rear wall at ``xi = -L``, no slip);
-``wall_f``: ``"zero"`` (f = 0 at the wall) or ``"flux"`` (df/dx = 0); ``compressible``: the SI variant;
-``full``: keep omega in the decay rate of f (nonlinear eigenvalue) instead of the paper's reduction.
+``wall_f``: ``"zero"`` (f = 0 at the wall) or ``"flux"`` (df/dx = 0); ``compressible``: the SI
+variant; ``full``: keep omega in the decay rate of f (nonlinear eigenvalue) instead of the paper's
+reduction.
 """
 
 from __future__ import annotations
@@ -132,7 +133,7 @@ def most_unstable(a1: float, params: FrontParams | None = None, *,
                   geometry: str = "semi-infinite", wall_f: str = "zero",
                   compressible: bool = False, full: bool = False, qmin: float = 1e-5,
                   qmax: float = 10.0, n: int = 241) -> MostUnstable:
-    """Maximum of ``Re omega(q)`` over ``q`` in ``[qmin, qmax]`` and the band where it is positive."""
+    """Maximum of ``Re omega(q)`` over ``q`` in ``[qmin, qmax]``, and the band where it is > 0."""
     p = params or FrontParams()
     a1 = check_a1(a1)
     kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, full=full)
