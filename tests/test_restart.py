@@ -14,6 +14,7 @@ import pytest
 from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
 from epifinger.runner import prepare, resume, run
+from epifinger.state import I_REBUILD, I_SORTED
 
 from helpers import config, tissue
 
@@ -147,3 +148,28 @@ def test_interrupted_run_resumes_to_the_same_result(tmp_path, how):
     assert r.returncode == 0, r.stderr
     assert_same_state(ref, out)
     assert_same_trajectory(ref / "trajectory.gsd", out / "trajectory.gsd")
+
+
+def test_spatial_sort_keeps_every_cell_and_restores_locality():
+    """Sorting permutes whole cells (tags, partners, state) and is a pure reordering."""
+    cfg = config(box={"width": 30.0, "height": 32.0, "strip_height": 31.0},
+                 engine={"sort_interval": 10})
+    sim = tissue(cfg, 0.0, 0.0, 30.0, 30.0, seed=2)
+    s = sim.state
+    n = s.n_cells
+    perm = np.random.default_rng(0).permutation(n)
+    s.permute_cells(perm)  # scramble, as many divisions would
+    before = {int(t): (s.x[2 * c].copy(), s.x[2 * c + 1].copy(), s.clen[c])
+              for c, t in enumerate(s.tag[:n])}
+    sim.sort_cells()
+    after = {int(t): (s.x[2 * c], s.x[2 * c + 1], s.clen[c]) for c, t in enumerate(s.tag[:n])}
+    assert before.keys() == after.keys()
+    for t in before:
+        np.testing.assert_array_equal(before[t][0], after[t][0])
+        np.testing.assert_array_equal(before[t][1], after[t][1])
+    # cells now run through the bins in order: consecutive cells are close together
+    d = np.hypot(*(s.x[2:2 * n:2] - s.x[0:2 * n - 2:2]).T)
+    assert np.median(d) < 1.5
+    assert s.ints[I_REBUILD] == 1
+    sim.advance(25)  # sorts again at steps 10 and 20 and keeps stepping
+    assert s.ints[I_SORTED] == 20

@@ -35,8 +35,10 @@ import numpy as np
 
 from . import kernels as K
 from .params import Config
-from .state import BOUNDARY, I_CURSOR, I_ERR_CELL, I_NBR_NEED, I_NCELLS, \
-    I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP, LEADER, REGULAR, State
+from .state import (
+    BOUNDARY, I_CURSOR, I_ERR_CELL, I_NBR_NEED, I_NCELLS, I_NDIVLOG, I_REBUILD, I_SORTED, I_STEP,
+    I_WALL_TOP, LEADER, REGULAR, State,
+)
 
 __all__ = ["Simulation", "SimulationError", "build_parameters"]
 
@@ -176,24 +178,45 @@ class Simulation:
             self.kernels.build_neighbors(self.P, s.xref, n_el, s.nbr, s.nn, *args)
 
     # ------------------------------------------------------------------ stepping
+    def sort_cells(self) -> None:
+        """Reorder the cells by the bin of their first element (row-major, stable).
+
+        Divisions append daughters at the end of the arrays, so a growing tissue loses memory
+        locality (a shuffled 200k-element tissue steps 2x slower).  The engine sorts every
+        ``engine.sort_interval`` steps, at the start of the step whose number is a multiple of
+        it, so runs stay reproducible however they are chunked or resumed.
+        """
+        s, n = self.state, self.state.n_cells
+        nbx, nby = K.grid_shape(self.P)
+        x = s.x[0 : 2 * n : 2]
+        bx = np.clip((x[:, 0] / self.P[K.P_LX] * nbx).astype(np.int64), 0, nbx - 1)
+        by = np.clip((x[:, 1] / self.P[K.P_LY] * nby).astype(np.int64), 0, nby - 1)
+        perm = np.argsort(by * nbx + bx, kind="stable")
+        if np.any(perm != np.arange(n)):
+            s.permute_cells(perm)
+        s.ints[I_SORTED] = self.step
+
     def advance(self, nsteps: int) -> None:
         """Advance exactly ``nsteps`` steps (unless a fault raises :class:`SimulationError`)."""
         s = self.state
         target = self.step + nsteps
+        every = self.cfg.engine.sort_interval
         t = self.tables
         # Small tissues step faster on one thread (the parallel regions' start-up dominates);
         # the kernels give bitwise the same results either way.
         kern = self._serial if s.n_elements < SERIAL_BELOW else self.kernels
         with numba_threads(self.threads):
             while self.step < target:
+                if self.step % every == 0 and s.ints[I_SORTED] != self.step:
+                    self.sort_cells()
+                stop = min(target, (self.step // every + 1) * every)
                 code = kern.advance(
                     self.P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["rdiv"],
-                    s.ints,
-                    target - self.step, s.x, s.v, s.m, s.T, s.g, s.mext, s.xref, s.ctype,
-                    s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status,
-                    s.divflag,
-                    s.rng_buf, s.divlog, s.nbr, s.nn, self.bin_start, self.bin_fill,
-                    self.bin_elems, self.bin_of)
+                    s.ints, stop - self.step,
+                    s.x, s.v, s.m, s.T, s.g, s.mext, s.xref,
+                    s.ctype, s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref,
+                    s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
+                    self.bin_start, self.bin_fill, self.bin_elems, self.bin_of)
                 if code == K.OK:
                     continue
                 if code == K.NEED_CAPACITY:

@@ -365,6 +365,9 @@ class EngineParams(_Section):
                                     "stops the run (reduce run.dt)", "l0", lo=0.0, lo_open=True,
                                     hi=0.5)
     max_divisions_per_step: int = param(256, "division slots reserved per step", lo=1)
+    sort_interval: int = param(1000, "steps between spatial sorts of the cells (memory "
+                               "locality; the row order of frames changes, cell tags do not)",
+                               lo=1)
 
 
 @section("analysis")

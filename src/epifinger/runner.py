@@ -120,13 +120,22 @@ class _Interrupt:
 
 # ---------------------------------------------------------------------------- progress
 class _Progress:
-    def __init__(self, total_t: float, t0: float, quiet: bool, desc: str):
+    """Simulated time, cells, particle-steps/s and ETA on stderr (only on a terminal).
+
+    ``total_t`` None: the end is not known in advance (a preparation ends when steady).
+    """
+
+    def __init__(self, total_t: float | None, t0: float, quiet: bool, desc: str):
         self.bar = None
         if not quiet and sys.stderr.isatty():
             from tqdm import tqdm
-            self.bar = tqdm(total=round(total_t, 6), initial=round(t0, 6), unit="t0", desc=desc,
-                            dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t0 "
-                            "[{elapsed}<{remaining}{postfix}]")
+            if total_t is None:
+                fmt = "{desc}: {n:.1f} t0 [{elapsed}{postfix}]"
+            else:
+                fmt = "{l_bar}{bar}| {n:.1f}/{total:.1f} t0 [{elapsed}<{remaining}{postfix}]"
+            self.bar = tqdm(total=None if total_t is None else round(total_t, 6),
+                            initial=round(t0, 6), unit="t0", desc=desc, dynamic_ncols=True,
+                            bar_format=fmt)
         self.t = t0
 
     def update(self, t: float, cells: int, rate: float):
@@ -203,8 +212,10 @@ class _Driver:
         sim, meta = self.sim, self.meta
         fe, ce = meta["frame_every"], meta["checkpoint_every"]
         win = meta.get("window_every")
-        prog = _Progress(self.time(end_step), self.time(), self.quiet,
-                         "prepare" if self.phase == PHASE_PREPARE else "run")
+        if self.phase == PHASE_PREPARE:
+            prog = _Progress(None, self.time(), self.quiet, "prepare (until steady)")
+        else:
+            prog = _Progress(self.time(end_step), self.time(), self.quiet, "run")
         chunk = 50
         reason = "completed"
         try:

@@ -32,6 +32,7 @@ I_ERR_CELL = 9      # cell index of the first fault of the last step
 I_ERR_CODE = 10     # fault code (see kernels.ERR_*)
 I_NBR_NEED = 11     # neighbour-list width needed when it overflowed
 I_NCAP = 12         # steps at which some cell's intracellular force was capped (diagnostic)
+I_SORTED = 13       # step of the last spatial sort of the cells (-1: none)
 N_INTS = 16
 
 PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref")
@@ -125,6 +126,7 @@ class State:
         s.ints[I_NEXT_TAG] = n
         s.ints[I_REBUILD] = 1
         s.ints[I_WALL_TOP] = 1
+        s.ints[I_SORTED] = -1
         return s
 
     # ------------------------------------------------------------------ views
@@ -197,6 +199,20 @@ class State:
         s.rng_buf[:] = a["rng_buf"]
         s.divlog[: len(a["divlog"])] = a["divlog"]
         return s
+
+    def permute_cells(self, perm: np.ndarray) -> None:
+        """Reorder the live cells (and their elements) as ``perm``; the list must be rebuilt."""
+        n = self.n_cells
+        eperm = np.empty(2 * n, np.int64)
+        eperm[0::2] = 2 * perm
+        eperm[1::2] = 2 * perm + 1
+        for name in PER_CELL:
+            a = getattr(self, name)
+            a[:n] = a[:n][perm]
+        for name in PER_ELEMENT:
+            a = getattr(self, name)
+            a[: 2 * n] = a[: 2 * n][eperm]
+        self.ints[I_REBUILD] = 1
 
     def copy(self) -> State:
         return dataclasses.replace(self, **{f.name: getattr(self, f.name).copy()

@@ -1,0 +1,49 @@
+"""Slow validation of the regular-cell engine against the paper and our protocol claims.
+
+Run with `make validate` (pytest -m validate); each test takes minutes on 2 cores.
+"""
+
+import numpy as np
+import pytest
+from scipy.stats import ks_2samp
+
+from epifinger.analysis.frames import open_trajectory
+from epifinger.analysis.front import analyze_front
+from epifinger.io.checkpoint import load_state
+from epifinger.io.config import load
+from epifinger.runner import prepare, run
+
+pytestmark = pytest.mark.validate
+
+
+def test_protocols_agree_at_the_papers_rates(tmp_path):
+    """40 x 15 strip, Table S1 division rate, the default steady criterion (MODEL_NOTES box)."""
+    base = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0", "run.dt=0.01"]
+    out = {}
+    for proto in ("fill", "proliferate"):
+        cfg = load("paper", base + [f'prepare.protocol="{proto}"'])
+        assert prepare(cfg, tmp_path / proto, quiet=True).exit_reason == "completed"
+        s, _ = load_state(tmp_path / proto / "strip.npz")
+        out[proto] = (s.n_cells / (40.0 * 15.0), s.clen[: s.n_cells].copy())
+    (rf, lf), (rp, lp) = out["fill"], out["proliferate"]
+    assert rp == pytest.approx(rf, rel=0.08)
+    assert np.mean(lp) == pytest.approx(np.mean(lf), rel=0.05)
+    assert ks_2samp(lf, lp).pvalue > 0.01
+
+
+def test_C2_no_leader_gives_a_flat_front(tmp_path):
+    """CLAIMS C2 over 5 seeds: no finger-sized protrusion at t = 610 and std(h) <= 3 l0."""
+    strip = tmp_path / "strip"
+    prepare(load("periodic"), strip, quiet=True)
+    stds = []
+    for seed in range(1, 6):
+        d = tmp_path / f"s{seed}"
+        cfg = load("periodic", [f"run.seed={seed}", "output.interval=61.0"])
+        assert run(cfg, d, from_dir=strip, quiet=True).exit_reason == "completed"
+        traj = open_trajectory(d)
+        fr = traj.at(610.0)
+        front = analyze_front(fr, require_leader=False)
+        big = [f for f in front.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
+        assert not big, [(f.length, f.width) for f in big]
+        stds.append(front.front_std)
+    assert np.median(stds) <= 3.0, stds
