@@ -1,5 +1,7 @@
 """Exact restart and thread independence: bitwise equality of whole runs."""
 
+import json
+import os
 import signal
 import subprocess
 import sys
@@ -173,3 +175,23 @@ def test_spatial_sort_keeps_every_cell_and_restores_locality():
     assert s.ints[I_REBUILD] == 1
     sim.advance(25)  # sorts again at steps 10 and 20 and keeps stepping
     assert s.ints[I_SORTED] == 20
+
+
+def test_cli_runs_with_NUMBA_NUM_THREADS_1_and_2_are_bitwise_equal(tmp_path):
+    """The same run in fresh processes limited to 1 and to 2 threads (parallel kernels)."""
+    sets = [a for s in SMALL for a in ("--set", s)]
+    big = ["--set", "box.width=80.0", "--set", "box.height=60.0", "--set", "box.strip_height=50.0",
+           "--set", "run.until=1.0", "--set", "prepare.steady_window=0.5",
+           "--set", "prepare.relax_time=0.5"]
+    outs = []
+    for threads in ("1", "2"):
+        out = tmp_path / f"t{threads}"
+        env = dict(os.environ, NUMBA_NUM_THREADS=threads)
+        r = _cli("run", "demo", "-o", str(out), "--quiet", *sets, *big, env=env)
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    s, _ = load_state(checkpoint_path(outs[0]))
+    assert s.n_elements > 6000  # large enough for the parallel kernels
+    assert json.loads((outs[1] / "summary.json").read_text())["threads"] == 2
+    assert_same_state(*outs)
+    assert_same_trajectory(outs[0] / "trajectory.gsd", outs[1] / "trajectory.gsd")
