@@ -153,14 +153,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_demo)
 
-    for mod, fn in (("epifinger.analysis.cli", "add_parsers"),
-                    ("epifinger.continuum.cli", "add_parser")):
-        try:
-            module = __import__(mod, fromlist=[fn])
-        except ImportError:
-            continue
-        if hasattr(module, fn):
-            getattr(module, fn)(sub)
+    from .analysis.cli import add_parsers as add_analysis
+    from .continuum.cli import add_parser as add_stability
+    add_analysis(sub)
+    add_stability(sub)
     return ap
 
 

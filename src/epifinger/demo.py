@@ -43,13 +43,8 @@ def demo(out: str | Path = "demo_out", force: bool = False, quiet: bool = False)
     res = run(load("demo"), out, force=force, quiet=quiet)
     if res.exit_reason != "completed":
         return 130
-    written = [out / "trajectory.gsd", snapshot(out)]
-    try:
-        from .render import write_demo_outputs
-    except ImportError:
-        write_demo_outputs = None
-    if write_demo_outputs is not None:
-        written += list(write_demo_outputs(out))
+    from .render import write_demo_outputs
+    written = [out / "trajectory.gsd", snapshot(out), *write_demo_outputs(out)]
     print("demo outputs:")
     for p in written:
         print(f"  {p}")
