@@ -119,6 +119,12 @@ def rcc_of_length(l, f, rmin, rmax):
 
 # ---------------------------------------------------------------------------- neighbour list
 @njit(cache=True)
+def _chunks(n):
+    """Number of chunks a parallel pass splits n items into (fixed: results never depend on it)."""
+    return max(1, min(256, n // 512))
+
+
+@njit(cache=True)
 def grid_shape(P):
     """Bins of side >= P_RLIST covering the box (at least 3 across a periodic x)."""
     nbx = max(1, int(P[P_LX] / P[P_RLIST]))
@@ -142,14 +148,11 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
     """
     lx = P[P_LX]
     ly = P[P_LY]
-    pad = P[P_RANGE_GROW] + P[P_SKIN]
-    periodic = P[P_PERIODIC] > 0.5
     if not keep_ref:
         for c in prange(n_el >> 1):
             rcc_ref[c] = rcc[c]
     nbx, nby = grid_shape(P)
     nbins = nbx * nby
-    width = nbr.shape[1]
     bin_start[:] = 0
     for i in range(n_el):
         bx = min(max(int(pos[i, 0] / lx * nbx), 0), nbx - 1)
@@ -164,8 +167,23 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
         b = bin_of[i]
         bin_elems[bin_fill[b]] = i
         bin_fill[b] += 1
+    nch = _chunks(n_el)
     most = 0
-    for i in prange(n_el):
+    for ch in prange(nch):
+        most = max(most, gather_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, pos, nbr, nn,
+                                      bin_start, bin_elems, bin_of, rcc_ref, nbx, nby))
+    return most
+
+
+@njit(cache=True)
+def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref, nbx, nby):
+    """Neighbour lists of elements lo..hi-1 from the sorted bins; returns the largest count."""
+    lx = P[P_LX]
+    pad = P[P_RANGE_GROW] + P[P_SKIN]
+    periodic = P[P_PERIODIC] > 0.5
+    width = nbr.shape[1]
+    most = 0
+    for i in range(lo, hi):
         b = bin_of[i]
         bx = b % nbx
         by = b // nbx
@@ -204,10 +222,10 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
 
 
 # ---------------------------------------------------------------------------- forces
-def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
-                motile,
-                front, rcc, invrcc, nbr, nn):
-    """Forces, contact-inhibited propulsion, velocity and traction of every element.
+@njit(cache=True)
+def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext,
+                ctype, motile, front, rcc, invrcc, nbr, nn):
+    """Forces, contact-inhibited propulsion, velocity and traction of elements lo..hi-1.
 
     For element i of cell c (partner p = i ^ 1):
     F_i = intracellular (along the cell axis) + sum_j pair_force (other cells within R_cc of the
@@ -231,7 +249,7 @@ def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T,
     xi_ext = P[P_XI_EXT]
     inv_n = INV_N
     ncap = 0
-    for i in prange(n_el):
+    for i in range(lo, hi):
         c = i >> 1
         p = i ^ 1
         t = ctype[c]
@@ -313,10 +331,29 @@ def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T,
     return ncap
 
 
+def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
+                motile, front, rcc, invrcc, nbr, nn):
+    """The force pass over all elements, in chunks (``prange`` in the parallel variant).
+
+    The chunks call the serial :func:`force_range`: numba compiles a plain loop better than a
+    ``prange`` body (the parallel variant at one thread was 30 % slower than the serial one).
+    Returns the number of elements whose intracellular force was capped.
+    """
+    nch = _chunks(n_el)
+    ncap = 0
+    for ch in prange(nch):
+        ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, xi_t,
+                            inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext, ctype, motile,
+                            front, rcc, invrcc, nbr, nn)
+    return ncap
+
+
 # ---------------------------------------------------------------------------- per-cell rules
-def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
+@njit(cache=True)
+def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
                rcc_ref, status, divflag, rng_buf, cursor):
-    """Integrate, check, update lengths and velocity memory, switch motility, flag divisions.
+    """Integrate, check, update lengths and velocity memory, switch motility, flag divisions
+    of cells lo..hi-1.
 
     Cell c reads uniforms rng_buf[cursor + 2c] (switching) and rng_buf[cursor + 2c + 1]
     (division).  Returns (faults, divisions flagged, elements past half the skin).
@@ -341,7 +378,7 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
     nbad = 0
     ndiv = 0
     nfar = 0
-    for c in prange(n_cells):
+    for c in range(lo, hi):
         code = 0
         far = 0
         for e in range(2 * c, 2 * c + 2):
@@ -405,6 +442,23 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
         if code != 0:
             nbad += 1
         nfar += far
+    return nbad, ndiv, nfar
+
+
+def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
+               rcc_ref, status, divflag, rng_buf, cursor):
+    """The cell pass over all cells in chunks; returns (faults, divisions, far elements)."""
+    nch = _chunks(n_cells)
+    nbad = 0
+    ndiv = 0
+    nfar = 0
+    for ch in prange(nch):
+        b, d, f = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x, v,
+                             xref, vm, ctype, motile, front, g, clen, rcc, invrcc, rcc_ref,
+                             status, divflag, rng_buf, cursor)
+        nbad += b
+        ndiv += d
+        nfar += f
     return nbad, ndiv, nfar
 
 
