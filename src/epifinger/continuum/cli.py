@@ -156,7 +156,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
     om = sub.add_parser("omega", help="growth rate omega(q) [1/s]")
     _common(om, a1=True)
-    om.add_argument("--q", type=float, action="append", help="wavenumber [1/um], repeatable")
+    om.add_argument("--q", type=float, action="extend", nargs="+",
+                    help="wavenumber(s) [1/um]: --q 0.01 0.1, or repeated --q 0.01 --q 0.1")
     om.add_argument("--q-range", dest="q_range", type=float, nargs=3, metavar=("QMIN", "QMAX", "N"),
                     help="N wavenumbers from QMIN to QMAX [1/um]")
     om.set_defaults(func=cmd_omega)
