@@ -23,6 +23,9 @@ def test_omega_single_and_list(capsys):
                      "--geometry", "strip", "--L", "80", "--wall-f", "flux", "--full", "--json")
     rows = json.loads(out)
     assert rc == 0 and isinstance(rows, list) and [r["q"] for r in rows] == [0.05, 0.1]
+    rc, out2, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "0.1", "--geometry",
+                      "strip", "--L", "80", "--wall-f", "flux", "--full", "--json")
+    assert rc == 0 and json.loads(out2) == rows  # --q Q1 Q2 is the same as --q Q1 --q Q2
     rc, out, _ = run(capsys, "omega", "--a1", "0", "--q-range", "0.01", "0.1", "4",
                      "--compressible", "--set", "gamma=500", "--json")
     rows = json.loads(out)
