@@ -175,10 +175,25 @@ def test_printed_compressible_roots_are_wrong():
     assert np.allclose(cp.omega_compressible(q, 0.0, P).real, exact, rtol=1e-10)
 
 
+def test_compressible_variant_stable_for_every_q_and_a1():
+    """The SI's compressible model (no f field): stable at every q and a1 tested, both
+    geometries, and no threshold exists."""
+    for q in np.logspace(-5, 1, 25):
+        for a1 in (0.0, 40.0, 200.0, 1000.0, 1e4):
+            assert omega(q, a1, P, compressible=True).real < 0
+    for q in (1e-3, 0.05, 1.0):
+        for a1 in (0.0, 500.0):
+            assert omega(q, a1, P, geometry="strip", compressible=True).real < 0
+    assert math.isinf(threshold(P, compressible=True).a1_critical)
+    assert most_unstable(1e4, P, compressible=True).q_star is None
+
+
 def test_compressible_with_coupling_has_a_longwave_threshold():
+    """The extension that keeps a1 f in the compressible model is not always stable."""
     a1c0 = cp.a1_critical_longwave_compressible(P)
-    assert rel(a1_critical(1e-7, P, compressible=True), a1c0) < 1e-8
-    assert omega(1e-3, 2 * a1c0, P, compressible=True).real > 0
+    assert rel(a1_critical(1e-7, P, compressible=True, couple_f=True), a1c0) < 1e-8
+    assert omega(1e-3, 2 * a1c0, P, compressible=True, couple_f=True).real > 0
+    assert omega(1e-3, 2 * a1c0, P, compressible=True).real < 0
 
 
 # ---------------------------------------------------------------- Alert check

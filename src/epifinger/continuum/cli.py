@@ -47,7 +47,8 @@ def _params(args) -> FrontParams:
 
 
 def _variant(args) -> dict:
-    return dict(geometry=args.geometry, wall_f=args.wall_f, compressible=args.compressible)
+    return dict(geometry=args.geometry, wall_f=args.wall_f, compressible=args.compressible,
+                couple_f=args.couple_f)
 
 
 def _emit(obj, args) -> None:
@@ -136,7 +137,11 @@ def _common(sp, *, a1: bool, full: bool = True) -> None:
     sp.add_argument("--wall-f", dest="wall_f", choices=["zero", "flux"], default="zero",
                     help="f condition at the rear wall: f = 0 (zero) or df/dx = 0 (flux)")
     sp.add_argument("--compressible", action="store_true",
-                    help="compressible variant (no pressure, no continuity)")
+                    help="compressible variant of the SI (no pressure, no continuity, no f: a1 "
+                    "does not enter)")
+    sp.add_argument("--couple-f", dest="couple_f", action="store_true",
+                    help="with --compressible: keep the curvature coupling a1 f (an extension "
+                    "of the SI model)")
     if full:
         sp.add_argument("--full", action="store_true",
                         help="keep omega in the decay rate of f (default: the paper's reduction)")

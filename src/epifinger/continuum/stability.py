@@ -2,7 +2,9 @@
 
 ``geometry``: ``"semi-infinite"`` or ``"strip"`` (rear wall at ``xi = -L``, no slip);
 ``wall_f``: ``"zero"`` (f = 0 at the wall) or ``"flux"`` (df/dx = 0); ``compressible``: the SI
-variant; ``full``: keep omega in the decay rate of f (nonlinear eigenvalue) instead of the paper's
+variant, which as printed has no f field (a1 does not enter; ``couple_f=True`` keeps the
+curvature coupling, an extension that destabilises above a1 = 140.8 Pa s/um, docs/CONTINUUM.md
+§5); ``full``: keep omega in the decay rate of f (nonlinear eigenvalue) instead of the paper's
 reduction.
 """
 
@@ -33,7 +35,7 @@ def _check_variant(geometry: str, wall_f: str) -> None:
 
 def omega(q: float, a1: float, params: FrontParams | None = None, *,
           geometry: str = "semi-infinite", wall_f: str = "zero", compressible: bool = False,
-          full: bool = False) -> complex:
+          full: bool = False, couple_f: bool = False) -> complex:
     """Growth rate ``omega`` [1/s] of a front mode of wavenumber ``q`` [1/um] at coupling ``a1``.
 
     Closed forms where they exist (semi-infinite, incompressible or compressible; analytic normal
@@ -44,6 +46,8 @@ def omega(q: float, a1: float, params: FrontParams | None = None, *,
     q = check_wavenumber(q)
     a1 = check_a1(a1)
     _check_variant(geometry, wall_f)
+    if compressible and not couple_f:
+        a1 = 0.0  # the SI's compressible model: no curvature-driven propulsion at the front
     if geometry == "semi-infinite":
         if compressible:
             if full:
@@ -59,14 +63,14 @@ def omega(q: float, a1: float, params: FrontParams | None = None, *,
 
 
 def a1_critical(q: float, params: FrontParams | None = None, *, geometry: str = "semi-infinite",
-                wall_f: str = "zero", compressible: bool = False) -> float:
+                wall_f: str = "zero", compressible: bool = False, couple_f: bool = False) -> float:
     """Critical coupling ``a1c(q)`` [Pa s/um] at which ``Re omega(q)`` changes sign.
 
     In the reduced problem the f field does not depend on the flow, so omega is affine in a1:
     ``a1c = -omega(q, 0) / (omega(q, 1) - omega(q, 0))``. At a real crossing omega = 0, so the
     full problem has the same threshold. ``inf`` where a1 does not destabilise.
     """
-    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible)
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, couple_f=couple_f)
     w0 = omega(q, 0.0, params, **kw).real
     w1 = omega(q, 1.0, params, **kw).real - w0
     if w1 <= 0:
@@ -86,8 +90,8 @@ class Threshold:
 
 
 def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infinite",
-              wall_f: str = "zero", compressible: bool = False, qmin: float = 1e-6,
-              qmax: float = 10.0, n: int = 121) -> Threshold:
+              wall_f: str = "zero", compressible: bool = False, couple_f: bool = False,
+              qmin: float = 1e-6, qmax: float = 10.0, n: int = 121) -> Threshold:
     """``inf_q a1c(q)`` and the q where it is reached.
 
     Semi-infinite incompressible front: ``a1c`` increases with q (checked on the grid) and the
@@ -97,9 +101,11 @@ def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infini
     """
     p = params or FrontParams()
     _check_variant(geometry, wall_f)
-    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible)
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, couple_f=couple_f)
     qs = np.logspace(np.log10(qmin), np.log10(qmax), n)
     a = np.array([a1_critical(q, p, **kw) for q in qs])
+    if not np.isfinite(a).any():
+        return Threshold(float("inf"), float("nan"))  # a1 never destabilises
     i = int(np.argmin(a))
     if geometry == "semi-infinite" and i == 0:
         if compressible:
@@ -131,12 +137,13 @@ class MostUnstable:
 
 def most_unstable(a1: float, params: FrontParams | None = None, *,
                   geometry: str = "semi-infinite", wall_f: str = "zero",
-                  compressible: bool = False, full: bool = False, qmin: float = 1e-5,
-                  qmax: float = 10.0, n: int = 241) -> MostUnstable:
+                  compressible: bool = False, full: bool = False, couple_f: bool = False,
+                  qmin: float = 1e-5, qmax: float = 10.0, n: int = 241) -> MostUnstable:
     """Maximum of ``Re omega(q)`` over ``q`` in ``[qmin, qmax]``, and the band where it is > 0."""
     p = params or FrontParams()
     a1 = check_a1(a1)
-    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, full=full)
+    kw = dict(geometry=geometry, wall_f=wall_f, compressible=compressible, full=full,
+              couple_f=couple_f)
 
     def g(q):
         return omega(q, a1, p, **kw).real
