@@ -129,7 +129,8 @@ def _valid_value(meta):
 
 FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields__.values()
           if (s, f.name) not in {("box", "strip_height"), ("box", "height"), ("box", "width"),
-                                 ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max")}]
+                                 ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max"),
+                                 ("cell", "division_radius"), ("cell", "division_min_radius")}]
 
 
 @settings(max_examples=150, deadline=None)
@@ -168,3 +169,25 @@ def test_unknown_keys_are_rejected(key):
         return
     with pytest.raises(ConfigError, match=f"unknown key run.{key}"):
         Config.from_dict({"run": {key: 1}})
+
+
+def test_bad_paths_and_files_give_one_line_and_exit_2(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    r = cli("run", "demo", "-o", str(afile), "--force")
+    assert r.returncode == 2 and "is a file" in r.stderr and "Traceback" not in r.stderr
+    r = cli("run", "demo", "-o", "/proc/no/such/dir")
+    assert r.returncode == 2 and "cannot create" in r.stderr and "Traceback" not in r.stderr
+    r = cli("run", "demo", "-o", str(tmp_path / "o"), "--until", "-5")
+    assert r.returncode == 2 and "run.until" in r.stderr
+    r = cli("bench", "--threads", "0", "--n", "1000")
+    assert r.returncode == 2 and "--threads" in r.stderr
+    strip = tmp_path / "s"
+    r = cli("prepare", "demo", "-o", str(strip), "--quiet", "--set", "prepare.relax_time=0.5")
+    assert r.returncode == 0, r.stderr
+    r = cli("run", "demo", "-o", str(strip), "--from", str(strip), "--force")
+    assert r.returncode == 2 and "would be overwritten" in r.stderr
+    assert (strip / "strip.npz").exists()
+    (strip / "checkpoint" / "state.npz").write_bytes(b"not a zip")
+    r = cli("resume", str(strip))
+    assert r.returncode == 2 and "unreadable" in r.stderr and "Traceback" not in r.stderr

@@ -129,7 +129,12 @@ def test_division_geometry_and_inheritance():
     assert sim.n_cells == 2
     a, a2, b, b2 = s.x[0], s.x[1], s.x[2], s.x[3]
     assert np.hypot(*(a - [10.0, 10.0])) < 0.05 and np.hypot(*(b - [11.2, 10.0])) < 0.05
-    assert np.hypot(*(a2 - a)) <= 0.1 and np.hypot(*(b2 - b)) <= 0.1
+    # new partners in the annulus 0.02 < r < 0.1 (never born with l ~ 0)
+    assert 0.02 <= np.hypot(*(a2 - a)) <= 0.1 and 0.02 <= np.hypot(*(b2 - b)) <= 0.1
+    # the new elements had no force pass yet: zero v, m, T, so the total traction is kept
+    for e in (1, 3):
+        assert not s.v[e].any() and not s.m[e].any() and not s.T[e].any()
+    np.testing.assert_allclose(s.T[:4].sum(0), 0.0, atol=1e-12)
     assert list(s.motile[:2]) == [0, 0]
     np.testing.assert_array_equal(s.vm[1], s.vm[0])
     assert list(s.tag[:2]) == [0, 1]

@@ -195,3 +195,47 @@ def test_cli_runs_with_NUMBA_NUM_THREADS_1_and_2_are_bitwise_equal(tmp_path):
     assert json.loads((outs[1] / "summary.json").read_text())["threads"] == 2
     assert_same_state(*outs)
     assert_same_trajectory(outs[0] / "trajectory.gsd", outs[1] / "trajectory.gsd")
+
+
+def test_preparation_killed_after_its_steady_decision_resumes_to_the_same_strip(tmp_path,
+                                                                                monkeypatch):
+    """A kill while the strip is being saved (after the steady checkpoint) loses nothing."""
+    import epifinger.runner as R
+    cfg = small_cfg()
+    prepare(cfg, tmp_path / "ref", quiet=True)
+
+    real = R.save_state
+
+    class Killed(Exception):
+        pass
+
+    def dying(path, state, meta):
+        if path.name == R.STRIP_FILE:
+            raise Killed
+        real(path, state, meta)
+
+    monkeypatch.setattr(R, "save_state", dying)
+    with pytest.raises(Killed):
+        prepare(cfg, tmp_path / "cut", quiet=True)
+    monkeypatch.setattr(R, "save_state", real)
+    assert resume(tmp_path / "cut", quiet=True).exit_reason == "completed"
+    a, _ = load_state(tmp_path / "ref" / "strip.npz")
+    b, _ = load_state(tmp_path / "cut" / "strip.npz")
+    for k, v in a.to_arrays().items():
+        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
+    assert_same_trajectory(tmp_path / "ref" / "prepare.gsd", tmp_path / "cut" / "prepare.gsd")
+
+
+@pytest.mark.parametrize("kind", ["prepare", "run"])
+def test_folder_killed_before_its_first_checkpoint_starts_again(tmp_path, kind):
+    cfg = small_cfg()
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    (prepare if kind == "prepare" else run)(cfg, ref, quiet=True)
+    (prepare if kind == "prepare" else run)(cfg, cut, quiet=True)
+    # what a kill -9 during the overlap removal leaves: the folder, its kind and its config
+    for p in sorted(cut.rglob("*"), reverse=True):
+        if p.name not in ("config.toml", "folder.json") or "strip" in p.relative_to(cut).parts:
+            p.rmdir() if p.is_dir() else p.unlink()
+    assert sorted(p.name for p in cut.iterdir()) == ["config.toml", "folder.json"]
+    assert resume(cut, quiet=True).exit_reason == "completed"
+    assert_same_state(ref, cut)

@@ -32,7 +32,8 @@ def bench(n_particles: int, threads: int = 1, seconds: float = 2.0, warmup: int 
           repeats: int = 3) -> dict:
     """Particle-steps per second of the full step (forces, rules, divisions), median of repeats.
 
-    Returns ``{"n", "threads", "particle_steps_per_s", "steps", "state_bytes_per_particle"}``.
+    Returns ``{"n", "threads", "particle_steps_per_s", "steps", "state_bytes_per_particle",
+    "n_actual"}``: ``n`` as asked, ``n_actual`` the elements after the warm-up (divisions).
     """
     cfg = bench_config(n_particles)
     rng = np.random.default_rng(1)
@@ -46,12 +47,12 @@ def bench(n_particles: int, threads: int = 1, seconds: float = 2.0, warmup: int 
     steps = max(20, int(seconds / repeats / per_step))
     rates = []
     for _ in range(repeats):
-        n0 = sim.n_elements if hasattr(sim, "n_elements") else 2 * sim.n_cells
+        n0 = 2 * sim.n_cells
         t0 = time.perf_counter()
         sim.advance(steps)
         rates.append(n0 * steps / (time.perf_counter() - t0))
     s = sim.state
     nbytes = sum(getattr(s, f).nbytes for f in s.__dataclass_fields__)
-    return {"n": 2 * sim.n_cells, "threads": threads,
+    return {"n": n_particles, "n_actual": 2 * sim.n_cells, "threads": threads,
             "particle_steps_per_s": float(np.median(rates)), "steps": steps * repeats,
             "state_bytes_per_particle": nbytes / (2 * sim.n_cells)}

@@ -68,10 +68,8 @@ def cmd_config(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import bench
-    import numba
-    if args.threads > numba.config.NUMBA_NUM_THREADS:
-        raise ConfigError(f"--threads {args.threads}: at most NUMBA_NUM_THREADS = "
-                          f"{numba.config.NUMBA_NUM_THREADS} threads here")
+    from .engine import check_threads
+    check_threads(args.threads)
     for n in args.n:
         if n < 100:
             raise ConfigError(f"--n {n}: must be >= 100 particles")

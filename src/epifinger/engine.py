@@ -34,7 +34,7 @@ import numba
 import numpy as np
 
 from . import kernels as K
-from .params import Config
+from .params import Config, ConfigError
 from .state import (
     BOUNDARY, I_CURSOR, I_ERR_CELL, I_NBR_NEED, I_NCELLS, I_NDIVLOG, I_REBUILD, I_SORTED, I_STEP,
     I_WALL_TOP, LEADER, REGULAR, State,
@@ -44,6 +44,16 @@ __all__ = ["Simulation", "SimulationError", "build_parameters"]
 
 
 SERIAL_BELOW = 6000  # elements; measured crossover of the serial and 2-thread kernels
+
+
+def check_threads(threads: int | None) -> int:
+    """The thread count to use: ``threads``, or numba's current one; 1..NUMBA_NUM_THREADS."""
+    if threads is None:
+        return int(numba.get_num_threads())
+    most = numba.config.NUMBA_NUM_THREADS
+    if not 1 <= int(threads) <= most:
+        raise ConfigError(f"--threads {threads}: must be between 1 and NUMBA_NUM_THREADS = {most}")
+    return int(threads)
 
 
 class SimulationError(RuntimeError):
@@ -77,6 +87,7 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     P[K.P_TRELAX] = c.t_relax
     P[K.P_P_DIV] = -math.expm1(-c.k_div * dt)
     P[K.P_DIV_R] = c.division_radius
+    P[K.P_DIV_RMIN] = c.division_min_radius
     P[K.P_SKIN] = cfg.engine.skin
     P[K.P_MAXDISP] = cfg.engine.max_displacement
     P[K.P_FADH_EXT] = cfg.graded.f_adh_ext
@@ -122,9 +133,10 @@ class Simulation:
         self.cfg = cfg
         self.state = state
         self.rng = rng
-        self.threads = int(threads or numba.get_num_threads())
+        self.threads = check_threads(threads)
         self.kernels = K.kernels(self.threads)
         self._serial = K.kernels(1)
+        self.origin_step = 0  # step of t = 0 (the release), for messages; set by the runner
         self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
         nbx, nby = K.grid_shape(self.P)
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
@@ -250,10 +262,11 @@ class Simulation:
         if code == K.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
             cause += (f" through the top (box.height = {self.cfg.box.height}): the box is too "
                       "small for this run")
+        t = self.cfg.run.dt * (self.step + 1 - self.origin_step)
         return SimulationError(
-            f"blow-up at step {self.step + 1} (t = {self.cfg.run.dt * (self.step + 1):.4g} t0 "
-            f"since the start): cell {c} (tag {int(s.tag[c])}, elements {elems[0]} and "
-            f"{elems[1]} at {where}, length {s.clen[c]:.4g}): {cause}")
+            f"blow-up at step {self.step + 1} (t = {t:.6g} t0 since the release): cell {c} "
+            f"(tag {int(s.tag[c])}, elements {elems[0]} and {elems[1]} at {where}, length "
+            f"{s.clen[c]:.4g}): {cause}")
 
     # ------------------------------------------------------------------ observables
     def pending_divisions(self) -> np.ndarray:

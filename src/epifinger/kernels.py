@@ -31,8 +31,8 @@ from .state import (
 (P_DT, P_LX, P_LY, P_YTOP, P_WALL_K, P_WALL_R, P_RCC_F, P_RCC_MIN, P_RCC_MAX, P_RREP_F,
  P_RCONTR, P_LCAP, P_FEXP, P_M_FM, P_M_FN, P_M_R, P_P_PLUS, P_KMINUS0, P_CTRANS, P_TRELAX,
  P_P_DIV, P_DIV_R, P_SKIN, P_MAXDISP, P_FADH_EXT, P_FCONTR_EXT, P_RDIV_EXT, P_XI_EXT,
- P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW) = range(32)
-N_PARAMS = 32
+ P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW, P_DIV_RMIN) = range(33)
+N_PARAMS = 33
 
 # ---------------------------------------------------------------------------- return codes
 OK = 0
@@ -464,8 +464,13 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
 
 @njit(cache=True)
 def _place_near(x, src, dst, u1, u2, radius, P):
-    """Put element dst uniformly in the disk of the given radius around element src."""
-    rad = radius * math.sqrt(u1)
+    """Put element dst uniformly in the annulus division_min_radius < r < radius around src.
+
+    The hole keeps a daughter from being born with l ~ 0, where f_exp / l would throw its
+    elements apart in one step.
+    """
+    r0 = P[P_DIV_RMIN]
+    rad = math.sqrt(r0 * r0 + u1 * (radius * radius - r0 * r0))
     ang = 2.0 * math.pi * u2
     x[dst, 0] = x[src, 0] + rad * math.cos(ang)
     x[dst, 1] = x[src, 1] + rad * math.sin(ang)
@@ -482,10 +487,10 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
             invrcc, divflag, rng_buf, divlog):
     """Divide the flagged cells, in cell order.
 
-    Cell c = (a, b) becomes c = (a, a') and d = (b, b'), a' and b' uniform in a disk of radius
-    division_radius around a and b.  Daughters are non-motile, keep the velocity memory and the
-    type (a leader's second daughter is regular); d gets a new tag.  Uses four uniforms per
-    division from the buffer, after the 2 n_cells of the per-cell pass.
+    Cell c = (a, b) becomes c = (a, a') and d = (b, b'), a' and b' uniform in the annulus
+    division_min_radius < r < division_radius around a and b.  Daughters are non-motile, keep
+    the velocity memory and the type (a leader's second daughter is regular); d gets a new tag.
+    Uses four uniforms per division from the buffer, after the 2 n_cells of the per-cell pass.
     """
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
@@ -513,16 +518,20 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
         divlog[k, 1] = 0.5 * (x[a, 1] + x[b, 1])
         ints[I_NDIVLOG] = k + 1
         u = base + 4 * done
+        # 2d takes over the old element b with its state of this step; the new elements b (next
+        # to a) and 2d + 1 (next to b) had no force pass yet: zero v, m, T (which keeps the
+        # frame's total traction) and the g of their sibling
         for e_new, e_old in ((2 * d, b), (2 * d + 1, b), (b, a)):
-            v[e_new, 0] = v[e_old, 0]
-            v[e_new, 1] = v[e_old, 1]
-            m[e_new, 0] = m[e_old, 0]
-            m[e_new, 1] = m[e_old, 1]
-            T[e_new, 0] = T[e_old, 0]
-            T[e_new, 1] = T[e_old, 1]
+            fresh = e_new != 2 * d
+            v[e_new, 0] = 0.0 if fresh else v[e_old, 0]
+            v[e_new, 1] = 0.0 if fresh else v[e_old, 1]
+            m[e_new, 0] = 0.0 if fresh else m[e_old, 0]
+            m[e_new, 1] = 0.0 if fresh else m[e_old, 1]
+            T[e_new, 0] = 0.0 if fresh else T[e_old, 0]
+            T[e_new, 1] = 0.0 if fresh else T[e_old, 1]
             g[e_new] = g[e_old]
-            mext[e_new, 0] = 0.0
-            mext[e_new, 1] = 0.0
+            mext[e_new, 0] = 0.0 if fresh else mext[e_old, 0]
+            mext[e_new, 1] = 0.0 if fresh else mext[e_old, 1]
         x[2 * d, 0] = x[b, 0]
         x[2 * d, 1] = x[b, 1]
         _place_near(x, a, b, rng_buf[u], rng_buf[u + 1], radius, P)

@@ -168,7 +168,7 @@ class RunParams(_Section):
     dt: float = param(0.005, "time step of the explicit Euler scheme (docs/TIMESTEP.md)", "t0",
                       lo=0.0, lo_open=True, hi=0.1)
     until: float = param(100.0, "end time of the run, counted from the release of the upper wall",
-                         "t0")
+                         "t0", lo=0.0, lo_open=True)
 
 
 @section("box")
@@ -228,9 +228,16 @@ class CellParams(_Section):
                          lo_open=True, paper="R_div^0")
     k_div: float = param(0.002, "division rate of a cell longer than its threshold", "1/t0",
                          lo=0.0, paper="k_div")
-    division_radius: float = param(0.1, "radius of the disk around each old element in which its "
-                                   "new partner is placed at division", "l0", lo=0.0,
+    division_radius: float = param(0.1, "outer radius of the annulus around each old element in "
+                                   "which its new partner is placed at division", "l0", lo=0.0,
                                    lo_open=True, hi=0.5)
+    division_min_radius: float = param(0.02, "inner radius of that annulus (a daughter born with "
+                                       "l ~ 0 would be thrown apart by f_exp / l)", "l0", lo=0.0)
+
+    def _check(self):
+        if self.division_min_radius >= self.division_radius:
+            raise ConfigError(f"cell.division_min_radius = {self.division_min_radius} must be < "
+                              f"cell.division_radius = {self.division_radius}")
 
 
 @section("adhesion")

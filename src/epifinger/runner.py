@@ -30,7 +30,7 @@ from . import __version__
 from .engine import Simulation, SimulationError
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
-from .io.trajectory import TrajectoryWriter, make_frame, shift_times, truncate_after
+from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
 from .params import Config, ConfigError
 from .protocols import initial_state, remove_overlaps
 from .state import I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP
@@ -76,12 +76,28 @@ def _steps(t: float, dt: float) -> int:
     return int(round(t / dt))
 
 
-def _new_folder(out: Path, force: bool) -> None:
+FOLDER_FILE = "folder.json"  # {"kind": "prepare" | "run"}: what `resume` should do
+
+
+def _new_folder(out: Path, force: bool, kind: str) -> None:
     if out.exists():
         if not force:
             raise OutputExists(f"output folder {str(out)!r} exists; use --force to overwrite it")
+        if not out.is_dir():
+            raise ConfigError(f"output {str(out)!r} is a file, not a folder")
         shutil.rmtree(out)
-    out.mkdir(parents=True)
+    try:
+        out.mkdir(parents=True)
+    except OSError as e:
+        raise ConfigError(f"cannot create the output folder {str(out)!r}: {e.strerror}") from None
+    _write_json(out / FOLDER_FILE, {"kind": kind, "version": __version__})
+
+
+def _folder_kind(out: Path) -> str:
+    try:
+        return json.loads((out / FOLDER_FILE).read_text())["kind"]
+    except (OSError, ValueError, KeyError):
+        return "run" if (out / "strip").is_dir() else "prepare"
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -158,6 +174,7 @@ class _Driver:
                  append: bool, quiet: bool):
         self.folder = folder
         self.sim = sim
+        sim.origin_step = meta["origin_step"]
         self.phase = phase
         self.meta = meta
         self.cfg = sim.cfg
@@ -276,17 +293,26 @@ def _prepare_meta(cfg: Config, n_cells: int) -> dict:
 
 
 def _finish_prepare(drv: _Driver) -> RunResult:
-    """Drive a preparation until the cell count is steady; save the strip; times from release."""
+    """Drive a preparation until the cell count is steady, then save the strip.
+
+    The steady decision and the release step are stored in the checkpoint written when it is
+    taken, so a preparation killed after it (while the strip is saved and the frame times are
+    rewritten) resumes to the same strip without stepping on.
+    """
     cfg, meta, sim = drv.cfg, drv.meta, drv.sim
     tol = cfg.prepare.steady_tol
 
     def steady(step: int) -> bool:
         counts = meta["counts"]
         counts.append(sim.n_cells)
-        return (step >= meta["min_step"] and len(counts) >= 3
+        done = (step >= meta["min_step"] and len(counts) >= 3
                 and (counts[-1] - counts[-2]) <= tol * counts[-2])
+        if done:
+            meta["steady"] = True
+            meta["origin_step"] = sim.origin_step = step  # t = 0: the release
+        return done
 
-    reason = drv.drive(meta["end_step"], steady)
+    reason = "steady" if meta.get("steady") else drv.drive(meta["end_step"], steady)
     res = RunResult(drv.folder, reason, sim.step, meta["wall_time_s"], meta["cells_start"],
                     sim.n_cells)
     if reason == "interrupted":
@@ -296,11 +322,9 @@ def _finish_prepare(drv: _Driver) -> RunResult:
                f"{cfg.prepare.max_time} t0 (counts per window: {meta['counts'][-4:]})")
         drv.summary("not steady", msg)
         raise SimulationError(msg)
-    shift = -(sim.step - meta["origin_step"]) * sim.dt
-    meta["origin_step"] = sim.step
-    shift_times(drv.folder / "prepare.gsd", shift)
     meta["rng"] = _rng_state(sim.rng)
     save_state(drv.folder / STRIP_FILE, sim.state, meta)
+    set_times(drv.folder / "prepare.gsd", meta["origin_step"], sim.dt)
     drv.checkpoint("completed")
     res.exit_reason = "completed"
     return res
@@ -316,7 +340,7 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     ``prepare.relax_time``), proliferate from a seeded block in the centre.
     """
     out = Path(out)
-    _new_folder(out, force)
+    _new_folder(out, force, "prepare")
     (out / "config.toml").write_text(to_toml(cfg))
     rng = phase_rng(cfg.run.seed, PHASE_PREPARE)
     state = remove_overlaps(cfg, initial_state(cfg, rng), rng, threads=threads)
@@ -376,17 +400,24 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
     out = Path(out)
     if from_dir is not None:
         from_dir = Path(from_dir)
+        a, b = from_dir.resolve(), out.resolve()
+        if a == b or b in a.parents:
+            raise ConfigError(f"--from {str(from_dir)!r} lies in the output folder {str(out)!r}, "
+                              "which would be overwritten")
         if not (from_dir / STRIP_FILE).is_file():
             raise ConfigError(f"--from {str(from_dir)!r}: no prepared strip there (expected "
                               f"{from_dir / STRIP_FILE}; make one with `epifinger prepare`)")
         _check_strip(cfg, load_config(from_dir), from_dir)
-    _new_folder(out, force)
+    _new_folder(out, force, "run")
     (out / "config.toml").write_text(to_toml(cfg))
     if from_dir is not None:
         (out / "strip").mkdir()
-        for name in (STRIP_FILE, "config.toml", "summary.json"):
+        _write_json(out / "strip" / FOLDER_FILE, {"kind": "prepare", "version": __version__})
+        for name in ("config.toml", "summary.json", STRIP_FILE):  # the strip last: it marks done
             if (from_dir / name).exists():
-                shutil.copy2(from_dir / name, out / "strip" / name)
+                tmp = out / "strip" / (name + ".tmp")
+                shutil.copy2(from_dir / name, tmp)
+                os.replace(tmp, out / "strip" / name)
     else:
         try:
             res = prepare(cfg, out / "strip", quiet=quiet, threads=threads)
@@ -403,28 +434,41 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
 
 def resume(out: str | Path, until: float | None = None, quiet: bool = False,
            threads: int | None = None) -> RunResult:
-    """Continue a prepare or run folder from its last checkpoint (optionally to a new end)."""
+    """Continue a prepare or run folder from its last checkpoint (optionally to a new end).
+
+    A preparation killed before its first checkpoint starts again (it is a pure function of
+    its config); a run folder first finishes its strip, then runs.
+    """
     out = Path(out)
     if not (out / "config.toml").is_file():
         raise ConfigError(f"{str(out)!r} is not a run folder (no config.toml)")
     cfg = load_config(out)
     if until is not None:
         cfg = cfg.replace(run={"until": until})
+    kind = _folder_kind(out)
     ck = checkpoint_path(out)
     if not ck.is_file():
-        if (out / "strip").is_dir() and not (out / "strip" / STRIP_FILE).is_file():
-            res = resume(out / "strip", quiet=quiet, threads=threads)
+        if kind == "prepare":
+            return prepare(cfg, out, force=True, quiet=quiet, threads=threads)
+        strip = out / "strip"
+        if strip.is_dir() and (strip / "config.toml").is_file():
+            res = resume(strip, quiet=quiet, threads=threads)
             if res.exit_reason != "completed":
                 return res
-            (out / "config.toml").write_text(to_toml(cfg))
-            return _start_run(out, cfg, quiet, threads)
-        if (out / "strip" / STRIP_FILE).is_file():
-            (out / "config.toml").write_text(to_toml(cfg))
-            return _start_run(out, cfg, quiet, threads)
-        raise ConfigError(f"nothing to resume in {str(out)!r}: no checkpoint")
+        else:
+            res = prepare(cfg, strip, force=True, quiet=quiet, threads=threads)
+            if res.exit_reason != "completed":
+                return res
+        (out / "config.toml").write_text(to_toml(cfg))
+        return _start_run(out, cfg, quiet, threads)
     state, meta = load_state(ck)
     phase = meta["phase"]
-    if phase == PHASE_PREPARE and (out / STRIP_FILE).is_file():
+    if phase == PHASE_PREPARE and (out / STRIP_FILE).is_file() and meta.get("steady"):
+        set_times(out / "prepare.gsd", meta["origin_step"], cfg.run.dt)  # if a kill came first
+        summary = json.loads((out / "summary.json").read_text())
+        if summary.get("exit_reason") != "completed":
+            summary.update(exit_reason="completed", time=0.0)
+            _write_json(out / "summary.json", summary)
         return RunResult(out, "completed", int(state.ints[I_STEP]), meta["wall_time_s"],
                          meta["cells_start"], state.n_cells, "the strip is already prepared")
     sim = Simulation(cfg, state, _restore_rng(meta["rng"]), threads)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +49,10 @@ def load_state(path: str | Path) -> tuple[State, dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"no checkpoint at {path}")
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    meta = json.loads(arrays.pop("meta_json").tobytes().decode())
-    return State.from_arrays(arrays), meta
+    try:
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(arrays.pop("meta_json").tobytes().decode())
+        return State.from_arrays(arrays), meta
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
+        raise ConfigError(f"checkpoint {path} is unreadable ({type(e).__name__}: {e})") from None

@@ -23,9 +23,10 @@ import gsd.fl
 import gsd.hoomd
 import numpy as np
 
+from ..params import ConfigError
 from ..state import TYPE_NAMES, State
 
-__all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps"]
+__all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps", "set_times"]
 
 
 def make_frame(state: State, box: tuple[float, float], time: float, divisions: np.ndarray,
@@ -65,7 +66,13 @@ def make_frame(state: State, box: tuple[float, float], time: float, divisions: n
 
 def frame_steps(path: str | Path) -> list[int]:
     """The step of every frame in a GSD file (cheap: reads one chunk per frame)."""
-    with gsd.fl.open(str(path), "r") as f:
+    if not Path(path).is_file():
+        raise ConfigError(f"trajectory {str(path)!r} is missing")
+    try:
+        f = gsd.fl.open(str(path), "r")
+    except (OSError, RuntimeError) as e:
+        raise ConfigError(f"trajectory {str(path)!r} is unreadable: {e}") from None
+    with f:
         out = []
         last = 0
         for i in range(f.nframes):
@@ -115,12 +122,21 @@ class TrajectoryWriter:
         self.close()
 
 
-def shift_times(path: str | Path, shift: float) -> None:
-    """Add ``shift`` to ``log/time`` of every frame (rewrites the file atomically)."""
+def set_times(path: str | Path, origin_step: int, dt: float) -> None:
+    """Set ``log/time`` of every frame to ``(step - origin_step) dt`` (idempotent).
+
+    The preparation learns its release step only when it ends; its frames are then given their
+    times before release.  The file is rewritten atomically, and only if a time differs.
+    """
     path = Path(path)
-    tmp = path.with_suffix(".gsd.tmp")
-    with gsd.hoomd.open(str(path), "r") as src, gsd.hoomd.open(str(tmp), "w") as dst:
-        for fr in src:
-            fr.log["time"] = np.asarray(fr.log["time"], np.float64) + shift
-            dst.append(fr)
+    with gsd.hoomd.open(str(path), "r") as src:
+        want = [(int(fr.configuration.step) - origin_step) * dt for fr in src]
+        have = [float(fr.log["time"][0]) for fr in src]
+        if want == have:
+            return
+        tmp = path.with_suffix(".gsd.tmp")
+        with gsd.hoomd.open(str(tmp), "w") as dst:
+            for fr, t in zip(src, want):
+                fr.log["time"] = np.array([t], np.float64)
+                dst.append(fr)
     os.replace(tmp, path)
