@@ -224,7 +224,7 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
 # ---------------------------------------------------------------------------- forces
 @njit(cache=True)
 def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext,
-                ctype, motile, front, rcc, invrcc, nbr, nn):
+                ctype, motile, front, clen, rcc, invrcc, nbr, nn):
     """Forces, contact-inhibited propulsion, velocity and traction of elements lo..hi-1.
 
     For element i of cell c (partner p = i ^ 1):
@@ -261,7 +261,8 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
         if periodic:
             dx -= lx * np.rint(dx / lx)
         dy = x[p, 1] - yi
-        l = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+        # the cell pass (or the division) left |x_p - x_i| in clen: no square root here
+        l = max(clen[c], 1e-12)
         inv_l = 1.0 / l
         ux = dx * inv_l
         uy = dy * inv_l
@@ -332,7 +333,7 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
 
 
 def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
-                motile, front, rcc, invrcc, nbr, nn):
+                motile, front, clen, rcc, invrcc, nbr, nn):
     """The force pass over all elements, in chunks (``prange`` in the parallel variant).
 
     The chunks call the serial :func:`force_range`: numba compiles a plain loop better than a
@@ -344,7 +345,7 @@ def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T,
     for ch in prange(nch):
         ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, xi_t,
                             inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext, ctype, motile,
-                            front, rcc, invrcc, nbr, nn)
+                            front, clen, rcc, invrcc, nbr, nn)
     return ncap
 
 
@@ -599,8 +600,7 @@ def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
         ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext,
-                          ctype,
-                          motile, front, rcc, invrcc, nbr, nn)
+                          ctype, motile, front, clen, rcc, invrcc, nbr, nn)
         if ncap > 0:
             ints[I_NCAP] += 1
         nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
