@@ -166,3 +166,24 @@ def test_detachment_series_and_empty_frames(tmp_path):
     empty = frame_from_arrays(np.zeros((0, 2)), np.zeros((0, 2)), 20.0, 10.0)
     fa = analyze_front(empty)
     assert fa.fingers == [] and fa.parts.components == [] and np.isnan(fa.front_std)
+
+
+def test_leaderless_bumps_do_not_bias_the_baseline():
+    """y_b is the median of h outside fingers; a bump without a leader is not a finger.
+
+    Regression: every bump above y_b + 3 used to be left out of the median, so a rough front
+    without leaders drove y_b down to its troughs (a walled paper strip at t = 610: y_b 41.75
+    where the median front height was about 47).
+    """
+    def h(x):
+        return 20.0 + 4.0 * np.sin(2.0 * np.pi * x / 10.0)
+
+    mask, vimg = _mask_image(h)
+    front = front_profile(mask, vimg)
+    median = float(np.median(front.h[front.valid]))
+    fingers, yb = find_fingers(mask, vimg, front, require_leader=True)
+    assert fingers == []
+    assert yb == pytest.approx(median, abs=1e-9)
+    # without the leader requirement the bumps are fingers and are left out of the median
+    fingers, yb_all = find_fingers(mask, vimg, front, require_leader=False)
+    assert len(fingers) >= 5 and yb_all < median - 1.0

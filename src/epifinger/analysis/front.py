@@ -16,7 +16,8 @@ Pipeline for one frame (:func:`analyze_front`):
    bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not when periodic).
 4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0); the
    baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
-   to a fixed point. A finger's mask is the part of the body above ``y_b`` connected to its core,
+   to a fixed point (with ``require_leader``, a core holding no leader is no finger and stays in
+   the median). A finger's mask is the part of the body above ``y_b`` connected to its core,
    limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
    (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
    or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
@@ -381,6 +382,29 @@ def find_fingers(
     yrow_c = vimg.y0 + (np.arange(ny) + 0.5) * dy
     if not front.valid.any():
         return [], float("nan")
+    leader_cells = None
+    if frame is not None:
+        ids = set() if leader_ids is None else set(np.asarray(list(leader_ids)).tolist())
+        ctype = frame.cell_type
+        cid = frame.cell_id[0::2]
+        now = ctype == TYPE_LEADER
+        ever = now | np.isin(cid, np.fromiter(ids, np.int64, len(ids))) if ids else now
+        leader_cells = (now, ever)
+    # pixels of the elements of cells that are or were leaders: a core without one is not a
+    # finger, and only fingers are left out of the baseline (CLAIMS: median h outside fingers)
+    lead_r = lead_c = None
+    if require_leader and leader_cells is not None:
+        ever_el = np.repeat(leader_cells[1], 2)
+        lead_r, lead_c = vimg.pixel_of(frame.pos[ever_el])
+
+    def leader_in(a, b):
+        if not require_leader:
+            return True
+        if lead_r is None or lead_r.size == 0:
+            return False
+        sel = (lead_c >= a) & (lead_c <= b) & (yrow_c[lead_r] > yb)
+        return bool(body[lead_r[sel], lead_c[sel]].any())
+
     yb = float(np.median(front.h[front.valid]))
     cores, windows = [], []
     for _ in range(max_iter):
@@ -395,6 +419,10 @@ def find_fingers(
                 continue
             cores.append((k, int(cols.min()), int(cols.max())))
         windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
+        keep = [i for i, (a, b) in enumerate(windows) if leader_in(a, b)]
+        if len(keep) < len(cores):
+            cores = [cores[i] for i in keep]
+            windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
         outside = front.valid.copy()
         for a, b in windows:
             outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
@@ -404,14 +432,6 @@ def find_fingers(
         if abs(new - yb) < 1e-9:
             break
         yb = new
-    leader_cells = None
-    if frame is not None:
-        ids = set() if leader_ids is None else set(np.asarray(list(leader_ids)).tolist())
-        ctype = frame.cell_type
-        cid = frame.cell_id[0::2]
-        now = ctype == TYPE_LEADER
-        ever = now | np.isin(cid, np.fromiter(ids, np.int64, len(ids))) if ids else now
-        leader_cells = (now, ever)
     fingers = []
     above_b = body & (yrow_c[:, None] > yb)
     for (k, lo, hi), (a, b) in zip(cores, windows):
