@@ -187,3 +187,16 @@ def test_leaderless_bumps_do_not_bias_the_baseline():
     # without the leader requirement the bumps are fingers and are left out of the median
     fingers, yb_all = find_fingers(mask, vimg, front, require_leader=False)
     assert len(fingers) >= 5 and yb_all < median - 1.0
+
+
+def test_leader_at_the_end_of_a_short_chain_still_makes_a_finger():
+    """The opening strips one-cell chains from the body; a leader two cells ahead of the tip,
+    still attached to the sheet, must keep its finger (regression)."""
+    h = gaussian_front(20.0, [(30.0, 12.0, 3.0)])
+    extra = [(30.0, 32.5), (30.0, 33.5)]  # two cells stacked on the bump's top cell
+    fr = lattice_sheet(60, 60, h, extra_cells=np.array(extra), leaders_at=[extra[-1]])
+    fa = analyze_front(fr)
+    assert len(fa.fingers) == 1
+    f = fa.fingers[0]
+    assert f.had_leader
+    assert f.length == pytest.approx(12.5, abs=0.6)

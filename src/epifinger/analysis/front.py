@@ -359,6 +359,7 @@ def find_fingers(
     leader_ids: set | np.ndarray | None = None,
     tip_depth: float = 1.0,
     max_iter: int = 10,
+    leader_reach: float = 2.5,
 ) -> tuple[list[Finger], float]:
     """Fingers of the body and the baseline y_b.
 
@@ -397,13 +398,20 @@ def find_fingers(
         ever_el = np.repeat(leader_cells[1], 2)
         lead_r, lead_c = vimg.pixel_of(frame.pos[ever_el])
 
+    # the opening that made the body strips one-cell chains, so a leader at the end of a short
+    # chain at the tip lies just outside the body: test against the body grown by a cell
+    near_body = body
+    if lead_r is not None and lead_r.size:
+        grow = int(np.ceil(leader_reach / min(dx, dy)))
+        near_body = ndimage.binary_dilation(body, structure=_FOUR, iterations=grow)
+
     def leader_in(a, b):
         if not require_leader:
             return True
         if lead_r is None or lead_r.size == 0:
             return False
         sel = (lead_c >= a) & (lead_c <= b) & (yrow_c[lead_r] > yb)
-        return bool(body[lead_r[sel], lead_c[sel]].any())
+        return bool(near_body[lead_r[sel], lead_c[sel]].any())
 
     yb = float(np.median(front.h[front.valid]))
     cores, windows = [], []
@@ -434,10 +442,16 @@ def find_fingers(
         yb = new
     fingers = []
     above_b = body & (yrow_c[:, None] > yb)
-    for (k, lo, hi), (a, b) in zip(cores, windows):
+    # The windows (columns above y_b around each core) say which bins belong to a finger for the
+    # baseline and the roughness.  The finger's own mask and base use narrower windows, the
+    # columns clearly above the baseline (half the threshold), so that a low plateau next to a
+    # finger does not join its mask and drag its base (and axis) sideways.
+    mask_windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores],
+                                      max(0.5 * threshold, 0.5 * dy))
+    for (k, lo, hi), (a, b), (ma, mb) in zip(cores, windows, mask_windows):
         core = core_lab == k
         colmask = np.zeros(nx, bool)
-        colmask[a : b + 1] = True
+        colmask[max(a, ma) : min(b, mb) + 1] = True
         region = above_b & (colmask[None, :] | (yrow_c[:, None] > yb + threshold))
         rl, _ = ndimage.label(region, structure=_FOUR)
         ids_here = np.unique(rl[core & region])
@@ -466,6 +480,8 @@ def find_fingers(
             far = proj >= proj.max() - tip_depth
             c = np.array([px[far].mean(), py[far].mean()])
             new_tip = base + ax * (proj.max() + 0.5 * dy) + (c - base - ax * ((c - base) @ ax))
+            if new_tip[1] < y_tip - tip_depth:
+                break  # a side lobe further along a tilted axis: keep the tip at the top
             if np.hypot(*(new_tip - tip)) < 1e-6:
                 break
             tip = new_tip
@@ -505,7 +521,7 @@ def find_fingers(
             f.cells = np.unique(lab_in[lab_in >= 0])
             now, ever = leader_cells
             f.leaders = f.cells[now[f.cells]]
-            f.had_leader = bool(ever[f.cells].any())
+            f.had_leader = bool(ever[f.cells].any()) or leader_in(a, b)
             if require_leader and not f.had_leader:
                 continue
         elif require_leader:
