@@ -102,6 +102,8 @@ def test_existing_output_is_not_overwritten_without_force(tmp_path):
         assert key in s
     # the demo preset checks steadiness every 20 t0 and needs two windows at least
     assert s["exit_reason"] == "completed" and s["steps"] == 2 * 4000
+    d = s["diagnostics"]
+    assert d["neighbour_builds"] >= 1 and d["deferred_divisions"] == 0 and d["capped_steps"] == 0
 
 
 def test_resolved_config_is_written_to_the_output_folder(tmp_path):

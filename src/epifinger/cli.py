@@ -13,7 +13,7 @@ from .params import ConfigError
 EXIT_OK, EXIT_BAD_INPUT, EXIT_BLOWUP, EXIT_INTERRUPTED = 0, 2, 3, 130
 
 
-def _config(args, protocol: str | None = None):
+def _config(args):
     from .io.config import load
     sets = list(args.set or [])
     if getattr(args, "protocol", None):

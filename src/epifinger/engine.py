@@ -142,7 +142,6 @@ class Simulation:
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
         self.bin_fill = np.zeros(nbx * nby, np.int64)
         self._scratch(len(state.x))
-        self.capped_steps = 0
 
     def _scratch(self, n_el):
         self.bin_elems = np.zeros(n_el, np.int64)

@@ -21,7 +21,7 @@ import shutil
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +33,8 @@ from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
 from .params import Config, ConfigError
 from .protocols import initial_state, remove_overlaps
-from .state import I_NDIVLOG, I_REBUILD, I_STEP, I_WALL_TOP
+from .state import (I_DEFERRED, I_NBUILDS, I_NCAP, I_NDIVLOG, I_REBUILD, I_STEP,
+                    I_WALL_TOP)
 
 __all__ = ["prepare", "run", "resume", "RunResult", "OutputExists", "PHASE_PREPARE",
            "PHASE_RUN"]
@@ -55,7 +56,6 @@ class RunResult:
     cells_start: int
     cells_end: int
     message: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def phase_rng(seed: int, phase: int) -> np.random.Generator:
@@ -181,8 +181,9 @@ class _Driver:
         self.quiet = quiet
         self.writer = TrajectoryWriter(folder / traj_name, append=append)
 
-    # meta keys: origin_step (time zero), end_step, wall_time_s, particle_steps,
-    # cells_start, frame_every, checkpoint_every, (prepare) counts
+    # meta keys: origin_step (t = 0), start_step, end_step, frame_every, checkpoint_every,
+    # wall_time_s, particle_steps, cells_start; preparation: min_step, window_every, counts,
+    # steady; last_frame_step, rng
     def time(self, step: int | None = None) -> float:
         step = self.sim.step if step is None else step
         return (step - self.meta["origin_step"]) * self.sim.dt
@@ -214,6 +215,11 @@ class _Driver:
             "phase": "prepare" if self.phase == PHASE_PREPARE else "run",
             "time": self.time(),
             "threads": self.sim.threads,
+            # counted by the kernel, never silent: steps with a capped intracellular force,
+            # divisions that found no slot, neighbour-list builds
+            "diagnostics": {"capped_steps": int(self.sim.state.ints[I_NCAP]),
+                            "deferred_divisions": int(self.sim.state.ints[I_DEFERRED]),
+                            "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])},
         }
         if message:
             data["message"] = message

@@ -9,7 +9,6 @@ Per-element arrays have ``2 * capacity`` rows, per-cell arrays ``capacity``; onl
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -214,6 +213,3 @@ class State:
             a[: 2 * n] = a[: 2 * n][eperm]
         self.ints[I_REBUILD] = 1
 
-    def copy(self) -> State:
-        return dataclasses.replace(self, **{f.name: getattr(self, f.name).copy()
-                                            for f in dataclasses.fields(self)})
