@@ -147,6 +147,14 @@ class Simulation:
         self.bin_elems = np.zeros(n_el, np.int64)
         self.bin_of = np.zeros(n_el, np.int64)
 
+    def _hit_scratch(self):
+        """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""
+        width = self.state.nbr.shape[1]
+        if getattr(self, "hit_j", None) is None or self.hit_j.shape[1] != width:
+            self.hit_j = np.zeros((K.MAX_CHUNKS, width), np.int32)
+            self.hit_d = np.zeros((K.MAX_CHUNKS, width, 4))
+        return self.hit_j, self.hit_d
+
     # ------------------------------------------------------------------ properties
     @property
     def dt(self) -> float:
@@ -227,7 +235,8 @@ class Simulation:
                     s.x, s.v, s.m, s.T, s.g, s.mext, s.xref,
                     s.ctype, s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref,
                     s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
-                    self.bin_start, self.bin_fill, self.bin_elems, self.bin_of)
+                    self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
+                    *self._hit_scratch())
                 if code == K.OK:
                     continue
                 if code == K.NEED_CAPACITY:

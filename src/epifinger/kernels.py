@@ -55,6 +55,9 @@ ERROR_TEXT = {
 # 1/n for the contact-inhibition count n (a small integer): a look-up instead of a division
 INV_N = np.concatenate((np.zeros(1), 1.0 / np.arange(1, 129)))
 
+# the most chunks a parallel pass splits into (the force pass has a scratch row per chunk)
+MAX_CHUNKS = 256
+
 # 3^(3/2) / 2: A = f_adh * 3^(3/2) / (2 (R_cc - R_rep)) puts the force minimum at exactly -f_adh.
 KA = 3.0 ** 1.5 / 2.0
 
@@ -121,7 +124,7 @@ def rcc_of_length(l, f, rmin, rmax):
 @njit(cache=True)
 def _chunks(n):
     """Number of chunks a parallel pass splits n items into (fixed: results never depend on it)."""
-    return max(1, min(256, n // 512))
+    return max(1, min(MAX_CHUNKS, n // 512))
 
 
 @njit(cache=True)
@@ -224,13 +227,20 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
 # ---------------------------------------------------------------------------- forces
 @njit(cache=True)
 def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext,
-                ctype, motile, front, clen, rcc, invrcc, nbr, nn):
+                ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """Forces, contact-inhibited propulsion, velocity and traction of elements lo..hi-1.
 
     For element i of cell c (partner p = i ^ 1):
     F_i = intracellular (along the cell axis) + sum_j pair_force (other cells within R_cc of the
     pair) + walls; R_i = sum of unit vectors from i to the partner and to those j, n_i their
     count; m_i = -m0_i R_i / n_i + mext_i; v_i = (F_i + m_i) / xi_i; T_i = xi_i v_i - m_i = F_i.
+
+    The neighbour loop runs in two parts.  The first walks the whole list without a branch
+    and compacts the interacting entries (about a third of them) into the scratch ``hit_j``
+    (index) and ``hit_d`` (dx, dy, r^2, R_cc of the pair); the second does the square root,
+    the division and the force law for those only, in list order.  A branch per entry was
+    mispredicted often enough to cost a third of the pass; the sums are the same, in the same
+    order, so the result is bitwise that of the one-loop form.
     """
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
@@ -282,6 +292,7 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
         # other cells: adhesion/repulsion and contact inhibition within R_cc of the pair
         rc_i = rcc[c]
         ir_i = invrcc[c]
+        nhit = 0
         for k in range(nn[i]):
             j = nbr[i, k]
             dx = xi - x[j, 0]
@@ -289,12 +300,21 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
                 dx -= lx * np.rint(dx / lx)
             dy = yi - x[j, 1]
             r2 = dx * dx + dy * dy
+            rc = max(rc_i, rcc[j >> 1])  # R_cc of the pair: of the longer cell
+            hit_j[nhit] = j
+            hit_d[nhit, 0] = dx
+            hit_d[nhit, 1] = dy
+            hit_d[nhit, 2] = r2
+            hit_d[nhit, 3] = rc
+            nhit += r2 < rc * rc
+        for k in range(nhit):
+            j = hit_j[k]
             cj = j >> 1
-            rc = max(rc_i, rcc[cj])  # R_cc of the pair: of the longer cell
-            if r2 >= rc * rc:
-                continue
+            dx = hit_d[k, 0]
+            dy = hit_d[k, 1]
+            rc = hit_d[k, 3]
             irc = min(ir_i, invrcc[cj])
-            r = math.sqrt(r2)
+            r = math.sqrt(hit_d[k, 2])
             inv_r = 1.0 / r
             f_adh = fadh_t[t, ctype[cj]] + fadh_ext * 0.5 * (gi + g[j])
             d = rc - r
@@ -304,7 +324,7 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
             fy += f * dy * inv_r
             rx -= dx * inv_r
             ry -= dy * inv_r
-            n += 1
+        n += nhit
         # walls
         fy += wall_force(yi, wall_k, wall_r)
         if wall_top:
@@ -333,19 +353,21 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
 
 
 def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
-                motile, front, clen, rcc, invrcc, nbr, nn):
+                motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """The force pass over all elements, in chunks (``prange`` in the parallel variant).
 
     The chunks call the serial :func:`force_range`: numba compiles a plain loop better than a
     ``prange`` body (the parallel variant at one thread was 30 % slower than the serial one).
-    Returns the number of elements whose intracellular force was capped.
+    Chunk ``ch`` uses the scratch rows ``hit_j[ch]``, ``hit_d[ch]`` (at least ``MAX_CHUNKS``
+    rows as wide as the neighbour list).  Returns the number of elements whose intracellular
+    force was capped.
     """
     nch = _chunks(n_el)
     ncap = 0
     for ch in prange(nch):
         ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, xi_t,
                             inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext, ctype, motile,
-                            front, clen, rcc, invrcc, nbr, nn)
+                            front, clen, rcc, invrcc, nbr, nn, hit_j[ch], hit_d[ch])
     return ncap
 
 
@@ -566,7 +588,7 @@ build_neighbors = force_pass = cell_pass = None
 def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m, T, g,
              mext,
              xref, ctype, motile, front, vm, tag, clen, rcc, invrcc, rcc_ref, status, divflag,
-             rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of):
+             rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of, hit_j, hit_d):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -600,7 +622,7 @@ def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
         ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext,
-                          ctype, motile, front, clen, rcc, invrcc, nbr, nn)
+                          ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d)
         if ncap > 0:
             ints[I_NCAP] += 1
         nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
