@@ -7,9 +7,11 @@ harmonic bond per cell, overdamped (``fix brownian`` at a negligible temperature
 one MPI rank, neighbour list with skin 0.3 rebuilt when needed.  epifinger runs its full step
 (all forces and rules of the regular-cell model) on the same packing.
 
-    python benchmarks/lammps_compare.py [--n 50000] [--steps 2000]
+    python benchmarks/lammps_compare.py [--n 50000] [--steps 2000] [--rounds 3]
 
-Prints both throughputs (particle-steps per second) and their ratio.
+Runs the two codes alternately ``--rounds`` times (the shared VM's speed drifts by tens of per
+cent within minutes) and prints the median throughput of each (particle-steps per second),
+the ratio of the medians and the ratio of every round.
 """
 
 from __future__ import annotations
@@ -100,26 +102,35 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[50000])
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="alternate the two codes this many times (the VM's speed drifts)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     from epifinger.bench import bench
     rows = []
     for n in args.n:
-        ours = bench(n, threads=1, seconds=3.0)["particle_steps_per_s"]
-        try:
-            ref = lammps_rate(n, args.steps)
-        except (ImportError, OSError) as e:
-            print(f"LAMMPS not available ({e}); install with `pip install -e .[bench]`",
-                  file=sys.stderr)
-            ref = float("nan")
-        rows.append({"n": n, "epifinger_1_thread": ours, "lammps_1_rank": ref,
-                     "ratio": ours / ref})
+        ours, ref = [], []
+        for _ in range(args.rounds):
+            ours.append(bench(n, threads=1, seconds=3.0)["particle_steps_per_s"])
+            try:
+                ref.append(lammps_rate(n, args.steps))
+            except (ImportError, OSError) as e:
+                print(f"LAMMPS not available ({e}); install with `pip install -e .[bench]`",
+                      file=sys.stderr)
+                ref.append(float("nan"))
+        ratios = [a / b for a, b in zip(ours, ref)]
+        rows.append({"n": n, "epifinger_1_thread": float(np.median(ours)),
+                     "lammps_1_rank": float(np.median(ref)),
+                     "ratio": float(np.median(ours) / np.median(ref)),
+                     "ratio_per_round": ratios})
     for r in rows:
         if args.json:
             print(json.dumps(r))
         else:
+            each = ", ".join(f"{q:.2f}" for q in r["ratio_per_round"])
             print(f"N = {r['n']:>8}: epifinger {r['epifinger_1_thread']:.3g}, LAMMPS "
-                  f"{r['lammps_1_rank']:.3g} particle-steps/s; ratio {r['ratio']:.2f}")
+                  f"{r['lammps_1_rank']:.3g} particle-steps/s (medians of {args.rounds} "
+                  f"alternating rounds); ratio {r['ratio']:.2f} (rounds: {each})")
 
 
 if __name__ == "__main__":

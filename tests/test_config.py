@@ -60,6 +60,8 @@ def test_overrides_and_preset_in_file(tmp_path):
     (["box.strip_height=80"], "box.strip_height = 80.0 must be < box.height"),
     (["run.dt"], "expected section.key=value"),
     (["adhesion.R_cc_min=2.0"], "adhesion.R_cc_min = 2.0 must be <= adhesion.R_cc_max"),
+    (["prepare.start_density=0.9", "prepare.density=0.8"],
+     "prepare.start_density = 0.9 must be <= prepare.density = 0.8"),
 ])
 def test_bad_values_name_key_and_allowed_range(sets, needle):
     with pytest.raises(ConfigError) as e:
@@ -100,8 +102,8 @@ def test_existing_output_is_not_overwritten_without_force(tmp_path):
     for key in ("seed", "version", "steps", "wall_time_s", "particle_steps_per_s", "cells_start",
                 "cells_end", "exit_reason"):
         assert key in s
-    # the demo preset checks steadiness every 20 t0 and needs two windows at least
-    assert s["exit_reason"] == "completed" and s["steps"] == 2 * 4000
+    # the demo preset fills at the steady density (no growth) and relaxes for 0.5 t0
+    assert s["exit_reason"] == "completed" and s["steps"] == round(0.5 / 0.005)
     d = s["diagnostics"]
     assert d["neighbour_builds"] >= 1 and d["deferred_divisions"] == 0 and d["capped_steps"] == 0
 
@@ -132,7 +134,8 @@ def _valid_value(meta):
 FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields__.values()
           if (s, f.name) not in {("box", "strip_height"), ("box", "height"), ("box", "width"),
                                  ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max"),
-                                 ("cell", "division_radius"), ("cell", "division_min_radius")}]
+                                 ("cell", "division_radius"), ("cell", "division_min_radius"),
+                                 ("prepare", "density"), ("prepare", "start_density")}]
 
 
 @settings(max_examples=150, deadline=None)

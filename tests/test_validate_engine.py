@@ -17,17 +17,24 @@ pytestmark = pytest.mark.validate
 
 
 def test_protocols_agree_at_the_papers_rates(tmp_path):
-    """40 x 15 strip, Table S1 division rate, the default steady criterion (MODEL_NOTES box)."""
-    base = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0", "run.dt=0.01"]
-    out = {}
-    for proto in ("fill", "proliferate"):
-        cfg = load("paper", base + [f'prepare.protocol="{proto}"'])
-        assert prepare(cfg, tmp_path / proto, quiet=True).exit_reason == "completed"
-        s, _ = load_state(tmp_path / proto / "strip.npz")
-        out[proto] = (s.n_cells / (40.0 * 15.0), s.clen[: s.n_cells].copy())
-    (rf, lf), (rp, lp) = out["fill"], out["proliferate"]
-    assert rp == pytest.approx(rf, rel=0.08)
-    assert np.mean(lp) == pytest.approx(np.mean(lf), rel=0.05)
+    """40 x 15 strip (MODEL_NOTES), Table S1 rates, dt = 0.005, three seeds of each protocol."""
+    base = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0",
+            "prepare.output_interval=100.0", "output.checkpoint_interval=1000.0"]
+    rho = {"fill": [], "proliferate": []}
+    lengths = {"fill": [], "proliferate": []}
+    for proto in rho:
+        for seed in (1, 2, 3):
+            cfg = load("paper", base + [f'prepare.protocol="{proto}"', f"run.seed={seed}"])
+            d = tmp_path / f"{proto}{seed}"
+            assert prepare(cfg, d, quiet=True).exit_reason == "completed"
+            s, _ = load_state(d / "strip.npz")
+            rho[proto].append(s.n_cells / (40.0 * 15.0))
+            lengths[proto].append(s.clen[: s.n_cells].copy())
+    rf, rp = np.mean(rho["fill"]), np.mean(rho["proliferate"])
+    lf, lp = np.concatenate(lengths["fill"]), np.concatenate(lengths["proliferate"])
+    assert rp == pytest.approx(rf, rel=0.05), rho
+    assert np.mean(lp) == pytest.approx(np.mean(lf), rel=0.03)
+    assert np.std(lp) == pytest.approx(np.std(lf), rel=0.2)
     assert ks_2samp(lf, lp).pvalue > 0.01
 
 

@@ -28,7 +28,7 @@ def bench_state(cfg: Config, rng: np.random.Generator) -> State:
     return State.from_cells(f, r)
 
 
-def bench(n_particles: int, threads: int = 1, seconds: float = 2.0, warmup: int = 100,
+def bench(n_particles: int, threads: int = 1, seconds: float = 2.0, warmup: int = 300,
           repeats: int = 3) -> dict:
     """Particle-steps per second of the full step (forces, rules, divisions), median of repeats.
 

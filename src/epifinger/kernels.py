@@ -314,7 +314,7 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
             dy = hit_d[k, 1]
             rc = hit_d[k, 3]
             irc = min(ir_i, invrcc[cj])
-            r = math.sqrt(hit_d[k, 2])
+            r = max(math.sqrt(hit_d[k, 2]), 1e-12)  # coincident elements: no force, no NaN
             inv_r = 1.0 / r
             f_adh = fadh_t[t, ctype[cj]] + fadh_ext * 0.5 * (gi + g[j])
             d = rc - r
@@ -396,6 +396,9 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
     p_plus = P[P_P_PLUS]
     kminus0_dt = P[P_KMINUS0] * dt
     ctrans = P[P_CTRANS]
+    # an upper bound of the switching probability (cos a >= -1, 1 - exp(-a) <= a), with a
+    # margin for the rounding of cos a
+    kminus_max = kminus0_dt * math.exp(ctrans) * (1.0 + 1e-6)
     p_div = P[P_P_DIV]
     rdiv_ext = P[P_RDIV_EXT]
     nbad = 0
@@ -446,12 +449,15 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
         if t == LEADER:
             motile[c] = 1
         elif motile[c]:
-            vmx = vm[c, 0]
-            vmy = vm[c, 1]
-            vmn = math.sqrt(vmx * vmx + vmy * vmy)
-            cosa = (vmx * px + vmy * py) / (vmn * l) if vmn > 0.0 and l > 0.0 else 0.0
-            if u < -math.expm1(-kminus0_dt * math.exp(-ctrans * cosa)):
-                motile[c] = 0
+            if u < kminus_max:
+                # only then can u fall below p = 1 - exp(-k_-0 dt exp(-c cos a)) <= kminus_max:
+                # the same decisions, without two exponentials for most motile cells
+                vmx = vm[c, 0]
+                vmy = vm[c, 1]
+                vmn = math.sqrt(vmx * vmx + vmy * vmy)
+                cosa = (vmx * px + vmy * py) / (vmn * l) if vmn > 0.0 and l > 0.0 else 0.0
+                if u < -math.expm1(-kminus0_dt * math.exp(-ctrans * cosa)):
+                    motile[c] = 0
         elif u < p_plus:
             motile[c] = 1
             front[c] = 0 if u < 0.5 * p_plus else 1

@@ -326,26 +326,38 @@ class CableParams(_Section):
 class PrepareParams(_Section):
     """How the walled strip is prepared before release (docs/PROTOCOLS.md)."""
 
-    protocol: str = param("fill", "fill: fill the whole strip just below the steady density "
-                          "and let it proliferate walled until the cell count is steady; "
-                          "proliferate: seed cells in the centre and let them divide until the "
-                          "cell count is steady", choices=("fill", "proliferate"))
-    density: float = param(0.8, "initial cells per unit area (fill: of the strip; proliferate: "
-                           "of the seeded block)", "1/l0^2", lo=0.05, hi=3.0)
+    protocol: str = param("fill", "fill: fill the whole strip below the steady density, grow it "
+                          "walled with faster divisions to the steady density and relax it at "
+                          "the model's rates; proliferate (the paper's): seed cells in the "
+                          "centre and let them divide until the cell count is steady",
+                          choices=("fill", "proliferate"))
+    density: float = param(0.87, "cells per unit area (fill: the steady density the strip grows "
+                           "to, measured by the paper's protocol, docs/PROTOCOLS.md; "
+                           "proliferate: of the seeded block)", "1/l0^2", lo=0.05, hi=3.0)
+    start_density: float = param(0.6, "fill: cells per unit area placed at the start (at most "
+                                 "density; equal: no growth phase)", "1/l0^2", lo=0.05, hi=3.0)
+    growth_boost: float = param(10.0, "fill: factor on cell.k_div while the strip grows to "
+                                "density", lo=1.0, hi=1000.0)
     cell_length: float = param(0.63, "fill: mean initial cell length", "l0", lo=0.05, hi=2.0)
-    length_spread: float = param(0.15, "fill: initial lengths are uniform in cell_length +- "
-                                 "length_spread", "l0", lo=0.0, hi=1.0)
-    relax_time: float = param(600.0, "fill: shortest walled relaxation (divisions on) before "
-                              "release", "t0", lo=0.0)
+    length_spread: float = param(0.15, "fill: spread of the initial lengths (uniform: half-width; "
+                                 "normal: standard deviation)", "l0", lo=0.0, hi=1.0)
+    length_shape: str = param("uniform", "fill: distribution of the initial lengths (normal is "
+                              "truncated to cell_length +- 2.5 length_spread)",
+                              choices=("uniform", "normal"))
+    relax_time: float = param(600.0, "fill: walled relaxation at the model's rates (divisions "
+                              "included) after reaching density, before release", "t0", lo=0.0)
     seed_width: float = param(4.0, "proliferate: width of the seeded block in the box centre",
                               "l0", lo=0.5)
     seed_height: float = param(4.0, "proliferate: height of the seeded block", "l0", lo=0.5)
-    steady_window: float = param(500.0, "the count is steady when it grew by less than "
-                                 "steady_tol over the last window", "t0", lo=0.1)
-    steady_tol: float = param(0.02, "relative growth of the cell count per window that counts "
-                              "as steady", lo=0.0, hi=1.0)
-    max_time: float = param(20000.0, "give up (error) when not steady after this long", "t0",
-                            lo=0.1)
+    steady_window: float = param(500.0, "proliferate: the count is steady when it grew by less "
+                                 "than steady_tol per window, on average over the last "
+                                 "steady_windows windows", "t0", lo=0.1)
+    steady_windows: int = param(3, "proliferate: windows the growth is averaged over (more: a "
+                                "steadier decision, stopped later)", lo=1, hi=100)
+    steady_tol: float = param(0.02, "proliferate: relative growth of the cell count per window "
+                              "that counts as steady", lo=0.0, hi=1.0)
+    max_time: float = param(20000.0, "give up (error) when not steady (fill: not grown) after "
+                            "this long", "t0", lo=0.1)
     output_interval: float = param(50.0, "time between frames of the preparation trajectory",
                                    "t0", lo=0.0, lo_open=True)
 
@@ -417,6 +429,10 @@ class Config:
         if b.periodic_x and b.width < 3 * lc:
             raise ConfigError(f"box.width = {b.width} must be >= 3 (R_cc_max + skin) = {3 * lc} "
                               "with periodic sides")
+        p = self.prepare
+        if p.protocol == "fill" and p.start_density > p.density:
+            raise ConfigError(f"prepare.start_density = {p.start_density} must be <= "
+                              f"prepare.density = {p.density}")
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Config:

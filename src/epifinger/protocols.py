@@ -17,14 +17,32 @@ from .state import I_STEP, State
 __all__ = ["fill_region", "initial_state", "remove_overlaps"]
 
 
+def cell_lengths(n: int, length: float, spread: float, shape: str,
+                 rng: np.random.Generator) -> np.ndarray:
+    """n lengths: all ``length`` (spread 0), uniform in ``length +- spread``, or normal with
+    standard deviation ``spread`` truncated to ``length +- 2.5 spread`` (redrawn outside)."""
+    if spread <= 0:
+        return np.full(n, length)
+    if shape == "uniform":
+        return length + spread * rng.uniform(-1.0, 1.0, n)
+    if shape != "normal":
+        raise ValueError(f"unknown length shape {shape!r}")
+    out = rng.normal(length, spread, n)
+    bad = np.abs(out - length) > 2.5 * spread
+    while bad.any():
+        out[bad] = rng.normal(length, spread, int(bad.sum()))
+        bad = np.abs(out - length) > 2.5 * spread
+    return out
+
+
 def fill_region(x0: float, y0: float, width: float, height: float, density: float,
                 length: float, rng: np.random.Generator, margin: float = 0.3,
-                spread: float = 0.0):
+                spread: float = 0.0, shape: str = "uniform"):
     """Cells on a jittered square grid in a rectangle, random orientations.
 
     Returns front and rear positions, each (n, 2), with n = round(density * width * height)
     cells (at least one) whose elements lie inside the rectangle shrunk by ``margin``; lengths
-    are uniform in ``length +- spread``.
+    from :func:`cell_lengths` (``length``, ``spread``, ``shape``).
     """
     n = max(1, round(density * width * height))
     ny = max(1, round(math.sqrt(n * height / width)))
@@ -38,7 +56,7 @@ def fill_region(x0: float, y0: float, width: float, height: float, density: floa
     cx = cx + rng.uniform(-jitter, jitter, n)
     cy = cy + rng.uniform(-jitter, jitter, n)
     ang = rng.uniform(0.0, 2.0 * math.pi, n)
-    lengths = length + spread * rng.uniform(-1.0, 1.0, n) if spread > 0 else np.full(n, length)
+    lengths = cell_lengths(n, length, spread, shape, rng)
     h = 0.5 * lengths[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     c = np.column_stack([cx, cy])
     lo = np.array([x0 + margin, y0 + margin])
@@ -51,13 +69,14 @@ def fill_region(x0: float, y0: float, width: float, height: float, density: floa
 def initial_state(cfg: Config, rng: np.random.Generator) -> State:
     """The tissue a preparation starts from, by ``prepare.protocol``.
 
-    fill: the whole walled strip ``[0, width] x [0, strip_height]`` at ``prepare.density``.
-    proliferate: a ``seed_width x seed_height`` block at the same density in the strip's centre.
+    fill: the whole walled strip ``[0, width] x [0, strip_height]`` at
+    ``prepare.start_density``.  proliferate: a ``seed_width x seed_height`` block at
+    ``prepare.density`` in the strip's centre.
     """
     b, p = cfg.box, cfg.prepare
     if p.protocol == "fill":
-        f, r = fill_region(0.0, 0.0, b.width, b.strip_height, p.density, p.cell_length, rng,
-                           spread=p.length_spread)
+        f, r = fill_region(0.0, 0.0, b.width, b.strip_height, p.start_density, p.cell_length,
+                           rng, spread=p.length_spread, shape=p.length_shape)
     else:
         w = min(p.seed_width, b.width)
         h = min(p.seed_height, b.strip_height)

@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .engine import Simulation, SimulationError
+from . import kernels as K
+from .engine import Simulation, SimulationError, build_parameters
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
@@ -289,30 +290,55 @@ def _prepare_meta(cfg: Config, n_cells: int) -> dict:
     return dict(
         kind="prepare", phase=PHASE_PREPARE, version=__version__,
         origin_step=0,  # provisional: the release time is known only at the end
-        end_step=_steps(p.max_time, dt),
+        end_step=_steps(p.max_time + (p.relax_time if p.protocol == "fill" else 0.0), dt),
+        # fill: checked every frame or relax_time if shorter (grown? relaxed?); proliferate:
+        # the steady windows
         min_step=_steps(p.relax_time, dt) if p.protocol == "fill" else 0,
         frame_every=max(1, _steps(p.output_interval, dt)),
         checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, dt)),
-        window_every=max(1, _steps(p.steady_window, dt)),
+        window_every=max(1, _steps(min(p.output_interval, p.relax_time or p.output_interval)
+                                   if p.protocol == "fill" else p.steady_window, dt)),
         start_step=0, counts=[n_cells], wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
     )
 
 
 def _finish_prepare(drv: _Driver) -> RunResult:
-    """Drive a preparation until the cell count is steady, then save the strip.
+    """Drive a preparation until it is done, then save the strip.
 
-    The steady decision and the release step are stored in the checkpoint written when it is
-    taken, so a preparation killed after it (while the strip is saved and the frame times are
-    rewritten) resumes to the same strip without stepping on.
+    fill grows with ``prepare.growth_boost`` times faster divisions until the strip holds
+    ``prepare.density`` (checked every frame, or every ``relax_time`` if shorter; at most
+    ``prepare.max_time``), then runs at the model's rates and is done ``prepare.relax_time``
+    later.  proliferate is done when the cell count is steady: it grew by at most
+    ``steady_tol`` per ``steady_window``, on average over the last ``steady_windows`` windows
+    (and at least two windows have passed).  The decision and the release step are stored in
+    the checkpoint written when it is taken, so a preparation killed after it (while the strip
+    is saved and the frame times are rewritten) resumes to the same strip without stepping on.
     """
     cfg, meta, sim = drv.cfg, drv.meta, drv.sim
-    tol = cfg.prepare.steady_tol
+    p = cfg.prepare
+    fill = p.protocol == "fill"
+    target = round(p.density * cfg.box.width * cfg.box.strip_height)
+    if fill and "grown_step" not in meta:
+        if sim.n_cells >= target:
+            meta["grown_step"] = sim.step
+        else:  # the growth phase: divisions growth_boost times faster
+            sim.P[K.P_P_DIV] = -math.expm1(-p.growth_boost * cfg.cell.k_div * cfg.run.dt)
+    rates = build_parameters(cfg, sim.wall_top)[0]
 
     def steady(step: int) -> bool:
         counts = meta["counts"]
         counts.append(sim.n_cells)
-        done = (step >= meta["min_step"] and len(counts) >= 3
-                and (counts[-1] - counts[-2]) <= tol * counts[-2])
+        if fill:
+            if "grown_step" not in meta:
+                if sim.n_cells < target:
+                    return False
+                meta["grown_step"] = step
+                sim.P[K.P_P_DIV] = rates[K.P_P_DIV]  # the model's rate from here on
+            done = step >= meta["grown_step"] + meta["min_step"]
+        else:
+            k = p.steady_windows
+            done = (len(counts) >= max(3, k + 1)
+                    and counts[-1] <= counts[-1 - k] * (1.0 + p.steady_tol) ** k)
         if done:
             meta["steady"] = True
             meta["origin_step"] = sim.origin_step = step  # t = 0: the release
@@ -324,8 +350,14 @@ def _finish_prepare(drv: _Driver) -> RunResult:
     if reason == "interrupted":
         return res
     if reason != "steady":
-        msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
-               f"{cfg.prepare.max_time} t0 (counts per window: {meta['counts'][-4:]})")
+        if fill:
+            msg = (f"the strip did not grow to prepare.density = {p.density} within "
+                   f"prepare.max_time = {p.max_time} t0 (it reached "
+                   f"{sim.n_cells / (cfg.box.width * cfg.box.strip_height):.3f} cells/l0^2; "
+                   "is the density above the steady density of these parameters?)")
+        else:
+            msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
+                   f"{p.max_time} t0 (counts per window: {meta['counts'][-4:]})")
         drv.summary("not steady", msg)
         raise SimulationError(msg)
     meta["rng"] = _rng_state(sim.rng)
@@ -340,10 +372,10 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
             threads: int | None = None) -> RunResult:
     """Prepare a walled strip in folder ``out`` by ``cfg.prepare.protocol``.
 
-    Both protocols run the walled strip with divisions on until the cell count rose by less
-    than ``prepare.steady_tol`` over the last ``prepare.steady_window`` (docs/PROTOCOLS.md):
-    fill starts from the whole strip at ``prepare.density`` (and runs at least
-    ``prepare.relax_time``), proliferate from a seeded block in the centre.
+    Both protocols run the walled strip with every rule on, divisions included
+    (docs/PROTOCOLS.md).  fill places the whole strip at ``prepare.density`` with lengths
+    drawn around ``prepare.cell_length`` and relaxes it for ``prepare.relax_time``;
+    proliferate grows a seeded block in the centre until the cell count is steady.
     """
     out = Path(out)
     _new_folder(out, force, "prepare")
