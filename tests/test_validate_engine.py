@@ -17,7 +17,8 @@ pytestmark = pytest.mark.validate
 
 
 def test_protocols_agree_at_the_papers_rates(tmp_path):
-    """40 x 15 strip (MODEL_NOTES), Table S1 rates, dt = 0.005, three seeds of each protocol."""
+    """40 x 15 strip (MODEL_NOTES), Table S1 rates, dt = 0.005, three seeds of each protocol:
+    the same density and cell-length distribution within the paper protocol's own spread."""
     base = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0",
             "prepare.output_interval=100.0", "output.checkpoint_interval=1000.0"]
     rho = {"fill": [], "proliferate": []}
@@ -30,12 +31,16 @@ def test_protocols_agree_at_the_papers_rates(tmp_path):
             s, _ = load_state(d / "strip.npz")
             rho[proto].append(s.n_cells / (40.0 * 15.0))
             lengths[proto].append(s.clen[: s.n_cells].copy())
-    rf, rp = np.mean(rho["fill"]), np.mean(rho["proliferate"])
-    lf, lp = np.concatenate(lengths["fill"]), np.concatenate(lengths["proliferate"])
-    assert rp == pytest.approx(rf, rel=0.05), rho
-    assert np.mean(lp) == pytest.approx(np.mean(lf), rel=0.03)
-    assert np.std(lp) == pytest.approx(np.std(lf), rel=0.2)
-    assert ks_2samp(lf, lp).pvalue > 0.01
+    # the paper's protocol itself varies from seed to seed (it stops on a noisy growth rate,
+    # docs/PROTOCOLS.md): compare seed averages, and each fill strip with the pooled strips
+    assert np.mean(rho["proliferate"]) == pytest.approx(np.mean(rho["fill"]), rel=0.05), rho
+    per_seed = {k: ([np.mean(x) for x in v], [np.std(x) for x in v]) for k, v in lengths.items()}
+    assert (np.median(per_seed["proliferate"][0])
+            == pytest.approx(np.median(per_seed["fill"][0]), rel=0.03)), per_seed
+    assert (np.median(per_seed["proliferate"][1])
+            == pytest.approx(np.median(per_seed["fill"][1]), rel=0.2)), per_seed
+    pooled = np.concatenate(lengths["proliferate"])
+    assert all(ks_2samp(x, pooled).pvalue > 0.01 for x in lengths["fill"])
 
 
 def test_C2_no_leader_gives_a_flat_front(tmp_path):

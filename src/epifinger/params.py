@@ -344,8 +344,9 @@ class PrepareParams(_Section):
     length_shape: str = param("uniform", "fill: distribution of the initial lengths (normal is "
                               "truncated to cell_length +- 2.5 length_spread)",
                               choices=("uniform", "normal"))
-    relax_time: float = param(600.0, "fill: walled relaxation at the model's rates (divisions "
-                              "included) after reaching density, before release", "t0", lo=0.0)
+    relax_time: float = param(1500.0, "fill: walled relaxation at the model's rates (divisions "
+                              "included) after reaching density, before release (3 / k_div: "
+                              "the long cells waiting to divide come back)", "t0", lo=0.0)
     seed_width: float = param(4.0, "proliferate: width of the seeded block in the box centre",
                               "l0", lo=0.5)
     seed_height: float = param(4.0, "proliferate: height of the seeded block", "l0", lo=0.5)
