@@ -184,7 +184,7 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
     lx = P[P_LX]
     pad = P[P_RANGE_GROW] + P[P_SKIN]
     periodic = P[P_PERIODIC] > 0.5
-    width = nbr.shape[1]
+    last = nbr.shape[1] - 1
     most = 0
     for i in range(lo, hi):
         b = bin_of[i]
@@ -206,19 +206,18 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
                 elif x < 0 or x >= nbx:
                     continue
                 bb = y * nbx + x
+                # branch-free: write every candidate, advance only past those listed (the
+                # slot after the last is scratch; past the width the list overflows and the
+                # caller widens it and rebuilds)
                 for k in range(bin_start[bb], bin_start[bb + 1]):
                     j = bin_elems[k]
-                    if (j >> 1) == ci:
-                        continue
                     dx = xi - pos[j, 0]
                     if periodic:
                         dx -= lx * np.rint(dx / lx)
                     dy = yi - pos[j, 1]
                     rl = max(rci, rcc_ref[j >> 1] + pad)
-                    if dx * dx + dy * dy < rl * rl:
-                        if cnt < width:
-                            nbr[i, cnt] = j
-                        cnt += 1
+                    nbr[i, min(cnt, last)] = j
+                    cnt += (dx * dx + dy * dy < rl * rl) & ((j >> 1) != ci)
         nn[i] = cnt
         most = max(most, cnt)
     return most

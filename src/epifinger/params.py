@@ -376,7 +376,7 @@ class OutputParams(_Section):
 class EngineParams(_Section):
     """Numerical settings of the engine that do not change the model."""
 
-    skin: float = param(0.3, "Verlet skin: the neighbour list holds pairs within their R_cc + "
+    skin: float = param(0.2, "Verlet skin: the neighbour list holds pairs within their R_cc + "
                         "range_grow + skin and is rebuilt when an element moved more than "
                         "skin / 2", "l0", lo=0.01, hi=2.0)
     range_grow: float = param(0.1, "growth of a cell's R_cc allowed before the neighbour list "

@@ -237,7 +237,9 @@ class _Driver:
         fe, ce = meta["frame_every"], meta["checkpoint_every"]
         win = meta.get("window_every")
         if self.phase == PHASE_PREPARE:
-            prog = _Progress(None, self.time(), self.quiet, "prepare (until steady)")
+            what = ("prepare (until steady)" if self.cfg.prepare.protocol == "proliferate"
+                    else "prepare (fill: grow to density, relax)")
+            prog = _Progress(None, self.time(), self.quiet, what)
         else:
             prog = _Progress(self.time(end_step), self.time(), self.quiet, "run")
         chunk = 50
