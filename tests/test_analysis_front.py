@@ -200,3 +200,19 @@ def test_leader_at_the_end_of_a_short_chain_still_makes_a_finger():
     f = fa.fingers[0]
     assert f.had_leader
     assert f.length == pytest.approx(12.5, abs=0.6)
+
+
+def test_a_raised_part_of_a_leaderless_front_is_not_a_finger():
+    """Regression (the C2 validation, periodic preset, seed 1, t = 610): without the leader
+    requirement each bump left out of the median lowered the baseline, which raised more of
+    the front above it, until the "finger" windows covered the whole front (std(h) NaN there;
+    here: one window over 80 of 110 l0, the baseline at the trough and std(h) 1.1 for 3.5)."""
+    def h(x):  # one broad wave across the box
+        return 45.0 + 5.0 * np.sin(2.0 * np.pi * x / 120.0)
+
+    fingers, yb, front = _fingers(h, Lx=120.0, Ly=60.0)
+    cols = np.isfinite(front.col_top).sum()
+    assert all((f.x_window[1] - f.x_window[0]) / 0.1 <= 0.5 * cols + 1 for f in fingers)
+    hv = front.h[front.valid]
+    assert yb == pytest.approx(np.median(hv), abs=0.5)
+    assert front_roughness(front, fingers) == pytest.approx(np.std(hv), rel=0.05)

@@ -360,6 +360,7 @@ def find_fingers(
     tip_depth: float = 1.0,
     max_iter: int = 10,
     leader_reach: float = 2.5,
+    max_window_frac: float = 0.5,
 ) -> tuple[list[Finger], float]:
     """Fingers of the body and the baseline y_b.
 
@@ -368,6 +369,9 @@ def find_fingers(
     require_leader : bool
         Keep only regions holding a leader now, or a cell whose id is in ``leader_ids`` (cells
         that have been leaders: "containing, or having contained, a leader").
+    max_window_frac : float
+        A region whose base window spans more than this fraction of the front's columns is a
+        raised part of the sheet, not a finger.
     Returns
     -------
     fingers : list of Finger, sorted by x
@@ -415,6 +419,8 @@ def find_fingers(
 
     yb = float(np.median(front.h[front.valid]))
     cores, windows = [], []
+    front_cols = max(1, int(np.isfinite(col_top).sum()))
+    prev = None
     for _ in range(max_iter):
         core_lab, ncore = ndimage.label(body & (yrow_c[:, None] > yb + threshold), structure=_FOUR)
         cores = []
@@ -427,7 +433,10 @@ def find_fingers(
                 continue
             cores.append((k, int(cols.min()), int(cols.max())))
         windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
-        keep = [i for i, (a, b) in enumerate(windows) if leader_in(a, b)]
+        # a finger holds a leader (if required) and is a local protrusion: a core whose base
+        # spans more than max_window_frac of the front is the sheet itself, raised
+        keep = [i for i, (a, b) in enumerate(windows)
+                if leader_in(a, b) and (b - a + 1) <= max_window_frac * front_cols]
         if len(keep) < len(cores):
             cores = [cores[i] for i in keep]
             windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
@@ -435,7 +444,13 @@ def find_fingers(
         for a, b in windows:
             outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
         if not outside.any():
+            # the windows took the whole front (a rough leaderless front, where leaving the
+            # bumps out lowers the baseline and raises more bumps): keep the last baseline
+            # that left part of the front outside
+            if prev is not None:
+                yb, cores, windows = prev
             break
+        prev = (yb, cores, windows)
         new = float(np.median(front.h[outside]))
         if abs(new - yb) < 1e-9:
             break
