@@ -124,7 +124,7 @@ def rcc_of_length(l, f, rmin, rmax):
 @njit(cache=True)
 def _chunks(n):
     """Number of chunks a parallel pass splits n items into (fixed: results never depend on it)."""
-    return max(1, min(MAX_CHUNKS, n // 128))
+    return max(1, min(MAX_CHUNKS, n // 512))
 
 
 @njit(cache=True)
