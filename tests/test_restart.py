@@ -16,7 +16,7 @@ import pytest
 from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
 from epifinger.runner import prepare, resume, run
-from epifinger.state import I_REBUILD, I_SORTED
+from epifinger.state import I_REBUILD, I_SORTED, I_STEP
 
 from helpers import config, tissue
 
@@ -224,6 +224,37 @@ def test_preparation_killed_after_its_steady_decision_resumes_to_the_same_strip(
     for k, v in a.to_arrays().items():
         np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
     assert_same_trajectory(tmp_path / "ref" / "prepare.gsd", tmp_path / "cut" / "prepare.gsd")
+
+
+def test_fill_killed_while_growing_resumes_with_the_boosted_rate(tmp_path, monkeypatch):
+    """The growth phase's faster divisions are not state: a resume must set them again."""
+    import epifinger.runner as R
+    cfg = small_cfg("prepare.start_density=0.6", "prepare.density=0.75",
+                    "output.checkpoint_interval=1.0")
+    prepare(cfg, tmp_path / "ref", quiet=True)
+    _, meta = load_state(tmp_path / "ref" / "strip.npz")
+    assert meta["grown_step"] > 0  # it did grow
+
+    real = R.save_state
+
+    class Killed(Exception):
+        pass
+
+    def dying(path, state, meta):
+        real(path, state, meta)
+        if state.ints[I_STEP] > 0 and "grown_step" not in meta:
+            raise Killed  # a kill -9 just after a checkpoint in the growth phase
+
+    monkeypatch.setattr(R, "save_state", dying)
+    with pytest.raises(Killed):
+        prepare(cfg, tmp_path / "cut", quiet=True)
+    monkeypatch.setattr(R, "save_state", real)
+    assert resume(tmp_path / "cut", quiet=True).exit_reason == "completed"
+    a, ma = load_state(tmp_path / "ref" / "strip.npz")
+    b, mb = load_state(tmp_path / "cut" / "strip.npz")
+    assert ma["grown_step"] == mb["grown_step"]
+    for k, v in a.to_arrays().items():
+        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
 
 
 @pytest.mark.parametrize("kind", ["prepare", "run"])

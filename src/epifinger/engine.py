@@ -60,6 +60,11 @@ class SimulationError(RuntimeError):
     """The model blew up; the message names the cell, the step and the cause."""
 
 
+def division_probability(k_div: float, dt: float) -> float:
+    """Probability per step that a cell past its threshold divides: 1 - exp(-k_div dt)."""
+    return -math.expm1(-k_div * dt)
+
+
 def build_parameters(cfg: Config, wall_top: bool = True):
     """The kernel's flat parameter vector and per-type tables from a Config."""
     c, a, b, w = cfg.cell, cfg.adhesion, cfg.box, cfg.wall
@@ -85,7 +90,7 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     P[K.P_KMINUS0] = c.k_minus0
     P[K.P_CTRANS] = c.c_trans
     P[K.P_TRELAX] = c.t_relax
-    P[K.P_P_DIV] = -math.expm1(-c.k_div * dt)
+    P[K.P_P_DIV] = division_probability(c.k_div, dt)
     P[K.P_DIV_R] = c.division_radius
     P[K.P_DIV_RMIN] = c.division_min_radius
     P[K.P_SKIN] = cfg.engine.skin

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import __version__
 from . import kernels as K
-from .engine import Simulation, SimulationError, build_parameters
+from .engine import Simulation, SimulationError, division_probability
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
@@ -323,9 +323,9 @@ def _finish_prepare(drv: _Driver) -> RunResult:
     if fill and "grown_step" not in meta:
         if sim.n_cells >= target:
             meta["grown_step"] = sim.step
-        else:  # the growth phase: divisions growth_boost times faster
-            sim.P[K.P_P_DIV] = -math.expm1(-p.growth_boost * cfg.cell.k_div * cfg.run.dt)
-    rates = build_parameters(cfg, sim.wall_top)[0]
+        else:  # the growth phase: divisions growth_boost times faster (not state: set again
+            # on every resume until the strip has grown)
+            sim.P[K.P_P_DIV] = division_probability(p.growth_boost * cfg.cell.k_div, cfg.run.dt)
 
     def steady(step: int) -> bool:
         counts = meta["counts"]
@@ -335,7 +335,7 @@ def _finish_prepare(drv: _Driver) -> RunResult:
                 if sim.n_cells < target:
                     return False
                 meta["grown_step"] = step
-                sim.P[K.P_P_DIV] = rates[K.P_P_DIV]  # the model's rate from here on
+                sim.P[K.P_P_DIV] = division_probability(cfg.cell.k_div, cfg.run.dt)
             done = step >= meta["grown_step"] + meta["min_step"]
         else:
             k = p.steady_windows
@@ -375,8 +375,8 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     """Prepare a walled strip in folder ``out`` by ``cfg.prepare.protocol``.
 
     Both protocols run the walled strip with every rule on, divisions included
-    (docs/PROTOCOLS.md).  fill places the whole strip at ``prepare.density`` with lengths
-    drawn around ``prepare.cell_length`` and relaxes it for ``prepare.relax_time``;
+    (docs/PROTOCOLS.md).  fill places the whole strip at ``prepare.start_density``, grows it
+    with faster divisions to ``prepare.density`` and relaxes it for ``prepare.relax_time``;
     proliferate grows a seeded block in the centre until the cell count is steady.
     """
     out = Path(out)
