@@ -197,64 +197,62 @@ def test_cli_runs_with_NUMBA_NUM_THREADS_1_and_2_are_bitwise_equal(tmp_path):
     assert_same_trajectory(outs[0] / "trajectory.gsd", outs[1] / "trajectory.gsd")
 
 
+class Killed(Exception):
+    """What a kill -9 does to the preparation, raised from inside ``save_state``."""
+
+
+def _prepare_killed_then_resumed(cfg, folder, monkeypatch, before=None, after=None):
+    """Prepare into ``folder``, "killed" at the first save where ``before(path, state, meta)``
+    (instead of saving) or ``after(...)`` (just after saving) holds; then resume it."""
+    import epifinger.runner as R
+    real = R.save_state
+
+    def dying(path, state, meta):
+        if before is not None and before(path, state, meta):
+            raise Killed
+        real(path, state, meta)
+        if after is not None and after(path, state, meta):
+            raise Killed
+
+    monkeypatch.setattr(R, "save_state", dying)
+    with pytest.raises(Killed):
+        prepare(cfg, folder, quiet=True)
+    monkeypatch.setattr(R, "save_state", real)
+    assert resume(folder, quiet=True).exit_reason == "completed"
+
+
+def assert_same_strip(a_dir: Path, b_dir: Path):
+    a, ma = load_state(a_dir / "strip.npz")
+    b, mb = load_state(b_dir / "strip.npz")
+    for k, v in a.to_arrays().items():
+        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
+    assert ma.get("grown_step") == mb.get("grown_step")
+    assert_same_trajectory(a_dir / "prepare.gsd", b_dir / "prepare.gsd")
+
+
 def test_preparation_killed_after_its_steady_decision_resumes_to_the_same_strip(tmp_path,
                                                                                 monkeypatch):
     """A kill while the strip is being saved (after the steady checkpoint) loses nothing."""
     import epifinger.runner as R
     cfg = small_cfg()
     prepare(cfg, tmp_path / "ref", quiet=True)
-
-    real = R.save_state
-
-    class Killed(Exception):
-        pass
-
-    def dying(path, state, meta):
-        if path.name == R.STRIP_FILE:
-            raise Killed
-        real(path, state, meta)
-
-    monkeypatch.setattr(R, "save_state", dying)
-    with pytest.raises(Killed):
-        prepare(cfg, tmp_path / "cut", quiet=True)
-    monkeypatch.setattr(R, "save_state", real)
-    assert resume(tmp_path / "cut", quiet=True).exit_reason == "completed"
-    a, _ = load_state(tmp_path / "ref" / "strip.npz")
-    b, _ = load_state(tmp_path / "cut" / "strip.npz")
-    for k, v in a.to_arrays().items():
-        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
-    assert_same_trajectory(tmp_path / "ref" / "prepare.gsd", tmp_path / "cut" / "prepare.gsd")
+    _prepare_killed_then_resumed(cfg, tmp_path / "cut", monkeypatch,
+                                 before=lambda path, state, meta: path.name == R.STRIP_FILE)
+    assert_same_strip(tmp_path / "ref", tmp_path / "cut")
 
 
 def test_fill_killed_while_growing_resumes_with_the_boosted_rate(tmp_path, monkeypatch):
     """The growth phase's faster divisions are not state: a resume must set them again."""
-    import epifinger.runner as R
     cfg = small_cfg("prepare.start_density=0.6", "prepare.density=0.75",
                     "output.checkpoint_interval=1.0")
     prepare(cfg, tmp_path / "ref", quiet=True)
     _, meta = load_state(tmp_path / "ref" / "strip.npz")
     assert meta["grown_step"] > 0  # it did grow
-
-    real = R.save_state
-
-    class Killed(Exception):
-        pass
-
-    def dying(path, state, meta):
-        real(path, state, meta)
-        if state.ints[I_STEP] > 0 and "grown_step" not in meta:
-            raise Killed  # a kill -9 just after a checkpoint in the growth phase
-
-    monkeypatch.setattr(R, "save_state", dying)
-    with pytest.raises(Killed):
-        prepare(cfg, tmp_path / "cut", quiet=True)
-    monkeypatch.setattr(R, "save_state", real)
-    assert resume(tmp_path / "cut", quiet=True).exit_reason == "completed"
-    a, ma = load_state(tmp_path / "ref" / "strip.npz")
-    b, mb = load_state(tmp_path / "cut" / "strip.npz")
-    assert ma["grown_step"] == mb["grown_step"]
-    for k, v in a.to_arrays().items():
-        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
+    # a kill just after a checkpoint of the growth phase
+    _prepare_killed_then_resumed(
+        cfg, tmp_path / "cut", monkeypatch,
+        after=lambda path, state, meta: state.ints[I_STEP] > 0 and "grown_step" not in meta)
+    assert_same_strip(tmp_path / "ref", tmp_path / "cut")
 
 
 @pytest.mark.parametrize("kind", ["prepare", "run"])
