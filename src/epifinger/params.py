@@ -331,8 +331,9 @@ class PrepareParams(_Section):
                           "the model's rates; proliferate (the paper's): seed cells in the "
                           "centre and let them divide until the cell count is steady",
                           choices=("fill", "proliferate"))
-    density: float = param(0.87, "cells per unit area (fill: the steady density the strip grows "
-                           "to, measured by the paper's protocol, docs/PROTOCOLS.md; "
+    density: float = param(0.85, "cells per unit area (fill: where the growth phase stops; the "
+                           "relaxation's divisions add 2-3 %, so that the strip ends at the "
+                           "steady density of the paper's protocol, 0.87, docs/PROTOCOLS.md; "
                            "proliferate: of the seeded block)", "1/l0^2", lo=0.05, hi=3.0)
     start_density: float = param(0.6, "fill: cells per unit area placed at the start (at most "
                                  "density; equal: no growth phase)", "1/l0^2", lo=0.05, hi=3.0)
