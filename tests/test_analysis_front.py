@@ -216,3 +216,12 @@ def test_a_raised_part_of_a_leaderless_front_is_not_a_finger():
     hv = front.h[front.valid]
     assert yb == pytest.approx(np.median(hv), abs=0.5)
     assert front_roughness(front, fingers) == pytest.approx(np.std(hv), rel=0.05)
+
+
+def test_windows_split_at_the_last_column_stay_inside_the_image():
+    """Regression (C2 validation): two cores meeting at the image's last column made a window
+    start one column past the end, and indexing with it failed."""
+    from epifinger.analysis.front import _windows_for_cores
+    col_top = np.full(10, 5.0)
+    for a, b in _windows_for_cores(col_top, 1.0, [(9, 9), (9, 9)]):
+        assert 0 <= a <= 9 and 0 <= b <= 9

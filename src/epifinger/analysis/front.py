@@ -342,8 +342,9 @@ def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
                 cut = lo + int(lowest[lowest.size // 2])  # middle of a flat saddle
             else:
                 cut = lo
-            out[i][1] = min(out[i][1], cut - 1)
-            out[j][0] = max(out[j][0], cut + 1)
+            # (clamped to the image: a cut at its last column leaves an empty window, a > b)
+            out[i][1] = max(min(out[i][1], cut - 1), 0)
+            out[j][0] = min(max(out[j][0], cut + 1), nx - 1)
     return out
 
 
