@@ -40,7 +40,8 @@ from .state import (
     I_WALL_TOP, LEADER, REGULAR, State,
 )
 
-__all__ = ["Simulation", "SimulationError", "build_parameters"]
+__all__ = ["Simulation", "SimulationError", "build_parameters", "check_threads",
+           "division_probability"]
 
 
 SERIAL_BELOW = 6000  # elements; measured crossover of the serial and 2-thread kernels
