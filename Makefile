@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 validate: $(STAMP)
-	$(PY) -m pytest -q -m validate
+	$(PY) -m pytest -q -s -m validate
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_step.py

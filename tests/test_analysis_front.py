@@ -20,10 +20,11 @@ def _mask_image(h, Lx=80.0, Ly=50.0, res=0.1):
     return mask, VoronoiImage(lab, lab.copy(), np.zeros(mask.shape, np.float32), res, res)
 
 
-def _fingers(h, **kw):
+def _fingers(h, min_outside_frac=0.5, **kw):
     mask, vimg = _mask_image(h, **kw)
     front = front_profile(mask, vimg)
-    fingers, yb = find_fingers(mask, vimg, front, require_leader=False)
+    fingers, yb = find_fingers(mask, vimg, front, require_leader=False,
+                               min_outside_frac=min_outside_frac)
     return fingers, yb, front
 
 
@@ -184,9 +185,40 @@ def test_leaderless_bumps_do_not_bias_the_baseline():
     fingers, yb = find_fingers(mask, vimg, front, require_leader=True)
     assert fingers == []
     assert yb == pytest.approx(median, abs=1e-9)
-    # without the leader requirement the bumps are fingers and are left out of the median
+    # without the leader requirement the bumps' windows take half the front: they are the
+    # sheet's roughness, not fingers to leave out, and the baseline stays the median
     fingers, yb_all = find_fingers(mask, vimg, front, require_leader=False)
-    assert len(fingers) >= 5 and yb_all < median - 1.0
+    assert yb_all == pytest.approx(median, abs=1e-9)
+    assert len(fingers) >= 5 and max(f.length for f in fingers) < 4.5
+
+
+def test_baseline_is_not_walked_down_to_the_troughs():
+    """Leaving bumps out of the median may lower the baseline only while most of the front
+    stays outside the fingers' windows (min_outside_frac).
+
+    Regression (C2 validation, periodic seed 1): on a rough leaderless front each lower
+    baseline raised more bumps until only troughs were left, and 5 l0 bumps of the sheet were
+    measured as 10 l0 fingers from them.  Here the first baseline (the median, 22.5) leaves
+    the three tall bumps out; the next (20) would also take their plateaus and two low bumps,
+    leaving 30 of 70 bins: the first is kept, with the cores it found.
+    """
+    def h(x):
+        out = np.full_like(x, 20.0)
+        for a, b in ((8, 10), (66, 68)):
+            out[(x >= a) & (x < b)] = 23.5  # low bumps, cores only under a baseline of 20
+        for a in (14, 30, 46):
+            out[(x >= a) & (x < a + 12)] = 22.5  # a plateau ...
+            out[(x >= a + 4) & (x < a + 8)] = 30.0  # ... under a tall bump
+        return out
+
+    fingers, yb, front = _fingers(h)
+    assert yb == pytest.approx(22.5, abs=0.05)
+    assert len(fingers) == 3
+    assert [round(f.tip[0]) for f in fingers] == [20, 36, 52]
+    assert all(f.length == pytest.approx(7.5, abs=0.15) for f in fingers)
+    # with the old rule (go on while anything is outside) the baseline fell to 20
+    _, yb_old, _ = _fingers(h, min_outside_frac=0.0)
+    assert yb_old == pytest.approx(20.0, abs=0.05)
 
 
 def test_leader_at_the_end_of_a_short_chain_still_makes_a_finger():

@@ -50,30 +50,49 @@ def test_fill_and_proliferate_give_the_same_strip(strips):
 def test_proliferation_stops_when_its_averaged_growth_stalls(strips):
     cfg, _, meta = strips["proliferate"]
     p = cfg.prepare
-    counts = meta["counts"]
-    k = p.steady_windows
+    counts = meta["counts"]  # one per window
+    assert meta["window_every"] == round(p.steady_window / cfg.run.dt)
     assert counts[0] < 0.1 * counts[-1]  # it really grew from the seed
-    grew = [counts[i] > counts[i - k] * (1 + p.steady_tol) ** k
-            for i in range(k, len(counts))]
-    assert grew[-1] is False and all(grew[:-1]), counts  # stopped at the first steady window
-    assert meta["origin_step"] == (len(counts) - 1) * round(p.steady_window / cfg.run.dt)
+    assert _stops_at_first_steady_window(counts, meta["window_every"], 0, meta["origin_step"],
+                                         p, cfg.run.dt)
 
 
-def test_fill_grows_to_the_density_then_relaxes_for_relax_time(strips):
+def _stops_at_first_steady_window(counts, every, start, origin, p, dt):
+    """Windows of ``steady_window`` counted from step ``start`` in ``counts`` (one per
+    ``every`` steps from step 0): none before ``origin`` was steady, the one at it is."""
+    window, k = round(p.steady_window / dt), p.steady_windows
+    ends = list(range(start + k * window, origin + 1, window))
+    assert ends and ends[-1] == origin, (start, origin)
+    steady = [counts[e // every] <= counts[(e - k * window) // every] * (1 + p.steady_tol) ** k
+              for e in ends]
+    return steady[-1] and not any(steady[:-1])
+
+
+def test_fill_grows_relaxes_and_stops_when_steady(strips):
     cfg, s, meta = strips["fill"]
-    p = cfg.prepare
-    counts = meta["counts"]  # one per frame (prepare.output_interval < relax_time)
-    every = round(p.output_interval / cfg.run.dt)
+    p, dt = cfg.prepare, cfg.run.dt
+    counts = meta["counts"]  # one per window_every steps
+    every = meta["window_every"]
+    assert every == round(p.output_interval / dt)  # 100 t0 divides the window and relax_time
     target = round(p.density * AREA)
     assert counts[0] == round(p.start_density * AREA)
-    grown = meta["grown_step"] // every  # the first frame that held the target
+    grown = meta["grown_step"] // every  # the first count that held the target
     assert counts[grown] >= target and all(c < target for c in counts[:grown])
-    relax = round(p.relax_time / cfg.run.dt)
-    assert meta["grown_step"] + relax <= meta["origin_step"] < meta["grown_step"] + relax + every
-    # the growth ran growth_boost times faster than the model's rate would: in the relaxation
-    # that follows, at the model's rate, the count hardly moves
-    assert s.n_cells <= 1.03 * counts[grown]
-    assert counts[grown] - counts[0] > 0.3 * counts[0]
+    assert counts[grown] - counts[0] > 0.25 * counts[0]  # the boosted growth
+    start = meta["grown_step"] + round(p.relax_time / dt)  # the windows start after relax_time
+    assert _stops_at_first_steady_window(counts, every, start, meta["origin_step"], p, dt)
+    assert s.n_cells == counts[-1] == counts[meta["origin_step"] // every]
+
+
+def test_fill_without_the_steady_windows_stops_after_relax_time(tmp_path):
+    cfg = load("paper", ["box.width=12.0", "box.height=14.0", "box.strip_height=8.0",
+                         "run.dt=0.01", "cell.k_div=0.05", "prepare.relax_time=30.0",
+                         "prepare.output_interval=10.0", "prepare.fill_until_steady=false",
+                         'prepare.protocol="fill"'])
+    prepare(cfg, tmp_path / "strip", quiet=True)
+    _, meta = load_state(tmp_path / "strip" / "strip.npz")
+    assert meta["grown_step"] > 0
+    assert meta["origin_step"] == meta["grown_step"] + round(30.0 / 0.01)
 
 
 def test_cell_lengths_follow_the_requested_distribution():

@@ -255,6 +255,23 @@ def test_fill_killed_while_growing_resumes_with_the_boosted_rate(tmp_path, monke
     assert_same_strip(tmp_path / "ref", tmp_path / "cut")
 
 
+def test_fill_killed_in_its_steady_windows_resumes_to_the_same_strip(tmp_path, monkeypatch):
+    """The window counts the steady decision compares live in the checkpoint's meta."""
+    cfg = small_cfg("prepare.start_density=0.6", "prepare.density=0.75",
+                    "prepare.fill_until_steady=true", "prepare.steady_window=2.0",
+                    "prepare.steady_tol=0.05", "output.checkpoint_interval=1.0")
+    prepare(cfg, tmp_path / "ref", quiet=True)
+    _, meta = load_state(tmp_path / "ref" / "strip.npz")
+    start = meta["grown_step"] + round(cfg.prepare.relax_time / cfg.run.dt)
+    assert meta["origin_step"] >= start + 3 * round(2.0 / cfg.run.dt)  # it used the windows
+    # a kill just after a checkpoint taken between the first window's end and the decision
+    _prepare_killed_then_resumed(
+        cfg, tmp_path / "cut", monkeypatch,
+        after=lambda path, state, meta: (state.ints[I_STEP] > start + round(2.0 / cfg.run.dt)
+                                         and not meta.get("steady")))
+    assert_same_strip(tmp_path / "ref", tmp_path / "cut")
+
+
 @pytest.mark.parametrize("kind", ["prepare", "run"])
 def test_folder_killed_before_its_first_checkpoint_starts_again(tmp_path, kind):
     cfg = small_cfg()

@@ -33,14 +33,16 @@ def test_protocols_agree_at_the_papers_rates(tmp_path):
             lengths[proto].append(s.clen[: s.n_cells].copy())
     # the paper's protocol itself varies from seed to seed (it stops on a noisy growth rate,
     # docs/PROTOCOLS.md): compare seed averages, and each fill strip with the pooled strips
-    assert np.mean(rho["proliferate"]) == pytest.approx(np.mean(rho["fill"]), rel=0.05), rho
     per_seed = {k: ([np.mean(x) for x in v], [np.std(x) for x in v]) for k, v in lengths.items()}
+    pooled = np.concatenate(lengths["proliferate"])
+    ks = [ks_2samp(x, pooled).pvalue for x in lengths["fill"]]
+    print(f"\nprotocols: density {rho}, mean length and sd {per_seed}, KS p {ks}")
+    assert np.mean(rho["proliferate"]) == pytest.approx(np.mean(rho["fill"]), rel=0.05), rho
     assert (np.median(per_seed["proliferate"][0])
             == pytest.approx(np.median(per_seed["fill"][0]), rel=0.03)), per_seed
     assert (np.median(per_seed["proliferate"][1])
             == pytest.approx(np.median(per_seed["fill"][1]), rel=0.2)), per_seed
-    pooled = np.concatenate(lengths["proliferate"])
-    assert all(ks_2samp(x, pooled).pvalue > 0.01 for x in lengths["fill"])
+    assert all(p > 0.01 for p in ks), ks
 
 
 def test_C2_no_leader_gives_a_flat_front(tmp_path):
@@ -56,6 +58,8 @@ def test_C2_no_leader_gives_a_flat_front(tmp_path):
         fr = traj.at(610.0)
         front = analyze_front(fr, require_leader=False)
         big = [f for f in front.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
+        print(f"\nC2 seed {seed}: std(h) {front.front_std:.2f}, longest bump "
+              f"{max((f.length for f in front.fingers), default=0.0):.1f} l0")
         assert not big, [(f.length, f.width) for f in big]
         stds.append(front.front_std)
     assert np.median(stds) <= 3.0, stds

@@ -327,14 +327,15 @@ class PrepareParams(_Section):
     """How the walled strip is prepared before release (docs/PROTOCOLS.md)."""
 
     protocol: str = param("fill", "fill: fill the whole strip below the steady density, grow it "
-                          "walled with faster divisions to the steady density and relax it at "
-                          "the model's rates; proliferate (the paper's): seed cells in the "
-                          "centre and let them divide until the cell count is steady",
+                          "walled with faster divisions, then run it at the model's rates "
+                          "until the cell count is steady; proliferate (the paper's): seed "
+                          "cells in the centre and let them divide until the cell count is "
+                          "steady",
                           choices=("fill", "proliferate"))
-    density: float = param(0.85, "cells per unit area (fill: where the growth phase stops; the "
-                           "relaxation's divisions add 2-3 %, so that the strip ends at the "
-                           "steady density of the paper's protocol, 0.87, docs/PROTOCOLS.md; "
-                           "proliferate: of the seeded block)", "1/l0^2", lo=0.05, hi=3.0)
+    density: float = param(0.80, "fill: cells per unit area where the boosted growth stops (the "
+                           "run at the model's rates that follows ends near the steady density "
+                           "of the paper's protocol, 0.86, docs/PROTOCOLS.md)", "1/l0^2",
+                           lo=0.05, hi=3.0)
     start_density: float = param(0.6, "fill: cells per unit area placed at the start (at most "
                                  "density; equal: no growth phase)", "1/l0^2", lo=0.05, hi=3.0)
     growth_boost: float = param(10.0, "fill: factor on cell.k_div while the strip grows to "
@@ -345,21 +346,29 @@ class PrepareParams(_Section):
     length_shape: str = param("uniform", "fill: distribution of the initial lengths (normal is "
                               "truncated to cell_length +- 2.5 length_spread)",
                               choices=("uniform", "normal"))
-    relax_time: float = param(1500.0, "fill: walled relaxation at the model's rates (divisions "
-                              "included) after reaching density, before release (3 / k_div: "
-                              "the long cells waiting to divide come back)", "t0", lo=0.0)
+    relax_time: float = param(1000.0, "fill: walled relaxation at the model's rates (divisions "
+                              "included) after the growth, before the steady windows start "
+                              "(the boosted growth used up the long cells, so the count first "
+                              "stalls for about 1 / k_div, which is not the steady state)", "t0",
+                              lo=0.0)
+    fill_until_steady: bool = param(True, "fill: after relax_time, go on until the cell count "
+                                    "is steady by the proliferate criterion (steady_window, "
+                                    "steady_windows, steady_tol); false: release right after "
+                                    "relax_time")
     seed_width: float = param(4.0, "proliferate: width of the seeded block in the box centre",
                               "l0", lo=0.5)
     seed_height: float = param(4.0, "proliferate: height of the seeded block", "l0", lo=0.5)
-    steady_window: float = param(500.0, "proliferate: the count is steady when it grew by less "
+    seed_density: float = param(0.85, "proliferate: cells per unit area of the seeded block",
+                                "1/l0^2", lo=0.05, hi=3.0)
+    steady_window: float = param(500.0, "the count is steady when it grew by less "
                                  "than steady_tol per window, on average over the last "
                                  "steady_windows windows", "t0", lo=0.1)
-    steady_windows: int = param(3, "proliferate: windows the growth is averaged over (more: a "
+    steady_windows: int = param(3, "windows the growth is averaged over (more: a "
                                 "steadier decision, stopped later)", lo=1, hi=100)
-    steady_tol: float = param(0.02, "proliferate: relative growth of the cell count per window "
+    steady_tol: float = param(0.02, "relative growth of the cell count per window "
                               "that counts as steady", lo=0.0, hi=1.0)
-    max_time: float = param(20000.0, "give up (error) when not steady (fill: not grown) after "
-                            "this long", "t0", lo=0.1)
+    max_time: float = param(20000.0, "give up (error) when not grown (fill) or not steady "
+                            "after this long (fill: plus relax_time)", "t0", lo=0.1)
     output_interval: float = param(50.0, "time between frames of the preparation trajectory",
                                    "t0", lo=0.0, lo_open=True)
 

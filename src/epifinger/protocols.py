@@ -71,7 +71,7 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> State:
 
     fill: the whole walled strip ``[0, width] x [0, strip_height]`` at
     ``prepare.start_density``.  proliferate: a ``seed_width x seed_height`` block at
-    ``prepare.density`` in the strip's centre.
+    ``prepare.seed_density`` in the strip's centre.
     """
     b, p = cfg.box, cfg.prepare
     if p.protocol == "fill":
@@ -80,7 +80,7 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> State:
     else:
         w = min(p.seed_width, b.width)
         h = min(p.seed_height, b.strip_height)
-        f, r = fill_region(0.5 * (b.width - w), 0.5 * (b.strip_height - h), w, h, p.density,
+        f, r = fill_region(0.5 * (b.width - w), 0.5 * (b.strip_height - h), w, h, p.seed_density,
                            p.cell_length, rng)
     s = State.from_cells(f, r)
     return s

@@ -238,7 +238,7 @@ class _Driver:
         win = meta.get("window_every")
         if self.phase == PHASE_PREPARE:
             what = ("prepare (until steady)" if self.cfg.prepare.protocol == "proliferate"
-                    else "prepare (fill: grow to density, relax)")
+                    else "prepare (fill: grow to density, relax, until steady)")
             prog = _Progress(None, self.time(), self.quiet, what)
         else:
             prog = _Progress(self.time(end_step), self.time(), self.quiet, "run")
@@ -289,17 +289,20 @@ class _Driver:
 # ---------------------------------------------------------------------------- preparation
 def _prepare_meta(cfg: Config, n_cells: int) -> dict:
     dt, p = cfg.run.dt, cfg.prepare
+    fill = p.protocol == "fill"
+    frame, window = max(1, _steps(p.output_interval, dt)), max(1, _steps(p.steady_window, dt))
+    relax = _steps(p.relax_time, dt) if fill else 0
     return dict(
         kind="prepare", phase=PHASE_PREPARE, version=__version__,
         origin_step=0,  # provisional: the release time is known only at the end
-        end_step=_steps(p.max_time + (p.relax_time if p.protocol == "fill" else 0.0), dt),
-        # fill: checked every frame or relax_time if shorter (grown? relaxed?); proliferate:
-        # the steady windows
-        min_step=_steps(p.relax_time, dt) if p.protocol == "fill" else 0,
-        frame_every=max(1, _steps(p.output_interval, dt)),
+        end_step=_steps(p.max_time + (p.relax_time if fill else 0.0), dt),
+        # the steady windows start this long after the growth (fill) or at once (proliferate)
+        min_step=relax,
+        frame_every=frame,
         checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, dt)),
-        window_every=max(1, _steps(min(p.output_interval, p.relax_time or p.output_interval)
-                                   if p.protocol == "fill" else p.steady_window, dt)),
+        # proliferate: the count is taken once per window; fill: every frame (has it grown?),
+        # and on every window end and at the end of the relaxation
+        window_every=math.gcd(frame, window, relax) if fill else window,
         start_step=0, counts=[n_cells], wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
     )
 
@@ -307,14 +310,15 @@ def _prepare_meta(cfg: Config, n_cells: int) -> dict:
 def _finish_prepare(drv: _Driver) -> RunResult:
     """Drive a preparation until it is done, then save the strip.
 
-    fill grows with ``prepare.growth_boost`` times faster divisions until the strip holds
-    ``prepare.density`` (checked every frame, or every ``relax_time`` if shorter; at most
-    ``prepare.max_time``), then runs at the model's rates and is done ``prepare.relax_time``
-    later.  proliferate is done when the cell count is steady: it grew by at most
-    ``steady_tol`` per ``steady_window``, on average over the last ``steady_windows`` windows
-    (and at least two windows have passed).  The decision and the release step are stored in
-    the checkpoint written when it is taken, so a preparation killed after it (while the strip
-    is saved and the frame times are rewritten) resumes to the same strip without stepping on.
+    The strip is done when its cell count is steady: it grew by at most ``steady_tol`` per
+    ``steady_window``, on average over the last ``steady_windows`` windows.  proliferate counts
+    the windows from the start.  fill first grows with ``prepare.growth_boost`` times faster
+    divisions until the strip holds ``prepare.density`` (checked every frame; at most
+    ``prepare.max_time``), then runs at the model's rates; its windows start
+    ``prepare.relax_time`` later (with ``fill_until_steady = false`` it is done then).  The
+    decision and the release step are stored in the checkpoint written when it is taken, so a
+    preparation killed after it (while the strip is saved and the frame times are rewritten)
+    resumes to the same strip without stepping on.
     """
     cfg, meta, sim = drv.cfg, drv.meta, drv.sim
     p = cfg.prepare
@@ -326,25 +330,34 @@ def _finish_prepare(drv: _Driver) -> RunResult:
         else:  # the growth phase: divisions growth_boost times faster (not state: set again
             # on every resume until the strip has grown)
             sim.P[K.P_P_DIV] = division_probability(p.growth_boost * cfg.cell.k_div, cfg.run.dt)
+    every, window, k = meta["window_every"], _steps(p.steady_window, cfg.run.dt), p.steady_windows
 
     def steady(step: int) -> bool:
-        counts = meta["counts"]
+        counts = meta["counts"]  # one per call: at step i * window_every
         counts.append(sim.n_cells)
+        start = 0
         if fill:
             if "grown_step" not in meta:
                 if sim.n_cells < target:
                     return False
                 meta["grown_step"] = step
                 sim.P[K.P_P_DIV] = division_probability(cfg.cell.k_div, cfg.run.dt)
-            done = step >= meta["grown_step"] + meta["min_step"]
-        else:
-            k = p.steady_windows
-            done = (len(counts) >= max(3, k + 1)
-                    and counts[-1] <= counts[-1 - k] * (1.0 + p.steady_tol) ** k)
-        if done:
-            meta["steady"] = True
-            meta["origin_step"] = sim.origin_step = step  # t = 0: the release
-        return done
+            start = meta["grown_step"] + meta["min_step"]
+            if not p.fill_until_steady:
+                done = step >= start
+                if done:
+                    meta["origin_step"] = sim.origin_step = step  # t = 0: the release
+                    meta["steady"] = True
+                return done
+        since = step - start
+        if since < max(2, k) * window or since % window:
+            return False
+        now, before = counts[step // every], counts[(step - k * window) // every]
+        if now > before * (1.0 + p.steady_tol) ** k:
+            return False
+        meta["steady"] = True
+        meta["origin_step"] = sim.origin_step = step  # t = 0: the release
+        return True
 
     reason = "steady" if meta.get("steady") else drv.drive(meta["end_step"], steady)
     res = RunResult(drv.folder, reason, sim.step, meta["wall_time_s"], meta["cells_start"],
@@ -352,14 +365,16 @@ def _finish_prepare(drv: _Driver) -> RunResult:
     if reason == "interrupted":
         return res
     if reason != "steady":
-        if fill:
+        rho = sim.n_cells / (cfg.box.width * cfg.box.strip_height)
+        if fill and "grown_step" not in meta:
             msg = (f"the strip did not grow to prepare.density = {p.density} within "
-                   f"prepare.max_time = {p.max_time} t0 (it reached "
-                   f"{sim.n_cells / (cfg.box.width * cfg.box.strip_height):.3f} cells/l0^2; "
+                   f"prepare.max_time = {p.max_time} t0 (it reached {rho:.3f} cells/l0^2; "
                    "is the density above the steady density of these parameters?)")
         else:
+            last = meta["counts"][::max(1, window // every)][-4:]
             msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
-                   f"{p.max_time} t0 (counts per window: {meta['counts'][-4:]})")
+                   f"{p.max_time} t0 (it holds {rho:.3f} cells/l0^2; the last counts a "
+                   f"window apart: {last}; raise prepare.steady_tol or prepare.max_time)")
         drv.summary("not steady", msg)
         raise SimulationError(msg)
     meta["rng"] = _rng_state(sim.rng)
@@ -376,8 +391,9 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
 
     Both protocols run the walled strip with every rule on, divisions included
     (docs/PROTOCOLS.md).  fill places the whole strip at ``prepare.start_density``, grows it
-    with faster divisions to ``prepare.density`` and relaxes it for ``prepare.relax_time``;
-    proliferate grows a seeded block in the centre until the cell count is steady.
+    with faster divisions to ``prepare.density``, relaxes it for ``prepare.relax_time`` and
+    goes on until the cell count is steady; proliferate grows a seeded block in the centre
+    until the cell count is steady.
     """
     out = Path(out)
     _new_folder(out, force, "prepare")

@@ -362,6 +362,7 @@ def find_fingers(
     max_iter: int = 10,
     leader_reach: float = 2.5,
     max_window_frac: float = 0.5,
+    min_outside_frac: float = 0.5,
 ) -> tuple[list[Finger], float]:
     """Fingers of the body and the baseline y_b.
 
@@ -373,6 +374,11 @@ def find_fingers(
     max_window_frac : float
         A region whose base window spans more than this fraction of the front's columns is a
         raised part of the sheet, not a finger.
+    min_outside_frac : float
+        The baseline is the sheet's front level: the iteration keeps its last baseline whose
+        fingers' windows left at least this fraction of the valid front outside them.  On a
+        rough leaderless front, leaving the bumps out lowers the median, which raises more
+        bumps, until only the troughs are left and the bumps are measured from them.
     Returns
     -------
     fingers : list of Finger, sorted by x
@@ -444,14 +450,13 @@ def find_fingers(
         outside = front.valid.copy()
         for a, b in windows:
             outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
-        if not outside.any():
-            # the windows took the whole front (a rough leaderless front, where leaving the
-            # bumps out lowers the baseline and raises more bumps): keep the last baseline
-            # that left part of the front outside
+        if outside.sum() < min_outside_frac * front.valid.sum():
+            # the windows took most of the front (a rough leaderless front): keep the last
+            # baseline that left enough of it outside (or the first, the median of all h)
             if prev is not None:
-                yb, cores, windows = prev
+                yb, cores, windows, core_lab = prev  # the labels the cores refer to
             break
-        prev = (yb, cores, windows)
+        prev = (yb, cores, windows, core_lab)
         new = float(np.median(front.h[outside]))
         if abs(new - yb) < 1e-9:
             break
