@@ -248,6 +248,12 @@ def test_a_raised_part_of_a_leaderless_front_is_not_a_finger():
     hv = front.h[front.valid]
     assert yb == pytest.approx(np.median(hv), abs=0.5)
     assert front_roughness(front, fingers) == pytest.approx(np.std(hv), rel=0.05)
+    # the crest is a finger under the median and not under the median outside it: the
+    # iteration cycles, and the answer must not depend on where max_iter cuts the cycle
+    mask, vimg = _mask_image(h, Lx=120.0, Ly=60.0)
+    for max_iter in (3, 10, 11):
+        f2, yb2 = find_fingers(mask, vimg, front, require_leader=False, max_iter=max_iter)
+        assert f2 == [] and yb2 == pytest.approx(yb, abs=1e-9), max_iter
 
 
 def test_windows_split_at_the_last_column_stay_inside_the_image():

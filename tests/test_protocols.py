@@ -11,7 +11,7 @@ from scipy.stats import ks_2samp
 
 from epifinger.io.checkpoint import load_state
 from epifinger.io.config import load
-from epifinger.protocols import cell_lengths
+from epifinger.protocols import cell_lengths, initial_state
 from epifinger.runner import prepare
 
 STRIP = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0", "run.dt=0.01",
@@ -47,41 +47,54 @@ def test_fill_and_proliferate_give_the_same_strip(strips):
     assert ks_2samp(l_f, l_p).pvalue > 0.01
 
 
+def _stopped_at_the_first_steady_window(counts, p):
+    """``counts``: the cell counts at the ends of the steady windows (the first where they
+    start).  True if the averaged growth fell to ``steady_tol`` at the last and at no window
+    end before it."""
+    k = p.steady_windows
+    steady = [counts[i] <= counts[i - k] * (1 + p.steady_tol) ** k
+              for i in range(max(2, k), len(counts))]
+    return bool(steady) and steady[-1] and not any(steady[:-1])
+
+
 def test_proliferation_stops_when_its_averaged_growth_stalls(strips):
-    cfg, _, meta = strips["proliferate"]
+    cfg, s, meta = strips["proliferate"]
     p = cfg.prepare
-    counts = meta["counts"]  # one per window
-    assert meta["window_every"] == round(p.steady_window / cfg.run.dt)
+    counts = meta["counts"]  # at 0, 1, 2, ... windows
     assert counts[0] < 0.1 * counts[-1]  # it really grew from the seed
-    assert _stops_at_first_steady_window(counts, meta["window_every"], 0, meta["origin_step"],
-                                         p, cfg.run.dt)
-
-
-def _stops_at_first_steady_window(counts, every, start, origin, p, dt):
-    """Windows of ``steady_window`` counted from step ``start`` in ``counts`` (one per
-    ``every`` steps from step 0): none before ``origin`` was steady, the one at it is."""
-    window, k = round(p.steady_window / dt), p.steady_windows
-    ends = list(range(start + k * window, origin + 1, window))
-    assert ends and ends[-1] == origin, (start, origin)
-    steady = [counts[e // every] <= counts[(e - k * window) // every] * (1 + p.steady_tol) ** k
-              for e in ends]
-    return steady[-1] and not any(steady[:-1])
+    assert _stopped_at_the_first_steady_window(counts, p)
+    assert meta["origin_step"] == (len(counts) - 1) * round(p.steady_window / cfg.run.dt)
+    assert s.n_cells == counts[-1]
 
 
 def test_fill_grows_relaxes_and_stops_when_steady(strips):
     cfg, s, meta = strips["fill"]
     p, dt = cfg.prepare, cfg.run.dt
-    counts = meta["counts"]  # one per window_every steps
-    every = meta["window_every"]
-    assert every == round(p.output_interval / dt)  # 100 t0 divides the window and relax_time
+    growth = meta["growth_counts"]  # one per frame until it held the target
     target = round(p.density * AREA)
-    assert counts[0] == round(p.start_density * AREA)
-    grown = meta["grown_step"] // every  # the first count that held the target
-    assert counts[grown] >= target and all(c < target for c in counts[:grown])
-    assert counts[grown] - counts[0] > 0.25 * counts[0]  # the boosted growth
-    start = meta["grown_step"] + round(p.relax_time / dt)  # the windows start after relax_time
-    assert _stops_at_first_steady_window(counts, every, start, meta["origin_step"], p, dt)
-    assert s.n_cells == counts[-1] == counts[meta["origin_step"] // every]
+    assert growth[0] == round(p.start_density * AREA)
+    assert growth[-1] >= target and all(c < target for c in growth[:-1])
+    assert growth[-1] - growth[0] > 0.25 * growth[0]  # the boosted growth
+    assert meta["grown_step"] == (len(growth) - 1) * round(p.output_interval / dt)
+    # the windows start relax_time after the growth, and it stopped at the first steady one
+    counts = meta["counts"]
+    assert _stopped_at_the_first_steady_window(counts, p)
+    start = meta["grown_step"] + round(p.relax_time / dt)
+    assert meta["origin_step"] == start + (len(counts) - 1) * round(p.steady_window / dt)
+    assert s.n_cells == counts[-1]
+
+
+def test_the_seed_block_does_not_depend_on_the_fills_target():
+    def seed_block(*extra):
+        cfg = load("paper", STRIP + ['prepare.protocol="proliferate"', *extra])
+        p = cfg.prepare
+        expect = round(p.seed_density * p.seed_width * p.seed_height)
+        return initial_state(cfg, np.random.default_rng(1)).n_cells, expect
+
+    n, expect = seed_block("prepare.density=0.5")
+    assert n == expect and seed_block("prepare.density=0.9")[0] == n
+    n, expect = seed_block("prepare.seed_density=0.5")
+    assert n == expect < seed_block()[0]
 
 
 def test_fill_without_the_steady_windows_stops_after_relax_time(tmp_path):

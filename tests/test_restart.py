@@ -255,6 +255,23 @@ def test_fill_killed_while_growing_resumes_with_the_boosted_rate(tmp_path, monke
     assert_same_strip(tmp_path / "ref", tmp_path / "cut")
 
 
+def test_fill_killed_between_growth_checks_resumes_to_the_same_strip(tmp_path, monkeypatch):
+    """A checkpoint between two growth checks (checkpoint_interval not a multiple of the
+    frames) of a strip that already holds the target: the resume keeps the boost until the
+    check and looks at the count at the same steps (regression: it took the resume step as the
+    end of the growth, switched the boost off early and, with the steady windows counted from
+    there, never looked at a window end)."""
+    target = round(0.75 * 14.0 * 8.0)
+    cfg = small_cfg("prepare.start_density=0.6", "prepare.density=0.75",
+                    "prepare.output_interval=2.0", "output.checkpoint_interval=0.7")
+    prepare(cfg, tmp_path / "ref", quiet=True)
+    _prepare_killed_then_resumed(
+        cfg, tmp_path / "cut", monkeypatch,
+        after=lambda path, state, meta: (state.n_cells >= target and "grown_step" not in meta
+                                         and state.ints[I_STEP] % 200 != 0))
+    assert_same_strip(tmp_path / "ref", tmp_path / "cut")
+
+
 def test_fill_killed_in_its_steady_windows_resumes_to_the_same_strip(tmp_path, monkeypatch):
     """The window counts the steady decision compares live in the checkpoint's meta."""
     cfg = small_cfg("prepare.start_density=0.6", "prepare.density=0.75",

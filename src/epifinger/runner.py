@@ -183,8 +183,8 @@ class _Driver:
         self.writer = TrajectoryWriter(folder / traj_name, append=append)
 
     # meta keys: origin_step (t = 0), start_step, end_step, frame_every, checkpoint_every,
-    # wall_time_s, particle_steps, cells_start; preparation: min_step, window_every, counts,
-    # steady; last_frame_step, rng
+    # wall_time_s, particle_steps, cells_start; preparation: next_check, counts, growth_counts,
+    # grown_step, steady; last_frame_step, rng
     def time(self, step: int | None = None) -> float:
         step = self.sim.step if step is None else step
         return (step - self.meta["origin_step"]) * self.sim.dt
@@ -232,10 +232,10 @@ class _Driver:
         return o + (math.floor((step - o) / every) + 1) * every
 
     def drive(self, end_step: int, stop_check=None) -> str:
-        """Run to ``end_step`` (or until ``stop_check(step)`` says done at a window end)."""
+        """Run to ``end_step``, or until ``stop_check(step)``, called at ``meta["next_check"]``
+        (which it moves on), says done."""
         sim, meta = self.sim, self.meta
         fe, ce = meta["frame_every"], meta["checkpoint_every"]
-        win = meta.get("window_every")
         if self.phase == PHASE_PREPARE:
             what = ("prepare (until steady)" if self.cfg.prepare.protocol == "proliferate"
                     else "prepare (fill: grow to density, relax, until steady)")
@@ -249,8 +249,8 @@ class _Driver:
                 while sim.step < end_step:
                     targets = [end_step, self._next_event(sim.step, fe),
                                self._next_event(sim.step, ce), sim.step + chunk]
-                    if win:
-                        targets.append(self._next_event(sim.step, win))
+                    if stop_check is not None:
+                        targets.append(meta["next_check"])
                     target = min(targets)
                     n0, s0 = sim.n_cells, sim.step
                     t0 = time.perf_counter()
@@ -265,7 +265,7 @@ class _Driver:
                         self.write_frame()
                     prog.update(self.time(), sim.n_cells,
                                 meta["particle_steps"] / max(meta["wall_time_s"], 1e-9))
-                    if win and (s - meta["origin_step"]) % win == 0 and stop_check(s):
+                    if stop_check is not None and s == meta["next_check"] and stop_check(s):
                         reason = "steady"
                         break
                     if s < end_step and (s - meta["origin_step"]) % ce == 0:
@@ -290,20 +290,19 @@ class _Driver:
 def _prepare_meta(cfg: Config, n_cells: int) -> dict:
     dt, p = cfg.run.dt, cfg.prepare
     fill = p.protocol == "fill"
-    frame, window = max(1, _steps(p.output_interval, dt)), max(1, _steps(p.steady_window, dt))
-    relax = _steps(p.relax_time, dt) if fill else 0
     return dict(
         kind="prepare", phase=PHASE_PREPARE, version=__version__,
         origin_step=0,  # provisional: the release time is known only at the end
         end_step=_steps(p.max_time + (p.relax_time if fill else 0.0), dt),
-        # the steady windows start this long after the growth (fill) or at once (proliferate)
-        min_step=relax,
-        frame_every=frame,
+        frame_every=max(1, _steps(p.output_interval, dt)),
         checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, dt)),
-        # proliferate: the count is taken once per window; fill: every frame (has it grown?),
-        # and on every window end and at the end of the relaxation
-        window_every=math.gcd(frame, window, relax) if fill else window,
-        start_step=0, counts=[n_cells], wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
+        # the step of the next look at the cell count (the drive stops there): fill looks at
+        # once (has it grown?), proliferate at the end of its first window
+        next_check=0 if fill else max(1, _steps(p.steady_window, dt)),
+        # the counts at the ends of the steady windows (the first: where they start); fill:
+        # also the counts of its growth checks, one per frame until it has grown
+        counts=[] if fill else [n_cells], growth_counts=[],
+        start_step=0, wall_time_s=0.0, particle_steps=0, cells_start=n_cells,
     )
 
 
@@ -315,51 +314,60 @@ def _finish_prepare(drv: _Driver) -> RunResult:
     the windows from the start.  fill first grows with ``prepare.growth_boost`` times faster
     divisions until the strip holds ``prepare.density`` (checked every frame; at most
     ``prepare.max_time``), then runs at the model's rates; its windows start
-    ``prepare.relax_time`` later (with ``fill_until_steady = false`` it is done then).  The
-    decision and the release step are stored in the checkpoint written when it is taken, so a
-    preparation killed after it (while the strip is saved and the frame times are rewritten)
-    resumes to the same strip without stepping on.
+    ``prepare.relax_time`` later (with ``fill_until_steady = false`` it is done then).  Every
+    look at the count is at a step stored in the checkpoint (``next_check``), so a resumed
+    preparation looks at the same steps.  The decision and the release step are stored in the
+    checkpoint written when it is taken, so a preparation killed after it (while the strip is
+    saved and the frame times are rewritten) resumes to the same strip without stepping on.
     """
     cfg, meta, sim = drv.cfg, drv.meta, drv.sim
-    p = cfg.prepare
+    p, dt = cfg.prepare, cfg.run.dt
+    if not meta.get("steady") and "next_check" not in meta:
+        raise SimulationError(f"{drv.folder} is a preparation checkpointed by an older epifinger "
+                              "(no next_check); prepare it again")
     fill = p.protocol == "fill"
     target = round(p.density * cfg.box.width * cfg.box.strip_height)
+    frame, window, k = meta["frame_every"], max(1, _steps(p.steady_window, dt)), p.steady_windows
+    relax = _steps(p.relax_time, dt)
     if fill and "grown_step" not in meta:
-        if sim.n_cells >= target:
-            meta["grown_step"] = sim.step
-        else:  # the growth phase: divisions growth_boost times faster (not state: set again
-            # on every resume until the strip has grown)
-            sim.P[K.P_P_DIV] = division_probability(p.growth_boost * cfg.cell.k_div, cfg.run.dt)
-    every, window, k = meta["window_every"], _steps(p.steady_window, cfg.run.dt), p.steady_windows
+        # the growth phase: divisions growth_boost times faster (not state: set again on every
+        # resume until the strip has grown)
+        sim.P[K.P_P_DIV] = division_probability(p.growth_boost * cfg.cell.k_div, dt)
 
-    def steady(step: int) -> bool:
-        counts = meta["counts"]  # one per call: at step i * window_every
-        counts.append(sim.n_cells)
-        start = 0
-        if fill:
-            if "grown_step" not in meta:
-                if sim.n_cells < target:
-                    return False
-                meta["grown_step"] = step
-                sim.P[K.P_P_DIV] = division_probability(cfg.cell.k_div, cfg.run.dt)
-            start = meta["grown_step"] + meta["min_step"]
-            if not p.fill_until_steady:
-                done = step >= start
-                if done:
-                    meta["origin_step"] = sim.origin_step = step  # t = 0: the release
-                    meta["steady"] = True
-                return done
-        since = step - start
-        if since < max(2, k) * window or since % window:
-            return False
-        now, before = counts[step // every], counts[(step - k * window) // every]
-        if now > before * (1.0 + p.steady_tol) ** k:
-            return False
+    def release(step: int) -> bool:
         meta["steady"] = True
         meta["origin_step"] = sim.origin_step = step  # t = 0: the release
         return True
 
-    reason = "steady" if meta.get("steady") else drv.drive(meta["end_step"], steady)
+    def check(step: int) -> bool:
+        n = sim.n_cells
+        if fill and "grown_step" not in meta:
+            meta["growth_counts"].append(n)
+            if n < target:
+                meta["next_check"] = step + frame
+                return False
+            meta["grown_step"] = step
+            sim.P[K.P_P_DIV] = division_probability(cfg.cell.k_div, dt)
+        if fill and not meta["counts"]:  # the windows have not started
+            start = meta["grown_step"] + relax
+            if step < start:
+                meta["next_check"] = start
+                return False
+            if not p.fill_until_steady:
+                return release(step)
+        counts = meta["counts"]
+        counts.append(n)
+        if len(counts) >= max(3, k + 1) and counts[-1] <= counts[-1 - k] * (1 + p.steady_tol) ** k:
+            return release(step)
+        meta["next_check"] = step + window
+        return False
+
+    if meta.get("steady"):
+        reason = "steady"
+    elif meta["next_check"] == sim.step and check(sim.step):
+        reason = "steady"  # already done where it starts (fill without growth or relaxation)
+    else:
+        reason = drv.drive(meta["end_step"], check)
     res = RunResult(drv.folder, reason, sim.step, meta["wall_time_s"], meta["cells_start"],
                     sim.n_cells)
     if reason == "interrupted":
@@ -371,10 +379,10 @@ def _finish_prepare(drv: _Driver) -> RunResult:
                    f"prepare.max_time = {p.max_time} t0 (it reached {rho:.3f} cells/l0^2; "
                    "is the density above the steady density of these parameters?)")
         else:
-            last = meta["counts"][::max(1, window // every)][-4:]
             msg = (f"the strip did not reach a steady cell count within prepare.max_time = "
                    f"{p.max_time} t0 (it holds {rho:.3f} cells/l0^2; the last counts a "
-                   f"window apart: {last}; raise prepare.steady_tol or prepare.max_time)")
+                   f"window apart: {meta['counts'][-4:]}; raise prepare.steady_tol or "
+                   "prepare.max_time)")
         drv.summary("not steady", msg)
         raise SimulationError(msg)
     meta["rng"] = _rng_state(sim.rng)

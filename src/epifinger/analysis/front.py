@@ -375,10 +375,11 @@ def find_fingers(
         A region whose base window spans more than this fraction of the front's columns is a
         raised part of the sheet, not a finger.
     min_outside_frac : float
-        The baseline is the sheet's front level: the iteration keeps its last baseline whose
-        fingers' windows left at least this fraction of the valid front outside them.  On a
-        rough leaderless front, leaving the bumps out lowers the median, which raises more
-        bumps, until only the troughs are left and the bumps are measured from them.
+        Without the leader requirement: the baseline is the sheet's front level, and the
+        iteration keeps its last baseline whose fingers' windows left at least this fraction
+        of the valid front outside them.  On a rough leaderless front, leaving the bumps out
+        lowers the median, which raises more bumps, until only the troughs are left and the
+        bumps are measured from them.  (With leaders, only fingers are left out.)
     Returns
     -------
     fingers : list of Finger, sorted by x
@@ -428,6 +429,7 @@ def find_fingers(
     cores, windows = [], []
     front_cols = max(1, int(np.isfinite(col_top).sum()))
     prev = None
+    history = []  # (y_b, cores, windows, core_lab) of each step
     for _ in range(max_iter):
         core_lab, ncore = ndimage.label(body & (yrow_c[:, None] > yb + threshold), structure=_FOUR)
         cores = []
@@ -450,7 +452,7 @@ def find_fingers(
         outside = front.valid.copy()
         for a, b in windows:
             outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
-        if outside.sum() < min_outside_frac * front.valid.sum():
+        if not require_leader and outside.sum() < min_outside_frac * front.valid.sum():
             # the windows took most of the front (a rough leaderless front): keep the last
             # baseline that left enough of it outside (or the first, the median of all h)
             if prev is not None:
@@ -460,7 +462,21 @@ def find_fingers(
         new = float(np.median(front.h[outside]))
         if abs(new - yb) < 1e-9:
             break
+        back = [i for i, state in enumerate(history) if abs(state[0] - new) < 1e-9]
+        history.append(prev)
+        if back:
+            # the baseline came back (a core at the max_window_frac limit is a finger under
+            # one baseline and not under the next): of the cycle's states keep the one with
+            # the fewest cores, with the baseline their windows give (the median outside)
+            _, cores, windows, core_lab = min(history[back[0]:], key=lambda st: len(st[1]))
+            outside = front.valid.copy()
+            for a, b in windows:
+                outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
+            new = float(np.median(front.h[outside]))
+            yb = new
+            break
         yb = new
+    # (max_iter ran out: y_b is the median outside the last cores' windows, as defined)
     fingers = []
     above_b = body & (yrow_c[:, None] > yb)
     # The windows (columns above y_b around each core) say which bins belong to a finger for the
