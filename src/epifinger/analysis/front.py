@@ -425,6 +425,13 @@ def find_fingers(
         sel = (lead_c >= a) & (lead_c <= b) & (yrow_c[lead_r] > yb)
         return bool(near_body[lead_r[sel], lead_c[sel]].any())
 
+    def outside_of(windows):
+        """Valid front bins outside the windows."""
+        out = front.valid.copy()
+        for a, b in windows:
+            out &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
+        return out
+
     yb = float(np.median(front.h[front.valid]))
     cores, windows = [], []
     front_cols = max(1, int(np.isfinite(col_top).sum()))
@@ -449,9 +456,7 @@ def find_fingers(
         if len(keep) < len(cores):
             cores = [cores[i] for i in keep]
             windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
-        outside = front.valid.copy()
-        for a, b in windows:
-            outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
+        outside = outside_of(windows)
         if not require_leader and outside.sum() < min_outside_frac * front.valid.sum():
             # the windows took most of the front (a rough leaderless front): keep the last
             # baseline that left enough of it outside (or the first, the median of all h)
@@ -469,11 +474,7 @@ def find_fingers(
             # one baseline and not under the next): of the cycle's states keep the one with
             # the fewest cores, with the baseline their windows give (the median outside)
             _, cores, windows, core_lab = min(history[back[0]:], key=lambda st: len(st[1]))
-            outside = front.valid.copy()
-            for a, b in windows:
-                outside &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
-            new = float(np.median(front.h[outside]))
-            yb = new
+            yb = float(np.median(front.h[outside_of(windows)]))
             break
         yb = new
     # (max_iter ran out: y_b is the median outside the last cores' windows, as defined)
