@@ -12,6 +12,11 @@ from epifinger.protocols import fill_region
 from epifinger.state import State
 
 
+# the demo preset is a small S1: these overrides make it the regular-cell engine
+REGULAR_ONLY = ["leader.enabled=false", "graded.enabled=false", "boundary.enabled=false",
+                "cable.enabled=false"]
+
+
 def config(**sections) -> Config:
     return Config().replace(**sections)
 

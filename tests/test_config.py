@@ -135,7 +135,9 @@ FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields_
           if (s, f.name) not in {("box", "strip_height"), ("box", "height"), ("box", "width"),
                                  ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max"),
                                  ("cell", "division_radius"), ("cell", "division_min_radius"),
-                                 ("prepare", "density"), ("prepare", "start_density")}]
+                                 ("prepare", "density"), ("prepare", "start_density"),
+                                 ("cable", "link_max"), ("cable", "break_length"),
+                                 ("cable", "R")}]
 
 
 @settings(max_examples=150, deadline=None)
@@ -196,3 +198,38 @@ def test_bad_paths_and_files_give_one_line_and_exit_2(tmp_path):
     (strip / "checkpoint" / "state.npz").write_bytes(b"not a zip")
     r = cli("resume", str(strip))
     assert r.returncode == 2 and "unreadable" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("bad", ['"twelve"', "[1, 2]", "nan"])
+def test_a_bad_value_in_a_file_is_refused_even_when_an_option_overrides_it(tmp_path, bad):
+    p = tmp_path / "c.toml"
+    p.write_text(f'preset = "demo"\n[run]\nuntil = {bad}\n')
+    r = cli("run", str(p), "--until", "5", "-o", str(tmp_path / "o"))
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "run.until" in r.stderr
+    with pytest.raises(ConfigError, match="run.until"):
+        load(p, ["run.until=5.0"])
+
+
+def test_presets_name_their_base_and_sN_share_the_paper_strip():
+    paper = load("paper")
+    for k in range(1, 8):
+        c = load(f"s{k}")
+        assert c.box == paper.box and c.prepare == paper.prepare and c.run.dt == paper.run.dt
+    assert load("s1").leader.enabled and load("s1").cable.enabled
+    assert not load("s2").leader.enabled and not load("s3").cable.enabled
+    assert not load("s6").graded.enabled and load("s6").leader.enabled
+    assert [e.action for e in load("s5").events] == ["remove_leaders", "remove_cable"]
+    assert [e.at for e in load("s4").events] == [610.0]
+
+
+def test_events_round_trip_through_toml_and_bad_events_are_refused(tmp_path):
+    c = load("s5")
+    assert Config.from_dict(__import__("tomllib").loads(to_toml(c))) == c
+    p = tmp_path / "e.toml"
+    p.write_text('preset = "s1"\n[[events]]\nat = 5.0\naction = "explode"\n')
+    with pytest.raises(ConfigError, match="events.action"):
+        load(p)
+    p.write_text('preset = "s1"\n[[events]]\nat = 5.0\naction = "forbid_leaders"\n')
+    with pytest.raises(ConfigError, match="radius"):
+        load(p)

@@ -12,7 +12,7 @@ from epifinger.engine import SimulationError
 from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.state import I_NCAP
 
-from helpers import config, make_sim
+from helpers import REGULAR_ONLY, config, make_sim
 
 
 def test_too_large_time_step_is_refused_with_the_cell_and_step():
@@ -49,7 +49,8 @@ def test_element_leaving_the_box_is_reported():
 def test_blowup_in_a_run_keeps_the_last_good_checkpoint(tmp_path):
     out, strip = tmp_path / "o", tmp_path / "strip"
     base = ["demo", "--quiet", "--set", "box.width=10.0", "--set", "box.height=30.0", "--set",
-            "box.strip_height=5.0", "--set", "prepare.relax_time=1.0"]
+            "box.strip_height=5.0", "--set", "prepare.relax_time=1.0",
+            *[a for o in REGULAR_ONLY for a in ("--set", o)]]
     r = subprocess.run([sys.executable, "-m", "epifinger.cli", "prepare", *base, "-o",
                         str(strip)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -4,8 +4,8 @@ The other analysis and render tests use synthetic trajectories; this one runs th
 20 x 30 walled box, an 8 l0 strip, 6 t0 after release, 7 frames; about a second) and checks
 that the three commands work on what the engine really writes.
 
-The engine has no leaders yet, so this run has no finger (a finger must hold, or have held, a
-leader). For such a run ``analyze`` reports an empty finger list and ``figures`` writes only
+This run has the phenotype rules off (the demo preset is a small S1; see test_demo.py for a
+run with a finger), so it has no finger (a finger must hold, or have held, a leader). For such a run ``analyze`` reports an empty finger list and ``figures`` writes only
 the panels that need no finger (``front`` and ``divisions``); the finger panels
 (``voronoi_finger``, ``velocity_field``, ``speed_profile``, ``orientation``,
 ``traction_pattern``, ``traction_longitudinal``, ``traction_transverse``) and the ablation
@@ -26,6 +26,7 @@ from epifinger.io.config import load
 from epifinger.render.movie import BACKGROUND
 from epifinger.runner import run
 
+from helpers import REGULAR_ONLY
 from test_render import _read_movie  # noqa: E402
 
 OVERRIDES = [
@@ -36,6 +37,7 @@ OVERRIDES = [
     "prepare.steady_window=2.0",
     "run.until=6.0",
     "output.interval=1.0",
+    *REGULAR_ONLY,
 ]
 FINGER_PANELS = {"voronoi_finger", "velocity_field", "speed_profile", "orientation",
                  "traction_pattern", "traction_longitudinal", "traction_transverse"}

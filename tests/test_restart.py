@@ -18,12 +18,12 @@ from epifinger.io.config import load
 from epifinger.runner import prepare, resume, run
 from epifinger.state import I_REBUILD, I_SORTED, I_STEP
 
-from helpers import config, tissue
+from helpers import REGULAR_ONLY, config, tissue
 
 # small, busy strip: fast divisions and switching so every rule acts in a short run
 SMALL = ["box.width=14.0", "box.height=24.0", "box.strip_height=8.0", "prepare.relax_time=5.0",
          "cell.k_div=0.5", "cell.k_plus=1.0", "cell.k_minus0=1.0", "output.interval=0.5",
-         "output.checkpoint_interval=2.0", "run.until=6.0", "run.dt=0.01"]
+         "output.checkpoint_interval=2.0", "run.until=6.0", "run.dt=0.01", *REGULAR_ONLY]
 
 
 def small_cfg(*extra):
@@ -302,3 +302,101 @@ def test_folder_killed_before_its_first_checkpoint_starts_again(tmp_path, kind):
     assert sorted(p.name for p in cut.iterdir()) == ["config.toml", "folder.json"]
     assert resume(cut, quiet=True).exit_reason == "completed"
     assert_same_state(ref, cut)
+
+
+# --------------------------------------------------------------------------- phenotype rules
+PHENO = ["leader.enabled=true", "graded.enabled=true", "boundary.enabled=true",
+         "cable.enabled=true", "leader.selection_rate=20.0", "leader.side_margin=2.0",
+         "leader.exclusion_radius=6.0", "boundary.interval=0.05"]
+S4_EVENTS = [{"at": 3.0, "action": "remove_leaders", "forbid_radius": 3.0},
+             {"at": 3.0, "action": "remove_cable"}]
+
+
+def pheno_cfg(*extra):
+    return small_cfg(*PHENO, "output.checkpoint_interval=1.0", *extra).replace(events=S4_EVENTS)
+
+
+def _run_killed_then_resumed(cfg, folder, monkeypatch, at_time):
+    """Run into ``folder``, "killed" (kill -9 inside save_state) at the checkpoint of
+    ``at_time``; then resume it."""
+    import epifinger.runner as R
+    real = R.save_state
+
+    def dying(path, state, meta):
+        real(path, state, meta)
+        if meta.get("kind") == "run" and state.step == meta["origin_step"] + round(at_time / 0.01):
+            raise Killed
+
+    monkeypatch.setattr(R, "save_state", dying)
+    with pytest.raises(Killed):
+        run(cfg, folder, quiet=True)
+    monkeypatch.setattr(R, "save_state", real)
+    assert resume(folder, quiet=True).exit_reason == "completed"
+
+
+@pytest.mark.parametrize("kill_at", [2.0, 4.0])  # before and after the events at t = 3
+def test_run_with_every_phenotype_rule_resumes_bitwise_across_its_events(tmp_path, monkeypatch,
+                                                                         kill_at):
+    cfg = pheno_cfg()
+    ref = run(cfg, tmp_path / "ref", quiet=True)
+    assert ref.exit_reason == "completed"
+    s, meta = load_state(checkpoint_path(tmp_path / "ref"))
+    assert s.ints[19] >= 1 and meta["events_done"] == [0, 1]  # I_REMOVED: leaders were removed
+    _run_killed_then_resumed(cfg, tmp_path / "cut", monkeypatch, kill_at)
+    assert_same_state(tmp_path / "ref", tmp_path / "cut")
+    assert_same_trajectory(tmp_path / "ref" / "trajectory.gsd", tmp_path / "cut" / "trajectory.gsd")
+    a = json.loads((tmp_path / "ref" / "summary.json").read_text())
+    b = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    for k in ("leaders_selected", "leader_demotions", "detachments", "phenotype"):
+        assert a[k] == b[k], k
+
+
+def test_kill9_of_a_run_with_phenotypes_after_its_event_resumes_bitwise(tmp_path):
+    sets = [a for s in SMALL + PHENO for a in ("--set", s)]
+    args = ["run", "demo", "--quiet", *sets, "--set", "run.until=60.0", "--set",
+            "output.checkpoint_interval=1.0", "--set", "box.height=60.0"]
+    cfg_file = tmp_path / "s4.toml"
+    cfg_file.write_text('preset = "demo"\n[[events]]\nat = 3.0\naction = "remove_leaders"\n'
+                        'forbid_radius = 3.0\n')
+    args[1] = str(cfg_file)
+    ref = tmp_path / "ref"
+    r = _cli(*args, "-o", str(ref))
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "out"
+    p = _start([*args, "-o", str(out)], out)
+    t0 = time.time()
+    while True:  # kill once the run is past its event
+        try:
+            if json.loads((out / "summary.json").read_text()).get("time", 0) > 5.0:
+                break
+        except (OSError, ValueError):
+            pass
+        assert time.time() - t0 < 120 and p.poll() is None
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.communicate(timeout=60)
+    assert p.returncode == -signal.SIGKILL
+    r = _cli("resume", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert_same_state(ref, out)
+    assert_same_trajectory(ref / "trajectory.gsd", out / "trajectory.gsd")
+
+
+def test_one_thread_equals_two_threads_bitwise_with_every_phenotype_rule():
+    from epifinger.engine import SERIAL_BELOW
+    from epifinger.state import I_NLINKS, I_SELECTED
+    cfg = config(box={"width": 60.0, "height": 90.0, "strip_height": 89.0},
+                 cell={"k_div": 0.1, "k_plus": 1.0, "R_div": 0.6},
+                 leader={"enabled": True, "selection_rate": 50.0, "side_margin": 3.0,
+                         "exclusion_radius": 10.0, "max_leaders": 0},
+                 graded={"enabled": True}, boundary={"enabled": True, "interval": 0.05},
+                 cable={"enabled": True}, run={"dt": 0.002})  # an unrelaxed packing
+    sims = [tissue(cfg, 0.0, 0.0, 60.0, 60.0, seed=4, threads=t, wall_top=False) for t in (1, 2)]
+    assert sims[0].state.n_elements > SERIAL_BELOW
+    for s in sims:
+        s.advance(300)
+    st = sims[0].state
+    assert st.ints[I_SELECTED] >= 2 and st.ints[I_NLINKS] > 50
+    a, b = sims[0].state.to_arrays(), sims[1].state.to_arrays()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)

@@ -35,13 +35,16 @@ import numpy as np
 
 from . import kernels as K
 from .params import Config, ConfigError
+from .rules import cable as _cable
+from .rules import params as RQ
 from .state import (
-    BOUNDARY, I_CURSOR, I_ERR_CELL, I_NBR_NEED, I_NCELLS, I_NDIVLOG, I_REBUILD, I_SORTED, I_STEP,
-    I_WALL_TOP, LEADER, REGULAR, State,
+    BOUNDARY, I_CABLE_OFF, I_CURSOR, I_ERR_CELL, I_LEADERS_OFF, I_NBR_NEED, I_NCELLS,
+    I_NDIVLOG, I_NLINKS, I_NZONES, I_PHENO, I_PHENO_STEP, I_REBUILD, I_REMOVED, I_SORTED,
+    I_STEP, I_WALL_TOP, LEADER, MAX_LINKS, REGULAR, State,
 )
 
-__all__ = ["Simulation", "SimulationError", "build_parameters", "check_threads",
-           "division_probability"]
+__all__ = ["Simulation", "SimulationError", "build_parameters", "build_phenotype_parameters",
+           "check_threads", "division_probability", "phenotypes_enabled"]
 
 
 SERIAL_BELOW = 6000  # elements; measured crossover of the serial and 2-thread kernels
@@ -111,6 +114,11 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     mextra = np.array([0.0, 0.0, cfg.leader.m_max])
     rdiv = np.array([c.R_div, c.R_div, cfg.leader.R_div])
     fadh = np.empty((3, 3))
+    # graded adhesion: f_adh_ext mean(g) between followers (regular or boundary); a pair with a
+    # leader has f_adh_leader whatever the follower's g (SI, "The leader cell and its effects")
+    gadh = np.full((3, 3), 0.5 * cfg.graded.f_adh_ext)
+    gadh[LEADER, :] = 0.0
+    gadh[:, LEADER] = 0.0
     pair = {(REGULAR, REGULAR): a.f_adh_rr, (REGULAR, BOUNDARY): a.f_adh_rb,
             (BOUNDARY, BOUNDARY): a.f_adh_bb}
     for i in types:
@@ -119,7 +127,54 @@ def build_parameters(cfg: Config, wall_top: bool = True):
                 fadh[i, j] = a.f_adh_leader
             else:
                 fadh[i, j] = pair[(min(i, j), max(i, j))]
-    return P, dict(fcontr=fcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra, fadh=fadh, rdiv=rdiv)
+    return P, dict(fcontr=fcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra, fadh=fadh, gadh=gadh,
+                   rdiv=rdiv)
+
+
+def phenotypes_enabled(cfg: Config) -> bool:
+    """Whether any phenotype rule acts after the release (else none runs, no uniform is drawn)."""
+    return cfg.leader.enabled or cfg.boundary.enabled or cfg.cable.enabled
+
+
+def build_phenotype_parameters(cfg: Config) -> np.ndarray:
+    """The phenotype rules' flat parameter vector ``Q`` (indices in ``rules/params.py``)."""
+    dt = cfg.run.dt
+    L, G, B, C = cfg.leader, cfg.graded, cfg.boundary, cfg.cable
+    Q = np.zeros(RQ.N_Q)
+    Q[RQ.Q_LEADER] = float(L.enabled)
+    Q[RQ.Q_GRADED] = float(L.enabled and G.enabled)
+    Q[RQ.Q_BOUNDARY] = float(B.enabled or C.enabled)
+    Q[RQ.Q_CABLE] = float(C.enabled)
+    Q[RQ.Q_P_SEL] = -math.expm1(-L.selection_rate * dt)
+    Q[RQ.Q_MAXLEAD] = L.max_leaders
+    Q[RQ.Q_EXCL] = L.exclusion_radius
+    Q[RQ.Q_MARGIN] = L.side_margin
+    Q[RQ.Q_START] = round(L.start_time / dt)
+    Q[RQ.Q_RNEI_L] = L.R_nei
+    Q[RQ.Q_MIN_BEHIND] = L.min_behind
+    Q[RQ.Q_MAX_FRONT] = L.max_front
+    Q[RQ.Q_CAND_FRONT] = L.candidate_max_front
+    Q[RQ.Q_DIR] = {"normal": RQ.DIR_NORMAL, "velocity": RQ.DIR_VELOCITY,
+                   "polarity": RQ.DIR_POLARITY}[L.direction]
+    Q[RQ.Q_D] = G.D
+    Q[RQ.Q_RLC] = G.R_LC
+    Q[RQ.Q_PULL] = L.m_max * (0.5 if G.pull == "cell" else 1.0)
+    Q[RQ.Q_RNEI_B] = B.R_nei
+    Q[RQ.Q_E1] = B.entry_one
+    Q[RQ.Q_E2] = B.entry_two
+    Q[RQ.Q_EXIT] = B.exit_balance
+    Q[RQ.Q_MAXDEF] = B.max_deficient
+    Q[RQ.Q_BEVERY] = max(1, round(B.interval / dt))
+    Q[RQ.Q_EXIT_RULE] = RQ.EXIT_BALANCED if B.exit_rule == "balanced" else RQ.EXIT_ENTRY_LOST
+    Q[RQ.Q_CAB_F] = C.f_contr
+    Q[RQ.Q_CAB_EXP] = C.f_exp
+    Q[RQ.Q_CAB_R] = C.R
+    Q[RQ.Q_CAB_FORM] = RQ.FORM_PRINTED if C.form == "printed" else RQ.FORM_CONTRACTION
+    Q[RQ.Q_LINKMAX] = C.link_max
+    Q[RQ.Q_BREAK] = C.break_length
+    Q[RQ.Q_TIP] = C.tip_radius
+    Q[RQ.Q_CAB_CAP] = cfg.cell.contraction_cap
+    return Q
 
 
 class Simulation:
@@ -144,14 +199,28 @@ class Simulation:
         self._serial = K.kernels(1)
         self.origin_step = 0  # step of t = 0 (the release), for messages; set by the runner
         self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
+        self.Q = build_phenotype_parameters(cfg)
         nbx, nby = K.grid_shape(self.P)
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
         self.bin_fill = np.zeros(nbx * nby, np.int64)
+        self.bin_elems = self.bin_of = None
         self._scratch(len(state.x))
+        self.cj = np.zeros((K.MAX_CHUNKS, _cable.CAND_WIDTH), np.int64)
+        self.cd = np.zeros((K.MAX_CHUNKS, _cable.CAND_WIDTH))
 
     def _scratch(self, n_el):
+        """Per-element scratch of the step, sized by the capacity.  The bins are kept when it
+        grows: the phenotype rules read them between neighbour-list builds."""
+        old = self.bin_elems, self.bin_of
         self.bin_elems = np.zeros(n_el, np.int64)
         self.bin_of = np.zeros(n_el, np.int64)
+        if old[0] is not None:
+            self.bin_elems[: len(old[0])] = old[0]
+            self.bin_of[: len(old[1])] = old[1]
+        self.lead = np.zeros((n_el // 2, 3))
+        self.cand = np.zeros(n_el // 2, np.int64)
+        self.bflags = np.zeros(n_el, np.int64)
+        self.sel = np.full((n_el, MAX_LINKS), -1, np.int32)
 
     def _hit_scratch(self):
         """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""
@@ -175,9 +244,13 @@ class Simulation:
         return bool(self.state.ints[I_WALL_TOP])
 
     def release(self) -> None:
-        """Remove the upper wall (the paper's release of the strip)."""
+        """Remove the upper wall (the paper's release of the strip); the phenotype rules start
+        acting at this step (when any is enabled)."""
         self.state.ints[I_WALL_TOP] = 0
         self.P[K.P_YTOP] = -1.0
+        if phenotypes_enabled(self.cfg):
+            self.state.ints[I_PHENO] = 1
+            self.state.ints[I_PHENO_STEP] = self.step
 
     def refresh(self) -> None:
         """Recompute per-cell lengths and R_cc after the state was set from outside the step."""
@@ -236,13 +309,14 @@ class Simulation:
                     self.sort_cells()
                 stop = min(target, (self.step // every + 1) * every)
                 code = kern.advance(
-                    self.P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["rdiv"],
-                    s.ints, stop - self.step,
-                    s.x, s.v, s.m, s.T, s.g, s.mext, s.xref,
+                    self.P, self.Q, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
+                    t["gadh"], t["rdiv"], s.ints, stop - self.step,
+                    s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
                     s.ctype, s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref,
                     s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
                     self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
-                    *self._hit_scratch())
+                    *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
+                    self.cj, self.cd)
                 if code == K.OK:
                     continue
                 if code == K.NEED_CAPACITY:
@@ -281,6 +355,88 @@ class Simulation:
             f"blow-up at step {self.step + 1} (t = {t:.6g} t0 since the release): cell {c} "
             f"(tag {int(s.tag[c])}, elements {elems[0]} and {elems[1]} at {where}, length "
             f"{s.clen[c]:.4g}): {cause}")
+
+    # ------------------------------------------------------------------ events
+    def leader_cells(self) -> np.ndarray:
+        s, n = self.state, self.state.n_cells
+        return np.flatnonzero(s.ctype[:n] == LEADER)
+
+    def cell_centres(self, cells: np.ndarray) -> np.ndarray:
+        """Centres of the given cells, shape (k, 2) [l0] (periodic x: inside the box)."""
+        x = self.state.x
+        a, b = x[2 * cells], x[2 * cells + 1]
+        d = b - a
+        lx = self.cfg.box.width
+        if self.cfg.box.periodic_x:
+            d[:, 0] -= lx * np.rint(d[:, 0] / lx)
+        c = a + 0.5 * d
+        if self.cfg.box.periodic_x:
+            c[:, 0] %= lx
+        return c
+
+    def apply_event(self, ev) -> str:
+        """Apply one ``[[events]]`` entry to the state (between steps); returns what it did."""
+        s = self.state
+        if ev.action == "remove_leaders":
+            cells = self.leader_cells()
+            centres = self.cell_centres(cells)
+            s.ctype[cells] = REGULAR
+            s.ints[I_REMOVED] += len(cells)
+            if ev.forbid_radius > 0:
+                for cx, cy in centres:
+                    self.forbid_leaders(cx, cy, ev.forbid_radius)
+            return f"removed {len(cells)} leader(s)"
+        if ev.action == "remove_cable":
+            s.ints[I_CABLE_OFF] = 1
+            s.ints[I_NLINKS] = 0
+            s.links[:] = -1
+            return "removed the cable"
+        if ev.action == "forbid_leaders":
+            self.forbid_leaders(ev.x, ev.y, ev.radius)
+            return f"no new leaders within {ev.radius} of ({ev.x}, {ev.y})"
+        if ev.action == "stop_leaders":
+            s.ints[I_LEADERS_OFF] = 1
+            return "no new leaders"
+        raise ValueError(ev.action)
+
+    def update_phenotypes(self, boundary: bool = True, cable: bool = True) -> int:
+        """Run the boundary detection (with ``boundary``) and the link rebuild (with ``cable``)
+        on the current state, as a step does every boundary.interval (for tests and tools; a
+        run never needs it).
+
+        Rebuilds the neighbour list first, like the start of a step.  Returns the link count.
+        """
+        s = self.state
+        n = s.n_cells
+        most = self.kernels.build_neighbors(self.P, s.x, 2 * n, s.nbr, s.nn, self.bin_start,
+                                            self.bin_fill, self.bin_elems, self.bin_of, s.rcc,
+                                            s.rcc_ref, False)
+        if most > s.nbr.shape[1]:
+            s.widen_neighbors(int(most * 1.25) + 4)
+            return self.update_phenotypes(boundary, cable)
+        s.xref[: 2 * n] = s.x[: 2 * n]
+        s.ints[I_REBUILD] = 0
+        nbx, nby = K.grid_shape(self.P)
+        if boundary and self.Q[RQ.Q_BOUNDARY] > 0.5:
+            self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
+                                       self.bin_elems, nbx, nby, self.bflags)
+        if cable:
+            cells = self.leader_cells()
+            lead = np.zeros((max(1, len(cells)), 3))
+            lead[: len(cells), :2] = self.cell_centres(cells)
+            lead[: len(cells), 2] = cells
+            s.ints[I_NLINKS] = self.kernels.link_pass(
+                self.P, self.Q, n, s.x, s.ctype, self.bin_start, self.bin_elems, nbx, nby, lead,
+                len(cells), self.sel, s.links, self.cj, self.cd)
+        return int(s.ints[I_NLINKS])
+
+    def forbid_leaders(self, x: float, y: float, radius: float) -> None:
+        s = self.state
+        k = int(s.ints[I_NZONES])
+        if k >= len(s.zones):
+            raise ConfigError(f"more than {len(s.zones)} forbidden disks for leaders")
+        s.zones[k] = (x, y, radius)
+        s.ints[I_NZONES] = k + 1
 
     # ------------------------------------------------------------------ observables
     def pending_divisions(self) -> np.ndarray:

@@ -22,9 +22,11 @@ import types
 import numpy as np
 from numba import njit, prange
 
+from .rules.params import Q_BEVERY, Q_BOUNDARY, Q_CABLE
 from .state import (
-    I_CURSOR, I_DEFERRED, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS,
-    I_NDIVLOG, I_NEXT_TAG, I_REBUILD, I_STEP, LEADER, REGULAR,
+    I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_DEFERRED, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED,
+    I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, I_NLINKS, I_PHENO, I_PHENO_STEP,
+    I_REBUILD, I_STEP, LEADER, REGULAR,
 )
 
 # ---------------------------------------------------------------------------- parameter vector
@@ -225,13 +227,14 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
 
 # ---------------------------------------------------------------------------- forces
 @njit(cache=True)
-def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext,
-                ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
+def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x, v, m, T, g,
+                mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """Forces, contact-inhibited propulsion, velocity and traction of elements lo..hi-1.
 
     For element i of cell c (partner p = i ^ 1):
     F_i = intracellular (along the cell axis) + sum_j pair_force (other cells within R_cc of the
-    pair) + walls; R_i = sum of unit vectors from i to the partner and to those j, n_i their
+    pair, f_adh = fadh_t[t_i, t_j] + gadh_t[t_i, t_j] (g_i + g_j): the graded increase
+    f_adh_ext mean(g) between followers, none for a pair with a leader) + walls; R_i = sum of unit vectors from i to the partner and to those j, n_i their
     count; m_i = -m0_i R_i / n_i + mext_i; v_i = (F_i + m_i) / xi_i; T_i = xi_i v_i - m_i = F_i.
 
     The neighbour loop runs in two parts.  The first walks the whole list without a branch
@@ -253,7 +256,6 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
     r_contr = P[P_RCONTR]
     l_cap = P[P_LCAP]
     f_exp = P[P_FEXP]
-    fadh_ext = P[P_FADH_EXT]
     fcontr_ext = P[P_FCONTR_EXT]
     xi_ext = P[P_XI_EXT]
     inv_n = INV_N
@@ -315,7 +317,8 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
             irc = min(ir_i, invrcc[cj])
             r = max(math.sqrt(hit_d[k, 2]), 1e-12)  # coincident elements: no force, no NaN
             inv_r = 1.0 / r
-            f_adh = fadh_t[t, ctype[cj]] + fadh_ext * 0.5 * (gi + g[j])
+            tj = ctype[cj]
+            f_adh = fadh_t[t, tj] + gadh_t[t, tj] * (gi + g[j])
             d = rc - r
             # pair_force with the divisions hoisted: w = (1 - rrep_f) R_cc
             f = f_adh * ka * irc * d * (d * d * irc * irc * kw - 1.0)
@@ -351,8 +354,8 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, x, v, m, 
     return ncap
 
 
-def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T, g, mext, ctype,
-                motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
+def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, n_el, x, v, m, T, g, mext,
+                ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """The force pass over all elements, in chunks (``prange`` in the parallel variant).
 
     The chunks call the serial :func:`force_range`: numba compiles a plain loop better than a
@@ -365,8 +368,8 @@ def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, n_el, x, v, m, T,
     ncap = 0
     for ch in prange(nch):
         ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, xi_t,
-                            inv_xi_t, mextra_t, fadh_t, x, v, m, T, g, mext, ctype, motile,
-                            front, clen, rcc, invrcc, nbr, nn, hit_j[ch], hit_d[ch])
+                            inv_xi_t, mextra_t, fadh_t, gadh_t, x, v, m, T, g, mext, ctype,
+                            motile, front, clen, rcc, invrcc, nbr, nn, hit_j[ch], hit_d[ch])
     return ncap
 
 
@@ -511,13 +514,14 @@ def _place_near(x, src, dst, u1, u2, radius, P):
 
 
 @njit(cache=True)
-def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, rcc,
+def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag, clen, rcc,
             invrcc, divflag, rng_buf, divlog):
     """Divide the flagged cells, in cell order.
 
     Cell c = (a, b) becomes c = (a, a') and d = (b, b'), a' and b' uniform in the annulus
     division_min_radius < r < division_radius around a and b.  Daughters are non-motile, keep
     the velocity memory and the type (a leader's second daughter is regular); d gets a new tag.
+    The cable links of b move with it to 2d; the new elements have none.
     Uses four uniforms per division from the buffer, after the 2 n_cells of the per-cell pass.
     """
     lx = P[P_LX]
@@ -560,6 +564,15 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
             g[e_new] = g[e_old]
             mext[e_new, 0] = 0.0 if fresh else mext[e_old, 0]
             mext[e_new, 1] = 0.0 if fresh else mext[e_old, 1]
+        for sl in range(links.shape[1]):
+            k = links[b, sl]
+            links[2 * d, sl] = k
+            links[b, sl] = -1
+            links[2 * d + 1, sl] = -1
+            if k >= 0:
+                for s2 in range(links.shape[1]):
+                    if links[k, s2] == b:
+                        links[k, s2] = 2 * d
         x[2 * d, 0] = x[b, 0]
         x[2 * d, 1] = x[b, 1]
         _place_near(x, a, b, rng_buf[u], rng_buf[u + 1], radius, P)
@@ -590,10 +603,13 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, vm, ctype, motile, front, tag, 
 # ---------------------------------------------------------------------------- the step loop
 # The kernels _advance calls are bound per variant (serial / parallel) by Kernels below.
 build_neighbors = force_pass = cell_pass = None
-def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps, x, v, m, T, g,
-             mext,
-             xref, ctype, motile, front, vm, tag, clen, rcc, invrcc, rcc_ref, status, divflag,
-             rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems, bin_of, hit_j, hit_d):
+leader_pass = boundary_pass = link_pass = cable_pass = None
+
+
+def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints, nsteps, x,
+             v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, clen, rcc, invrcc,
+             rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems,
+             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cd):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -602,18 +618,24 @@ def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps
       1. neighbour list, if flagged (after divisions, an element moved > skin/2, or a cell's
          R_cc grew by more than range_grow);
       2. force pass (parallel over elements): forces, propulsion, velocity, traction;
-      3. cell pass (parallel over cells): Euler update, fault checks, lengths, R_cc, velocity
+      3. phenotype rules, once released (``ints[I_PHENO]``; rules/): leader eligibility and
+         selection and the graded field (serial, two uniforms), every boundary.interval the
+         boundary cells and the cable's links (parallel), then the cable force (parallel);
+      4. cell pass (parallel over cells): Euler update, fault checks, lengths, R_cc, velocity
          memory, motility switching, division flags;
-      4. a fault stops here with ERR_* (the state of this step is not to be saved);
-      5. divisions (serial, in cell order);
-      6. step counter.
+      5. a fault stops here with ERR_* (the state of this step is not to be saved);
+      6. divisions (serial, in cell order);
+      7. step counter.
     """
     maxdiv = int(P[P_MAXDIV])
+    nbx, nby = grid_shape(P)
+    pheno = ints[I_PHENO] != 0
+    bevery = max(1, int(Q[Q_BEVERY]))
     for _ in range(nsteps):
         n = ints[I_NCELLS]
         if len(ctype) - n < maxdiv:
             return NEED_CAPACITY
-        if ints[I_CURSOR] + 2 * n + 4 * maxdiv > len(rng_buf):
+        if ints[I_CURSOR] + 2 * n + 2 * pheno + 4 * maxdiv > len(rng_buf):
             return NEED_RNG
         if ints[I_NDIVLOG] + maxdiv > len(divlog):
             return NEED_DIVLOG
@@ -626,10 +648,25 @@ def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps
             xref[: 2 * n] = x[: 2 * n]
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
-        ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, 2 * n, x, v, m, T, g, mext,
-                          ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d)
+        ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, 2 * n, x, v, m,
+                          T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j,
+                          hit_d)
         if ncap > 0:
             ints[I_NCAP] += 1
+        if pheno:
+            cur = ints[I_CURSOR]
+            nlead = leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones,
+                                bin_start, bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
+                                lead, cand)
+            ints[I_CURSOR] += 2
+            if Q[Q_BOUNDARY] > 0.5 and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0:
+                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags)
+                if Q[Q_CABLE] > 0.5 and ints[I_CABLE_OFF] == 0:
+                    ints[I_NLINKS] = link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx,
+                                               nby, lead, nlead, sel, links, cj, cd)
+            if ints[I_NLINKS] > 0:
+                ints[I_CAB_BROKEN] += cable_pass(P, Q, xi_t, P[P_XI_EXT], 2 * n, x, v, T, g,
+                                                 ctype, links)
         nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
                                      rcc, invrcc, rcc_ref, status, divflag, rng_buf,
                                      ints[I_CURSOR])
@@ -641,8 +678,8 @@ def _advance(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, rdiv_t, ints, nsteps
                     return status[c]
         ints[I_CURSOR] += 2 * n
         if ndiv > 0:
-            _divide(P, ints, n, x, v, m, T, g, mext, vm, ctype, motile, front, tag, clen, rcc,
-                    invrcc, divflag, rng_buf, divlog)
+            _divide(P, ints, n, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag, clen,
+                    rcc, invrcc, divflag, rng_buf, divlog)
             ints[I_REBUILD] = 1
         if nfar > 0:
             ints[I_REBUILD] = 1
@@ -663,17 +700,26 @@ class Kernels:
     """The step's kernels compiled for one thread (serial) or several (``prange``)."""
 
     def __init__(self, parallel: bool):
+        from .rules import boundary, cable, leaders
+
         suffix = "_par" if parallel else "_ser"
-        glb = dict(globals())
+
+        def variant(fn, name):
+            return njit(parallel=parallel, cache=True)(
+                _copy(fn, name + suffix, dict(fn.__globals__)))
+
         self.parallel = parallel
-        self.build_neighbors = njit(parallel=parallel, cache=True)(
-            _copy(_build_neighbors, "build_neighbors" + suffix, glb))
-        self.force_pass = njit(parallel=parallel, cache=True)(
-            _copy(_force_pass, "force_pass" + suffix, glb))
-        self.cell_pass = njit(parallel=parallel, cache=True)(
-            _copy(_cell_pass, "cell_pass" + suffix, glb))
+        self.build_neighbors = variant(_build_neighbors, "build_neighbors")
+        self.force_pass = variant(_force_pass, "force_pass")
+        self.cell_pass = variant(_cell_pass, "cell_pass")
+        self.boundary_pass = variant(boundary._boundary_pass, "boundary_pass")
+        self.link_pass = variant(cable._link_pass, "link_pass")
+        self.cable_pass = variant(cable._cable_pass, "cable_pass")
+        glb = dict(globals())
         glb.update(build_neighbors=self.build_neighbors, force_pass=self.force_pass,
-                   cell_pass=self.cell_pass)
+                   cell_pass=self.cell_pass, leader_pass=leaders.leader_pass,
+                   boundary_pass=self.boundary_pass, link_pass=self.link_pass,
+                   cable_pass=self.cable_pass)
         self.advance = njit(cache=True)(_copy(_advance, "advance" + suffix, glb))
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "OutputParams",
     "EngineParams",
     "AnalysisParams",
+    "EventParams",
 ]
 
 
@@ -270,26 +271,63 @@ class AdhesionParams(_Section):
 
 @section("leader")
 class LeaderParams(_Section):
-    """Leader cells (rules arrive with the phenotype issue; the values feed the type tables)."""
+    """Leader cells: selection at the front after release, eligibility every step, their values.
 
-    enabled: bool = param(False, "select leader cells at the front")
-    m_max: float = param(3.5, "extra propulsion of both elements of a leader; also the maximum "
-                         "extra propulsion of the graded behaviour", "F0", lo=0.0, paper="m_max")
+    A leader keeps g = 0 on its own elements: its friction, contraction and division threshold
+    are the values below (Table S1), and its adhesion with any cell is adhesion.f_adh_leader.
+    """
+
+    enabled: bool = param(False, "select leader cells at the front after the release")
+    m_max: float = param(3.5, "extra propulsion of both elements of a leader (contact-inhibited "
+                         "like the rest of m); also the maximum of the graded pull", "F0",
+                         lo=0.0, paper="m_max")
     f_contr: float = param(3.1, "intracellular contraction coefficient of a leader", "F0", lo=0.0,
                            paper="f_contr^l")
     xi: float = param(30.0, "substrate friction of a leader element", "F0 t0/l0", lo=0.0,
                       lo_open=True, paper="xi^l")
     R_div: float = param(1.8, "division threshold length of a leader", "l0", lo=0.0, lo_open=True,
                          paper="R_div^l")
+    selection_rate: float = param(0.05, "rate at which one new leader is selected among the "
+                                  "candidates while fewer than max_leaders exist", "1/t0",
+                                  lo=0.0)
+    max_leaders: int = param(3, "most leaders at one time (0: no limit but the exclusion "
+                             "radius)", lo=0)
+    exclusion_radius: float = param(40.0, "no new leader within this distance of a leader's "
+                                    "centre", "l0", lo=0.0)
+    side_margin: float = param(15.0, "no leader selected within this distance of a side wall "
+                               "(cells climb the walls; ignored with periodic sides)", "l0",
+                               lo=0.0)
+    start_time: float = param(0.0, "selection starts this long after the release", "t0", lo=0.0)
+    R_nei: float = param(2.0, "radius of the half-disks in which the eligibility counts other "
+                         "cells' elements (around the leader's centre)", "l0", lo=0.0,
+                         lo_open=True, hi=5.0, paper="R_nei")
+    min_behind: int = param(6, "a leader with fewer other-cell elements behind it is detached "
+                            "and demoted", lo=0, paper="6")
+    max_front: int = param(6, "a leader with more other-cell elements in front of it is no "
+                           "longer leading and demoted", lo=0, paper="6")
+    candidate_max_front: int = param(1, "a candidate (a front cell facing open space) has at "
+                                     "most this many other-cell elements in the upper "
+                                     "half-disk, and passes the eligibility test", lo=0)
+    direction: str = param("normal", "what 'in front' means for the eligibility: normal (+y, the "
+                           "front's normal), velocity (the leader's velocity memory, +y while "
+                           "it is zero) or polarity (rear to front element)",
+                           choices=("normal", "velocity", "polarity"))
 
 
 @section("graded")
 class GradedParams(_Section):
-    """Graded (follower) behaviour around a leader: g(d) from 1 at the leader to 0 at R_LC."""
+    """Graded (follower) behaviour around a leader: g(d) from 1 at the leader to 0 at R_LC.
 
+    g(d) = (exp(-D d / R_LC) - exp(-D)) / (1 - exp(-D)) for d < R_LC, with d the distance of an
+    element to the nearest leader's centre (largest g over several leaders).  Friction uses the
+    element's g, contraction and division threshold the mean g of the cell's two elements,
+    adhesion the mean g of the pair (not for a pair with a leader: f_adh_leader).
+    """
+
+    enabled: bool = param(False, "graded followers around every leader")
     D: float = param(4.0, "decay rate of the graded profile", lo=0.0, lo_open=True, paper="D")
     R_LC: float = param(20.0, "range of the leader's effect", "l0", lo=0.0, lo_open=True,
-                        paper="R_LC")
+                        hi=60.0, paper="R_LC")
     f_contr_ext: float = param(2.2, "additional contraction coefficient at g = 1", "F0", lo=0.0,
                                paper="f_contr^ext")
     f_adh_ext: float = param(4.2, "additional maximum adhesion at g = 1 (pair: mean of g)", "F0",
@@ -298,28 +336,82 @@ class GradedParams(_Section):
                              paper="R_div^ext")
     xi_ext: float = param(27.0, "additional friction at g = 1", "F0 t0/l0", lo=0.0,
                           paper="xi^ext")
+    pull: str = param("cell", "the extra propulsion m_max g toward the leader: cell (a force per "
+                      "cell, split over its two elements: m_max g / 2 each) or element (the "
+                      "literal reading: m_max g on every element)", choices=("cell", "element"))
 
 
 @section("boundary")
 class BoundaryParams(_Section):
-    """Boundary cells of the cable (rules arrive with the phenotype issue)."""
+    """Boundary cells: detected from the quadrant counts of their elements' neighbours.
 
-    enabled: bool = param(False, "detect boundary cells and build the cable")
+    An element counts the other cells' elements within R_nei in the quadrants NE, SE, SW, NW.
+    Its cell becomes a boundary cell if one quadrant holds at least entry_one fewer than the
+    mean of the other three, or two adjacent quadrants at least entry_two fewer than the other
+    two, and each deficient quadrant holds at most max_deficient (the guard against creep into
+    the bulk; -1: the literal rule).  How a boundary cell reverts is ``exit_rule``: entry_lost
+    (default) as soon as none of its elements passes the entry test; balanced (the SI's rule)
+    only when one of its elements is balanced (every quadrant within exit_balance of the mean
+    of the others), so in between it keeps its state.
+    """
+
+    enabled: bool = param(False, "detect boundary cells after the release (also on when "
+                          "cable.enabled)")
     f_contr: float = param(2.2, "intracellular contraction coefficient of a boundary cell", "F0",
                            lo=0.0, paper="f_contr^b")
     R_nei: float = param(2.0, "neighbour range of the quadrant count", "l0", lo=0.0,
-                         lo_open=True, paper="R_nei")
+                         lo_open=True, hi=5.0, paper="R_nei")
+    entry_one: float = param(5.0, "deficit of one quadrant against the mean of the other three "
+                             "that makes a boundary cell", lo=0.0, paper="5")
+    entry_two: float = param(8.0, "deficit of two adjacent quadrants against the other two that "
+                             "makes a boundary cell", lo=0.0, paper="8")
+    exit_balance: float = param(2.0, "a boundary cell reverts when every quadrant of one of its "
+                                "elements is within this of the mean of the other three", lo=0.0,
+                                paper="2")
+    max_deficient: int = param(1, "a deficient quadrant may hold at most this many elements "
+                               "(-1: no guard, the literal rule, which creeps into the bulk)",
+                               lo=-1)
+    exit_rule: str = param("entry_lost", "when a boundary cell reverts: entry_lost (none of its "
+                           "elements passes the entry test any more) or balanced (the SI: one "
+                           "element is balanced; in a packed sheet that is rare, so boundary "
+                           "status sticks and spreads into the bulk)",
+                           choices=("entry_lost", "balanced"))
+    interval: float = param(0.1, "time between boundary detections (and cable rebuilds)", "t0",
+                            lo=0.0, lo_open=True)
 
 
 @section("cable")
 class CableParams(_Section):
-    """The supracellular cable between boundary cells (rules arrive with the phenotype issue)."""
+    """The supracellular cable: links between boundary cells' elements and their unhidden nearest
+    neighbours among other boundary cells' elements (never the leader or the tip).
 
+    Each boundary element walks the candidates within link_max by distance and keeps k if the
+    angle j-i-k exceeds 90 degrees for every j already kept (so at most three); a link is made
+    when both ends kept each other.  Rebuilt every boundary.interval.
+    """
+
+    enabled: bool = param(False, "link boundary cells by the cable (boundary cells are then "
+                          "detected too, whatever boundary.enabled says)")
     f_contr: float = param(5.0, "cable contraction coefficient", "F0", lo=0.0,
                            paper="f_cabcontr^0")
     f_exp: float = param(0.12, "cable expansion coefficient", "F0 l0", lo=0.0, paper="f_cabexp")
     R: float = param(3.5, "maximum length of a cable link (the force diverges there)", "l0",
                      lo=0.0, lo_open=True, paper="R_cabcontr")
+    form: str = param("contraction", "force law of a link of length r: contraction, "
+                      "-f_contr r / (R - r) + f_exp / r (like the intracellular force, as the "
+                      "text says), or printed, -f_contr / (R - r) + f_exp / r (the SI's formula, "
+                      "whose r cancels)", choices=("contraction", "printed"))
+    link_max: float = param(2.0, "longest link formed (far from the divergence at R)", "l0",
+                            lo=0.0, lo_open=True)
+    break_length: float = param(3.0, "a link stretched beyond this gives no force until the next "
+                                "rebuild (must be < R)", "l0", lo=0.0, lo_open=True)
+    tip_radius: float = param(3.0, "elements within this distance of a leader's centre (the "
+                              "tip) are not linked", "l0", lo=0.0)
+
+    def _check(self):
+        if self.link_max >= self.break_length or self.break_length >= self.R:
+            raise ConfigError(f"cable.link_max = {self.link_max} < cable.break_length = "
+                              f"{self.break_length} < cable.R = {self.R} is required")
 
 
 @section("prepare")
@@ -408,12 +500,67 @@ class AnalysisParams(_Section):
                          lo=0.0, lo_open=True, paper="D_max")
 
 
+EVENT_ACTIONS = ("remove_leaders", "remove_cable", "forbid_leaders", "stop_leaders")
+
+
+@section("events")
+class EventParams(_Section):
+    """One event of a run (a ``[[events]]`` table), applied at the step of time ``at``.
+
+    Actions: ``remove_leaders`` demotes every leader (and, with ``forbid_radius`` > 0, forbids new
+    leaders within that distance of where each one was); ``remove_cable`` deletes the cable's
+    links and builds none after; ``forbid_leaders`` forbids new leaders within ``radius`` of
+    (``x``, ``y``); ``stop_leaders`` stops the selection of new leaders.
+    """
+
+    at: float = param(610.0, "time of the event, counted from the release", "t0", lo=0.0)
+    action: str = param("remove_leaders", "what happens", choices=EVENT_ACTIONS)
+    forbid_radius: float = param(0.0, "remove_leaders: no new leader within this distance of a "
+                                 "removed leader's centre (0: none forbidden)", "l0", lo=0.0)
+    x: float = param(0.0, "forbid_leaders: centre of the forbidden disk", "l0")
+    y: float = param(0.0, "forbid_leaders: centre of the forbidden disk", "l0")
+    radius: float = param(0.0, "forbid_leaders: radius of the forbidden disk", "l0", lo=0.0)
+
+    def _check(self):
+        if self.action == "forbid_leaders" and self.radius <= 0.0:
+            raise ConfigError("events: forbid_leaders needs radius > 0")
+
+
 SECTIONS = {
     "run": RunParams, "box": BoxParams, "wall": WallParams, "cell": CellParams,
     "adhesion": AdhesionParams, "leader": LeaderParams, "graded": GradedParams,
     "boundary": BoundaryParams, "cable": CableParams, "prepare": PrepareParams,
     "output": OutputParams, "engine": EngineParams, "analysis": AnalysisParams,
 }
+
+
+def check_values(d: dict[str, Any]) -> None:
+    """Check every key and value of nested config dicts on its own (no cross-field checks).
+
+    Used on a config file before command-line overrides replace some of its values, so that a
+    bad value in a file is reported even when an option overrides it.
+    """
+    if not isinstance(d, dict):
+        raise ConfigError("a configuration must be a table of sections")
+    for sec, kv in d.items():
+        if sec == "events":
+            if not isinstance(kv, (list, tuple)):
+                raise ConfigError("events must be a list of tables ([[events]])")
+            for e in kv:
+                EventParams.from_dict(e)
+            continue
+        if sec not in SECTIONS:
+            raise ConfigError(f"unknown section [{sec}]; allowed: " + ", ".join(SECTIONS)
+                              + ", [[events]]")
+        cls = SECTIONS[sec]
+        if not isinstance(kv, dict):
+            raise ConfigError(f"[{sec}] must be a table of keys")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for k, v in kv.items():
+            if k not in fields:
+                raise ConfigError(f"unknown key {sec}.{k}; allowed keys in [{sec}]: "
+                                  + ", ".join(sorted(fields)))
+            _check_value(sec, k, v, fields[k].metadata)
 
 
 @dataclass(frozen=True)
@@ -433,6 +580,7 @@ class Config:
     output: OutputParams = field(default_factory=OutputParams)
     engine: EngineParams = field(default_factory=EngineParams)
     analysis: AnalysisParams = field(default_factory=AnalysisParams)
+    events: tuple = ()  # EventParams, in the order of the [[events]] tables
 
     def __post_init__(self):
         b = self.box
@@ -451,17 +599,29 @@ class Config:
         if not isinstance(d, dict):
             raise ConfigError("a configuration must be a table of sections")
         for k in d:
-            if k not in SECTIONS:
-                raise ConfigError(f"unknown section [{k}]; allowed: " + ", ".join(SECTIONS))
-        return cls(**{k: SECTIONS[k].from_dict(v) for k, v in d.items()})
+            if k not in SECTIONS and k != "events":
+                raise ConfigError(f"unknown section [{k}]; allowed: " + ", ".join(SECTIONS)
+                                  + ", [[events]]")
+        kw = {k: SECTIONS[k].from_dict(v) for k, v in d.items() if k != "events"}
+        ev = d.get("events", [])
+        if not isinstance(ev, (list, tuple)):
+            raise ConfigError("events must be a list of tables ([[events]])")
+        kw["events"] = tuple(e if isinstance(e, EventParams) else EventParams.from_dict(e)
+                             for e in ev)
+        return cls(**kw)
 
-    def to_dict(self) -> dict[str, dict[str, Any]]:
-        return {k: getattr(self, k).to_dict() for k in SECTIONS}
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {k: getattr(self, k).to_dict() for k in SECTIONS}
+        d["events"] = [e.to_dict() for e in self.events]
+        return d
 
     def replace(self, **sections: dict[str, Any]) -> Config:
         """A copy with some keys changed: ``cfg.replace(run={"seed": 2})``."""
         d = self.to_dict()
         for s, kv in sections.items():
+            if s == "events":
+                d["events"] = list(kv)
+                continue
             if s not in SECTIONS:
                 raise ConfigError(f"unknown section [{s}]; allowed: " + ", ".join(SECTIONS))
             d[s].update(kv)

@@ -34,8 +34,9 @@ from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
 from .params import Config, ConfigError
 from .protocols import initial_state, remove_overlaps
-from .state import (I_DEFERRED, I_NBUILDS, I_NCAP, I_NDIVLOG, I_REBUILD, I_STEP,
-                    I_WALL_TOP)
+from .state import (BOUNDARY, I_CAB_BROKEN, I_DEFERRED, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED,
+                    I_NBUILDS, I_NCAP, I_NDIVLOG, I_NLINKS, I_REBUILD, I_REMOVED, I_SELECTED,
+                    I_STEP, I_WALL_TOP, LEADER)
 
 __all__ = ["prepare", "run", "resume", "RunResult", "OutputExists", "PHASE_PREPARE",
            "PHASE_RUN"]
@@ -192,6 +193,10 @@ class _Driver:
     def write_frame(self) -> None:
         s = self.sim
         self.meta["last_frame_step"] = s.step
+        if self.phase == PHASE_RUN and self.cfg.leader.enabled:
+            tags = set(self.meta.get("detached_leaders", []))
+            tags |= detached_leaders(s.state, self.cfg)
+            self.meta["detached_leaders"] = sorted(tags)
         b = self.cfg.box
         self.writer.write(make_frame(s.state, (b.width, b.height), self.time(),
                                      s.pending_divisions(), b.periodic_x))
@@ -222,10 +227,48 @@ class _Driver:
                             "deferred_divisions": int(self.sim.state.ints[I_DEFERRED]),
                             "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])},
         }
+        if self.phase == PHASE_RUN:
+            st = self.sim.state
+            ints = st.ints
+            n = st.n_cells
+            data.update({
+                "leaders_selected": int(ints[I_SELECTED]),
+                "leader_demotions": int(ints[I_DEMOTED]),
+                "detachments": len(m.get("detached_leaders", [])),
+                "phenotype": {
+                    "leaders_now": int(np.sum(st.ctype[:n] == LEADER)),
+                    "demotions_detached": int(ints[I_DEM_BEHIND]),
+                    "demotions_overtaken": int(ints[I_DEM_FRONT]),
+                    "leaders_removed": int(ints[I_REMOVED]),
+                    "boundary_cells": int(np.sum(st.ctype[:n] == BOUNDARY)),
+                    "cable_links": int(ints[I_NLINKS]),
+                    "cable_overstretched_link_steps": int(ints[I_CAB_BROKEN]),
+                    "detached_leader_tags": list(m.get("detached_leaders", [])),
+                    "events_applied": list(m.get("events_log", [])),
+                },
+            })
         if message:
             data["message"] = message
         _write_json(self.folder / "summary.json", data)
         return data
+
+    def _event_steps(self) -> list[int]:
+        """The step of every [[events]] entry (run phase only)."""
+        if self.phase != PHASE_RUN:
+            return []
+        o = self.meta["origin_step"]
+        return [o + _steps(ev.at, self.sim.dt) for ev in self.cfg.events]
+
+    def apply_due_events(self) -> None:
+        """Apply the events of the current step that are not applied yet (in config order)."""
+        done = self.meta.setdefault("events_done", [])
+        for k, st in enumerate(self._event_steps()):
+            if st == self.sim.step and k not in done:
+                what = self.sim.apply_event(self.cfg.events[k])
+                done.append(k)
+                self.meta.setdefault("events_log", []).append(
+                    {"event": k, "time": self.time(), "action": self.cfg.events[k].action,
+                     "result": what})
 
     def _next_event(self, step: int, every: int) -> int:
         o = self.meta["origin_step"]
@@ -244,11 +287,13 @@ class _Driver:
             prog = _Progress(self.time(end_step), self.time(), self.quiet, "run")
         chunk = 50
         reason = "completed"
+        self.apply_due_events()
         try:
             with _Interrupt() as intr:
                 while sim.step < end_step:
                     targets = [end_step, self._next_event(sim.step, fe),
                                self._next_event(sim.step, ce), sim.step + chunk]
+                    targets += [e for e in self._event_steps() if e > sim.step]
                     if stop_check is not None:
                         targets.append(meta["next_check"])
                     target = min(targets)
@@ -261,6 +306,7 @@ class _Driver:
                     # aim at about 0.3 s of stepping per chunk so signals are seen quickly
                     chunk = int(min(max(10, chunk * (0.3 / max(el, 1e-4))), 20000))
                     s = sim.step
+                    self.apply_due_events()
                     if (s - meta["origin_step"]) % fe == 0:
                         self.write_frame()
                     prog.update(self.time(), sim.n_cells,
@@ -284,6 +330,45 @@ class _Driver:
         self.checkpoint(reason)
         self.writer.close()
         return reason
+
+
+def detached_leaders(state, cfg: Config, min_cells: int = 10) -> set[int]:
+    """Tags of the leaders whose cluster is not the sheet (a detachment).
+
+    Clusters: elements connected by their partner and by other cells' elements within
+    2 analysis.D_max (where their generalized Voronoi regions can touch: the analysis's tissue
+    mask); the sheet is the cluster with the most elements.  A leader counts when
+    its cluster has at least ``min_cells`` cells (a leader alone, or with a few cells, is a stray
+    cell and is demoted as detached by the eligibility rule).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = state.n_cells
+    leaders = np.flatnonzero(state.ctype[:n] == LEADER)
+    if len(leaders) == 0:
+        return set()
+    x = state.x[: 2 * n]
+    b = cfg.box
+    if b.periodic_x:
+        pts = np.column_stack([x[:, 0] % b.width, x[:, 1]])
+        tree = cKDTree(pts, boxsize=[b.width, 4.0 * b.height])
+    else:
+        tree = cKDTree(x)
+    pairs = tree.query_pairs(2.0 * cfg.analysis.D_max, output_type="ndarray")
+    part = np.column_stack([np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)])
+    e = np.vstack([pairs, part])
+    g = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(2 * n, 2 * n))
+    _, lab = connected_components(g, directed=False)
+    size = np.bincount(lab)
+    sheet = int(np.argmax(size))
+    out = set()
+    for c in leaders:
+        k = lab[2 * c]
+        if k != sheet and size[k] >= 2 * min_cells:
+            out.add(int(state.tag[c]))
+    return out
 
 
 # ---------------------------------------------------------------------------- preparation

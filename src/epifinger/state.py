@@ -32,9 +32,24 @@ I_ERR_CODE = 10     # fault code (see kernels.ERR_*)
 I_NBR_NEED = 11     # neighbour-list width needed when it overflowed
 I_NCAP = 12         # steps at which some cell's intracellular force was capped (diagnostic)
 I_SORTED = 13       # step of the last spatial sort of the cells (-1: none)
-N_INTS = 16
+# phenotype rules (rules/; all zero in a strip before release)
+I_PHENO = 14        # 1 once the phenotype rules act (set at the release)
+I_SELECTED = 15     # leaders selected so far
+I_DEMOTED = 16      # leaders demoted by the eligibility rule (detached or overtaken)
+I_DEM_BEHIND = 17   # ... of which for too few elements behind (detached)
+I_DEM_FRONT = 18    # ... of which for too many elements in front (no longer leading)
+I_REMOVED = 19      # leaders removed by an event
+I_NLINKS = 20       # cable links now
+I_CABLE_OFF = 21    # 1 after a remove_cable event
+I_LEADERS_OFF = 22  # 1 after a stop_leaders event
+I_NZONES = 23       # forbidden disks for new leaders in use (rows of State.zones)
+I_CAB_BROKEN = 24   # link-steps skipped because a link was longer than cable.break_length
+I_PHENO_STEP = 25   # step at which the phenotype rules started (the release)
+N_INTS = 32
+MAX_ZONES = 64
+MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)
 
-PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref")
+PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref", "links")
 PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "rcc_ref",
             "status", "divflag")
 
@@ -52,6 +67,8 @@ class State:
     g : (E,) float64, graded (follower) value in [0, 1]
     mext : (E, 2) float64, propulsion not regulated by contact inhibition (graded pull) [F0]
     xref : (E, 2) float64, positions at the last neighbour-list build [l0]
+    links : (E, 3) int32, the elements this element is linked to by the cable (-1: none);
+        symmetric (k in links[i] exactly when i in links[k])
     ctype : (C,) int32, cell type id (REGULAR, BOUNDARY, LEADER)
     motile : (C,) uint8, 1 for a motile cell
     front : (C,) uint8, which slot (0 or 1) holds the front element
@@ -68,6 +85,8 @@ class State:
     divlog : (D, 2) float64, centres of divisions not yet written to the trajectory [l0]
     nbr : (E, K) int32, neighbour list (other cells' elements within R_cc_max + skin)
     nn : (E,) int32, neighbour counts
+    zones : (MAX_ZONES, 3) float64, disks (x, y, radius) where no new leader may be selected;
+        the first ints[I_NZONES] rows are in use
     """
 
     x: np.ndarray
@@ -77,6 +96,7 @@ class State:
     g: np.ndarray
     mext: np.ndarray
     xref: np.ndarray
+    links: np.ndarray
     ctype: np.ndarray
     motile: np.ndarray
     front: np.ndarray
@@ -93,6 +113,7 @@ class State:
     divlog: np.ndarray
     nbr: np.ndarray
     nn: np.ndarray
+    zones: np.ndarray
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -102,6 +123,7 @@ class State:
         z2 = lambda n: np.zeros((n, 2))  # noqa: E731
         return cls(
             x=z2(E), v=z2(E), m=z2(E), T=z2(E), g=np.zeros(E), mext=z2(E), xref=z2(E),
+            links=np.full((E, MAX_LINKS), -1, np.int32),
             ctype=np.zeros(C, np.int32), motile=np.zeros(C, np.uint8),
             front=np.zeros(C, np.uint8), vm=z2(C), tag=np.zeros(C, np.int64),
             clen=np.zeros(C), rcc=np.ones(C), invrcc=np.ones(C), rcc_ref=np.ones(C),
@@ -109,6 +131,7 @@ class State:
             divflag=np.zeros(C, np.uint8), ints=np.zeros(N_INTS, np.int64),
             rng_buf=np.zeros(rng_size), divlog=z2(divlog_size),
             nbr=np.zeros((E, nbr_width), np.int32), nn=np.zeros(E, np.int32),
+            zones=np.zeros((MAX_ZONES, 3)),
         )
 
     @classmethod
@@ -153,7 +176,7 @@ class State:
         for name in PER_ELEMENT + PER_CELL:
             a = getattr(self, name)
             rows = 2 * capacity if name in PER_ELEMENT else capacity
-            b = np.zeros((rows,) + a.shape[1:], a.dtype)
+            b = np.full((rows,) + a.shape[1:], -1 if name == "links" else 0, a.dtype)
             b[: len(a)] = a
             setattr(self, name, b)
         nbr = np.zeros((2 * capacity, self.nbr.shape[1]), np.int32)
@@ -183,6 +206,7 @@ class State:
         out["rng_buf"] = self.rng_buf.copy()
         out["divlog"] = self.divlog[: self.ints[I_NDIVLOG]].copy()
         out["nbr_width"] = np.array([self.nbr.shape[1]])
+        out["zones"] = self.zones[: self.ints[I_NZONES]].copy()
         return out
 
     @classmethod
@@ -193,8 +217,11 @@ class State:
                       divlog_size=max(1024, 2 * len(a["divlog"])),
                       nbr_width=int(a["nbr_width"][0]))
         for name in PER_ELEMENT + PER_CELL:
-            getattr(s, name)[: len(a[name])] = a[name]
-        s.ints[:] = a["ints"]
+            if name in a:  # older files have no cable links: none
+                getattr(s, name)[: len(a[name])] = a[name]
+        s.ints[: len(a["ints"])] = a["ints"]
+        if "zones" in a:
+            s.zones[: len(a["zones"])] = a["zones"]
         s.rng_buf[:] = a["rng_buf"]
         s.divlog[: len(a["divlog"])] = a["divlog"]
         return s
@@ -211,5 +238,11 @@ class State:
         for name in PER_ELEMENT:
             a = getattr(self, name)
             a[: 2 * n] = a[: 2 * n][eperm]
+        # cable links name elements: renumber them (element eperm[k] is now element k)
+        new_index = np.empty(2 * n, np.int32)
+        new_index[eperm] = np.arange(2 * n, dtype=np.int32)
+        lk = self.links[: 2 * n]
+        has = lk >= 0
+        lk[has] = new_index[lk[has]]
         self.ints[I_REBUILD] = 1
 

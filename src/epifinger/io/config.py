@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..params import SECTIONS, Config, ConfigError, _range_text
+from ..params import SECTIONS, Config, ConfigError, EventParams, _range_text, check_values
 
 __all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml"]
 
@@ -23,12 +23,18 @@ def presets() -> dict[str, str]:
     return out
 
 
-def preset_dict(name: str) -> dict[str, Any]:
-    """The keys a preset sets (on top of the defaults)."""
+def preset_dict(name: str, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The keys a preset sets (on top of the defaults, or of the preset it names as its base)."""
     if name not in presets():
         raise ConfigError(f"unknown preset {name!r}; presets: " + ", ".join(presets()))
+    if name in _seen:
+        raise ConfigError(f"preset {name!r} names itself as its base (via {' -> '.join(_seen)})")
     text = resources.files("epifinger.presets").joinpath(name + ".toml").read_text()
-    return tomllib.loads(text)
+    d = tomllib.loads(text)
+    base = d.pop("preset", None)
+    if base is not None:
+        d = _deep_update(preset_dict(base, _seen + (name,)), d)
+    return d
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -82,6 +88,8 @@ def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Con
             if not isinstance(base, str):
                 raise ConfigError("preset must be a string naming a built-in preset")
             d = _deep_update(preset_dict(base), d)
+    # every value of the file is checked, also those that an override replaces below
+    check_values(d)
     for o in overrides:
         sec, name, value = parse_override(o)
         d.setdefault(sec, {})
@@ -118,5 +126,12 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
                 unit = f" [{m['unit']}]" if m["unit"] else ""
                 val = f"{val:<34} # {m['doc']}{unit}; {_range_text(m)}"
             lines.append(val)
+        lines.append("")
+    for ev in cfg.events:
+        if comments:
+            lines.append("# " + EventParams.__doc__.splitlines()[0])
+        lines.append("[[events]]")
+        for f in dataclasses.fields(ev):
+            lines.append(f"{f.name} = {_toml_value(getattr(ev, f.name))}")
         lines.append("")
     return "\n".join(lines)

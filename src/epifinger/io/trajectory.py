@@ -11,7 +11,9 @@ at the origin): simulation coordinates are ``position + box / 2``.  The schema (
   ``log/particles/front`` uint8, ``log/particles/motile`` uint8, ``log/particles/traction``
   float32 (N, 2) with T = xi v - m, ``log/particles/g`` float32;
 - ``log/time`` float64 (t0 since release, negative before), ``log/divisions`` float32 (K, 2),
-  ``log/periodic_x`` uint8.
+  ``log/periodic_x`` uint8;
+- ``bonds/N``, ``bonds/types`` = ["cable"], ``bonds/typeid``, ``bonds/group`` (M, 2) uint32:
+  the cable's links as element index pairs (i < k), so OVITO draws them.
 """
 
 from __future__ import annotations
@@ -61,7 +63,21 @@ def make_frame(state: State, box: tuple[float, float], time: float, divisions: n
     f.log["time"] = np.array([time], np.float64)
     f.log["divisions"] = np.asarray(divisions, np.float32).reshape(-1, 2)
     f.log["periodic_x"] = np.array([1 if periodic_x else 0], np.uint8)
+    bonds = cable_bonds(state)
+    f.bonds.N = len(bonds)
+    f.bonds.types = ["cable"]
+    f.bonds.typeid = np.zeros(len(bonds), np.uint32)
+    f.bonds.group = bonds
     return f
+
+
+def cable_bonds(state: State) -> np.ndarray:
+    """The cable's links as element pairs (i, k), i < k, shape (M, 2) uint32."""
+    ne = state.n_elements
+    lk = state.links[:ne]
+    i = np.repeat(np.arange(ne), lk.shape[1]).reshape(ne, -1)
+    keep = (lk >= 0) & (lk > i)
+    return np.column_stack([i[keep], lk[keep]]).astype(np.uint32).reshape(-1, 2)
 
 
 def frame_steps(path: str | Path) -> list[int]:

@@ -1,0 +1,113 @@
+"""Boundary cells: the quadrant count of the SI ("Boundary cells and the supracellular cable").
+
+Every ``boundary.interval`` after the release.  Element i counts the other cells' elements
+within ``boundary.R_nei`` in its quadrants NE, SE, SW, NW (q0..q3; adjacent quadrants are
+k, k+1 mod 4).  It *enters* if some q_k <= mean(others) - entry_one, or some adjacent pair
+q_k + q_k+1 <= (the other two) - entry_two, with every deficient quadrant holding at most
+``max_deficient`` elements (the guard; -1 drops it).  It is *balanced* if every
+|q_k - mean(others)| < exit_balance.  A non-leader cell with an entering element becomes a
+boundary cell.  A boundary cell with no entering element becomes regular again at once
+(``exit_rule = entry_lost``) or only when one of its elements is balanced (``balanced``, the
+SI's rule).  Leaders are never boundary cells.
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from ..kernels import P_LX, _chunks
+from ..state import BOUNDARY, LEADER, REGULAR
+from .grid import min_image, window
+from .params import EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B
+
+ENTER, BALANCED = 1, 2
+
+
+@njit(cache=True)
+def quadrant_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
+    """Other cells' elements within ``radius`` of element i in NE, SE, SW, NW."""
+    cx = x[i, 0]
+    cy = x[i, 1]
+    y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
+    lx = P[P_LX]
+    r2 = radius * radius
+    own = i >> 1
+    q0 = q1 = q2 = q3 = 0
+    for by in range(y0, y1 + 1):
+        for bxx in range(x0, x1 + 1):
+            bx = bxx % nbx if wrap else bxx
+            b = by * nbx + bx
+            for k in range(bin_start[b], bin_start[b + 1]):
+                j = bin_elems[k]
+                if (j >> 1) == own:
+                    continue
+                dx = min_image(x[j, 0] - cx, lx, wrap)
+                dy = x[j, 1] - cy
+                if dx * dx + dy * dy < r2:
+                    if dx >= 0.0:
+                        if dy >= 0.0:
+                            q0 += 1
+                        else:
+                            q1 += 1
+                    elif dy < 0.0:
+                        q2 += 1
+                    else:
+                        q3 += 1
+    return q0, q1, q2, q3
+
+
+@njit(cache=True)
+def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
+    """ENTER | BALANCED bits of one element from its quadrant counts (the module's rule)."""
+    tot = q0 + q1 + q2 + q3
+    flags = BALANCED
+    for k in range(4):
+        qk = q0 if k == 0 else q1 if k == 1 else q2 if k == 2 else q3
+        qn = q1 if k == 0 else q2 if k == 1 else q3 if k == 2 else q0
+        mean_o = (tot - qk) / 3.0
+        if mean_o - qk >= e1 and (maxdef < 0 or qk <= maxdef):
+            flags |= ENTER
+        if abs(qk - mean_o) >= exit_balance:
+            flags &= ~BALANCED
+        pair = qk + qn
+        if (tot - pair) - pair >= e2 and (maxdef < 0 or (qk <= maxdef and qn <= maxdef)):
+            flags |= ENTER
+    return flags
+
+
+@njit(cache=True)
+def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags):
+    e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
+    for i in range(lo, hi):
+        if ctype[i >> 1] == LEADER:
+            flags[i] = 0
+            continue
+        q0, q1, q2, q3 = quadrant_counts(i, x, P, Q[Q_RNEI_B], bin_start, bin_elems, nbx, nby)
+        flags[i] = classify(q0, q1, q2, q3, e1, e2, ex, md)
+
+
+@njit(cache=True)
+def types_range(lo, hi, ctype, flags, need_balance):
+    for c in range(lo, hi):
+        t = ctype[c]
+        if t == LEADER:
+            continue
+        f = flags[2 * c] | flags[2 * c + 1]
+        if f & ENTER:
+            ctype[c] = BOUNDARY
+        elif t == BOUNDARY and (f & BALANCED or not need_balance):
+            ctype[c] = REGULAR
+
+
+def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags):
+    """Boundary detection over all elements, then all cells (chunks; prange in the parallel
+    variant; each element and cell writes only its own entry)."""
+    ne = 2 * n
+    nch = _chunks(ne)
+    for ch in prange(nch):
+        flags_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
+                    nbx, nby, flags)
+    nch = _chunks(n)
+    for ch in prange(nch):
+        types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,
+                    Q[Q_EXIT_RULE] == EXIT_BALANCED)

@@ -1,0 +1,198 @@
+"""The supracellular cable: links between boundary cells and the cable force.
+
+**Links** (rebuilt with the boundary detection): an element of a boundary cell that is not
+within ``cable.tip_radius`` of a leader's centre walks the same kind of elements of other cells
+within ``cable.link_max``, nearest first, and keeps k if for every j already kept the angle
+j-i-k exceeds 90 degrees ((x_j - x_i) . (x_k - x_i) < 0); in the plane that keeps at most
+three.  The link i-k is made when i kept k and k kept i, so links are symmetric and each element
+has at most three.
+
+**Force** (every step): along a link of length r, f(r) = -f_contr r/(R - r) + f_exp/r
+(``contraction``, the form of the intracellular force) or -f_contr/(R - r) + f_exp/r
+(``printed``), evaluated at min(r, contraction_cap R); a link longer than ``break_length``
+gives no force until the next rebuild.  Equal and opposite on the two ends (a pair force
+between cells, so it enters the traction like the adhesion does).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from ..kernels import MAX_CHUNKS, P_LX, P_PERIODIC, _chunks
+from ..state import BOUNDARY, MAX_LINKS
+from .grid import min_image, window
+from .params import (FORM_PRINTED, Q_BREAK, Q_CAB_CAP, Q_CAB_EXP, Q_CAB_F, Q_CAB_FORM, Q_CAB_R,
+                     Q_LINKMAX, Q_TIP)
+
+CAND_WIDTH = 64  # nearest candidates kept per element (far more than fit within link_max)
+
+
+@njit(cache=True)
+def cable_force(r, f_contr, f_exp, R, form, cap):
+    """Cable force magnitude along the link (negative: contractile)."""
+    re = min(r, cap * R)
+    if form == FORM_PRINTED:
+        return -f_contr / (R - re) + f_exp / re
+    return -f_contr * re / (R - re) + f_exp / re
+
+
+@njit(cache=True)
+def linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
+    """An element of a boundary cell outside every leader's tip disk."""
+    if ctype[i >> 1] != BOUNDARY:
+        return False
+    for k in range(nlead):
+        dx = min_image(x[i, 0] - lead[k, 0], lx, periodic)
+        dy = x[i, 1] - lead[k, 1]
+        if dx * dx + dy * dy < tip2:
+            return False
+    return True
+
+
+@njit(cache=True)
+def select_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel,
+                 cj, cd):
+    """Each linkable element's unhidden nearest neighbours (at most three) into ``sel``."""
+    lx = P[P_LX]
+    periodic = P[P_PERIODIC] > 0.5
+    rmax = Q[Q_LINKMAX]
+    r2max = rmax * rmax
+    tip2 = Q[Q_TIP] * Q[Q_TIP]
+    for i in range(lo, hi):
+        for s in range(MAX_LINKS):
+            sel[i, s] = -1
+        if not linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
+            continue
+        own = i >> 1
+        y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], rmax, P, nbx, nby)
+        nc = 0
+        for by in range(y0, y1 + 1):
+            for bxx in range(x0, x1 + 1):
+                bx = bxx % nbx if wrap else bxx
+                b = by * nbx + bx
+                for k in range(bin_start[b], bin_start[b + 1]):
+                    j = bin_elems[k]
+                    if (j >> 1) == own:
+                        continue
+                    dx = min_image(x[j, 0] - x[i, 0], lx, wrap)
+                    dy = x[j, 1] - x[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= r2max or not linkable(j, ctype, x, lead, nlead, tip2, lx, periodic):
+                        continue
+                    if nc == CAND_WIDTH and (d2 > cd[nc - 1] or (d2 == cd[nc - 1]
+                                                                 and j > cj[nc - 1])):
+                        continue
+                    # insertion by (distance, index): the order never depends on the bins
+                    p = min(nc, CAND_WIDTH - 1)
+                    while p > 0 and (cd[p - 1] > d2 or (cd[p - 1] == d2 and cj[p - 1] > j)):
+                        cd[p] = cd[p - 1]
+                        cj[p] = cj[p - 1]
+                        p -= 1
+                    cd[p] = d2
+                    cj[p] = j
+                    nc = min(nc + 1, CAND_WIDTH)
+        kept = 0
+        for a in range(nc):
+            k = cj[a]
+            kx = min_image(x[k, 0] - x[i, 0], lx, periodic)
+            ky = x[k, 1] - x[i, 1]
+            ok = True
+            for s in range(kept):
+                j = sel[i, s]
+                jx = min_image(x[j, 0] - x[i, 0], lx, periodic)
+                jy = x[j, 1] - x[i, 1]
+                if jx * kx + jy * ky >= 0.0:
+                    ok = False
+                    break
+            if ok:
+                sel[i, kept] = k
+                kept += 1
+                if kept == MAX_LINKS:
+                    break
+
+
+@njit(cache=True)
+def mutual_range(lo, hi, sel, links):
+    """links[i] = the k of sel[i] that also selected i (packed from slot 0); returns the count."""
+    n = 0
+    for i in range(lo, hi):
+        m = 0
+        for s in range(MAX_LINKS):
+            k = sel[i, s]
+            links[i, s] = -1
+            if k < 0:
+                continue
+            back = False
+            for s2 in range(MAX_LINKS):
+                if sel[k, s2] == i:
+                    back = True
+            if back:
+                links[i, m] = k
+                m += 1
+        n += m
+    return n
+
+
+def _link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel, links,
+               cj, cd):
+    """Rebuild every link; returns the number of links (chunks; prange in the parallel
+    variant: each element writes only its own rows, chunk ch its own candidate scratch)."""
+    ne = 2 * n
+    nch = _chunks(ne)
+    for ch in prange(nch):
+        select_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
+                     nbx, nby, lead, nlead, sel, cj[ch], cd[ch])
+    ends = 0
+    for ch in prange(nch):
+        ends += mutual_range(ch * ne // nch, (ch + 1) * ne // nch, sel, links)
+    return ends // 2
+
+
+@njit(cache=True)
+def force_range(lo, hi, P, Q, xi_t, xi_ext, x, v, T, g, ctype, links):
+    """Add the cable force to v and T of elements lo..hi-1; returns the links found too long."""
+    lx = P[P_LX]
+    periodic = P[P_PERIODIC] > 0.5
+    f0, fe, R = Q[Q_CAB_F], Q[Q_CAB_EXP], Q[Q_CAB_R]
+    form = int(Q[Q_CAB_FORM])
+    cap = Q[Q_CAB_CAP]
+    rb = Q[Q_BREAK]
+    nlong = 0
+    for i in range(lo, hi):
+        if links[i, 0] < 0:
+            continue
+        fx = 0.0
+        fy = 0.0
+        for s in range(MAX_LINKS):
+            k = links[i, s]
+            if k < 0:
+                break
+            dx = min_image(x[k, 0] - x[i, 0], lx, periodic)
+            dy = x[k, 1] - x[i, 1]
+            r = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+            if r > rb:
+                nlong += i < k
+                continue
+            f = cable_force(r, f0, fe, R, form, cap)
+            fx -= f * dx / r
+            fy -= f * dy / r
+        inv_xi = 1.0 / (xi_t[ctype[i >> 1]] + xi_ext * g[i])
+        T[i, 0] += fx
+        T[i, 1] += fy
+        v[i, 0] += fx * inv_xi
+        v[i, 1] += fy * inv_xi
+    return nlong
+
+
+def _cable_pass(P, Q, xi_t, xi_ext, n_el, x, v, T, g, ctype, links):
+    """The cable force over all elements (gathered: thread-independent)."""
+    nch = _chunks(n_el)
+    nlong = 0
+    for ch in prange(nch):
+        nlong += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, Q, xi_t, xi_ext, x, v,
+                             T, g, ctype, links)
+    return nlong
+
+

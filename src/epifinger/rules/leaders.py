@@ -1,0 +1,237 @@
+"""Leader cells and their graded followers.
+
+Every step after the release (``kernels._advance``, between the force and the cell pass):
+
+1. **Eligibility** of every leader: the other cells' elements within ``leader.R_nei`` of its
+   centre are split into the half-disk behind and the one in front (``leader.direction``).
+   Fewer than ``min_behind`` behind (detached) or more than ``max_front`` in front (no longer
+   leading): the leader becomes a regular cell.
+2. **Selection**: with probability ``1 - exp(-selection_rate dt)`` per step, while fewer than
+   ``max_leaders`` lead, one candidate is promoted, drawn uniformly.  A candidate is a cell at
+   the front facing open space (at most ``candidate_max_front`` elements in its upper
+   half-disk, at least ``min_behind`` below, and eligible), at least ``side_margin`` from a
+   side wall, ``exclusion_radius`` from every leader and outside every forbidden disk.  Two
+   uniforms per step, at fixed places of the random buffer.
+3. **Graded field**: every element within ``graded.R_LC`` of a leader's centre gets
+   g(d) = (exp(-D d/R_LC) - exp(-D)) / (1 - exp(-D)) (the largest over leaders) and the pull
+   ``mext`` = pull m_max g toward that leader's centre; every other element g = 0, mext = 0.
+
+A leader's own elements keep g = 0: its values come from the leader's type tables.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..kernels import P_LX, P_PERIODIC
+from ..state import (I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_LEADERS_OFF, I_NZONES,
+                     I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, REGULAR)
+from .grid import min_image, window
+from .params import (DIR_POLARITY, DIR_VELOCITY, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED,
+                     Q_LEADER, Q_MARGIN, Q_MAX_FRONT, Q_MAXLEAD, Q_MIN_BEHIND, Q_P_SEL, Q_PULL,
+                     Q_RLC, Q_RNEI_L, Q_START)
+
+
+@njit(cache=True)
+def cell_centre(x, c, lx, periodic):
+    """Centre of cell c (periodic: inside [0, lx))."""
+    a = 2 * c
+    dx = min_image(x[a + 1, 0] - x[a, 0], lx, periodic)
+    cx = x[a, 0] + 0.5 * dx
+    if periodic:
+        cx -= lx * math.floor(cx / lx)
+    return cx, 0.5 * (x[a, 1] + x[a + 1, 1])
+
+
+@njit(cache=True)
+def half_counts(cx, cy, ex, ey, radius, own, x, P, bin_start, bin_elems, nbx, nby):
+    """Other cells' elements (not of cell ``own``) within ``radius`` of (cx, cy): the numbers
+    behind (e . (x_j - c) < 0) and in front (> 0) of the unit direction e."""
+    y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
+    lx = P[P_LX]
+    r2 = radius * radius
+    nb = 0
+    nf = 0
+    for by in range(y0, y1 + 1):
+        for bxx in range(x0, x1 + 1):
+            bx = bxx % nbx if wrap else bxx
+            b = by * nbx + bx
+            for k in range(bin_start[b], bin_start[b + 1]):
+                j = bin_elems[k]
+                if (j >> 1) == own:
+                    continue
+                dx = min_image(x[j, 0] - cx, lx, wrap)
+                dy = x[j, 1] - cy
+                if dx * dx + dy * dy < r2:
+                    s = dx * ex + dy * ey
+                    if s < 0.0:
+                        nb += 1
+                    elif s > 0.0:
+                        nf += 1
+    return nb, nf
+
+
+@njit(cache=True)
+def leader_direction(c, mode, x, vm, front, lx, periodic):
+    """The unit vector 'forward' of the eligibility test (normal: +y)."""
+    if mode == DIR_VELOCITY:
+        n = math.hypot(vm[c, 0], vm[c, 1])
+        if n > 0.0:
+            return vm[c, 0] / n, vm[c, 1] / n
+    elif mode == DIR_POLARITY:
+        f = 2 * c + front[c]
+        r = f ^ 1
+        px = min_image(x[f, 0] - x[r, 0], lx, periodic)
+        py = x[f, 1] - x[r, 1]
+        n = math.hypot(px, py)
+        if n > 0.0:
+            return px / n, py / n
+    return 0.0, 1.0
+
+
+@njit(cache=True)
+def eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby):
+    """0: cell c may lead; 1: too few elements behind (detached); 2: too many in front."""
+    lx = P[P_LX]
+    periodic = P[P_PERIODIC] > 0.5
+    ex, ey = leader_direction(c, int(Q[Q_DIR]), x, vm, front, lx, periodic)
+    nb, nf = half_counts(cx, cy, ex, ey, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems, nbx, nby)
+    if nb < Q[Q_MIN_BEHIND]:
+        return 1
+    if nf > Q[Q_MAX_FRONT]:
+        return 2
+    return 0
+
+
+@njit(cache=True)
+def promote(c, ctype, motile, g, mext, ints):
+    """Make cell c a leader: motile at once (the cell pass keeps it so), g = 0, no pull."""
+    ctype[c] = LEADER
+    motile[c] = 1
+    for e in range(2 * c, 2 * c + 2):
+        g[e] = 0.0
+        mext[e, 0] = 0.0
+        mext[e, 1] = 0.0
+    ints[I_SELECTED] += 1
+
+
+@njit(cache=True)
+def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_start,
+                bin_elems, nbx, nby, u_sel, u_pick, lead, cand):
+    """Eligibility, selection and the graded field (serial; see the module docstring).
+
+    ``lead`` (scratch, >= n rows of 3) receives the centres and cell indices of the leaders
+    after this pass; returns their number.
+    """
+    lx = P[P_LX]
+    periodic = P[P_PERIODIC] > 0.5
+    nlead = 0
+    # 1. eligibility of every leader
+    for c in range(n):
+        if ctype[c] != LEADER:
+            continue
+        cx, cy = cell_centre(x, c, lx, periodic)
+        why = eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby)
+        if why != 0:
+            ctype[c] = REGULAR
+            ints[I_DEMOTED] += 1
+            ints[I_DEM_BEHIND if why == 1 else I_DEM_FRONT] += 1
+            continue
+        lead[nlead, 0] = cx
+        lead[nlead, 1] = cy
+        lead[nlead, 2] = c
+        nlead += 1
+    # 2. selection of a new leader
+    maxlead = int(Q[Q_MAXLEAD])
+    started = ints[I_STEP] - ints[I_PHENO_STEP] >= Q[Q_START]
+    if (Q[Q_LEADER] > 0.5 and ints[I_LEADERS_OFF] == 0 and started and u_sel < Q[Q_P_SEL]
+            and (maxlead == 0 or nlead < maxlead)):
+        margin = Q[Q_MARGIN]
+        excl2 = Q[Q_EXCL] * Q[Q_EXCL]
+        nz = ints[I_NZONES]
+        ncand = 0
+        for c in range(n):
+            if ctype[c] == LEADER:
+                continue
+            cx, cy = cell_centre(x, c, lx, periodic)
+            if not periodic and (cx < margin or cx > lx - margin):
+                continue
+            near = False
+            for k in range(nlead):
+                dx = min_image(cx - lead[k, 0], lx, periodic)
+                dy = cy - lead[k, 1]
+                if dx * dx + dy * dy < excl2:
+                    near = True
+            for k in range(nz):
+                dx = min_image(cx - zones[k, 0], lx, periodic)
+                dy = cy - zones[k, 1]
+                if dx * dx + dy * dy < zones[k, 2] * zones[k, 2]:
+                    near = True
+            if near:
+                continue
+            nb, nf = half_counts(cx, cy, 0.0, 1.0, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems,
+                                 nbx, nby)
+            if nf > Q[Q_CAND_FRONT] or nb < Q[Q_MIN_BEHIND]:
+                continue
+            if eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby) != 0:
+                continue
+            cand[ncand] = c
+            ncand += 1
+        if ncand > 0:
+            c = cand[min(int(u_pick * ncand), ncand - 1)]
+            promote(c, ctype, motile, g, mext, ints)
+            cx, cy = cell_centre(x, c, lx, periodic)
+            lead[nlead, 0] = cx
+            lead[nlead, 1] = cy
+            lead[nlead, 2] = c
+            nlead += 1
+    # 3. the graded field of the followers
+    if Q[Q_GRADED] > 0.5:
+        graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead)
+    return nlead
+
+
+@njit(cache=True)
+def graded_value(d, D, R_LC):
+    """g(d) = (exp(-D d/R_LC) - exp(-D)) / (1 - exp(-D)) for d < R_LC, else 0."""
+    if d >= R_LC:
+        return 0.0
+    e = math.exp(-D)
+    return (math.exp(-D * d / R_LC) - e) / (1.0 - e)
+
+
+@njit(cache=True)
+def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead):
+    """g and the pull of every non-leader element from the leaders' centres (largest g)."""
+    for i in range(2 * n):
+        if g[i] != 0.0:
+            g[i] = 0.0
+            mext[i, 0] = 0.0
+            mext[i, 1] = 0.0
+    lx = P[P_LX]
+    D = Q[Q_D]
+    R = Q[Q_RLC]
+    pull = Q[Q_PULL]
+    for k in range(nlead):
+        cx = lead[k, 0]
+        cy = lead[k, 1]
+        y0, y1, x0, x1, wrap = window(cx, cy, R, P, nbx, nby)
+        for by in range(y0, y1 + 1):
+            for bxx in range(x0, x1 + 1):
+                bx = bxx % nbx if wrap else bxx
+                b = by * nbx + bx
+                for kk in range(bin_start[b], bin_start[b + 1]):
+                    j = bin_elems[kk]
+                    if ctype[j >> 1] == LEADER:
+                        continue
+                    dx = min_image(cx - x[j, 0], lx, wrap)
+                    dy = cy - x[j, 1]
+                    d = math.sqrt(dx * dx + dy * dy)
+                    gv = graded_value(d, D, R)
+                    if gv > g[j]:
+                        g[j] = gv
+                        s = pull * gv / d if d > 0.0 else 0.0
+                        mext[j, 0] = s * dx
+                        mext[j, 1] = s * dy

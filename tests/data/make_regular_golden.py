@@ -1,0 +1,39 @@
+"""Write tests/data/regular_golden.npz: the final state of a short run of the regular-cell engine.
+
+Made with epifinger 0.1.0 at commit 75ae9f6 (before the phenotype rules existed) by
+``python tests/data/make_regular_golden.py``.  ``tests/test_phenotype.py`` checks that a run with
+every phenotype mechanism switched off still gives exactly these arrays, bitwise.
+"""
+
+from pathlib import Path
+import sys
+import tempfile
+
+import numpy as np
+
+from epifinger.io.checkpoint import checkpoint_path, load_state
+from epifinger.io.config import load
+from epifinger.runner import run
+
+OVERRIDES = ["box.width=20.0", "box.height=24.0", "box.strip_height=8.0", "prepare.relax_time=5.0",
+             "prepare.density=0.85", "prepare.start_density=0.85", "run.until=8.0",
+             "run.seed=11", "output.interval=2.0", "output.checkpoint_interval=4.0",
+             # the demo preset became a small S1 later: switch every phenotype rule off
+             "leader.enabled=false", "graded.enabled=false", "boundary.enabled=false",
+             "cable.enabled=false"]
+
+
+def final_arrays(cfg_overrides=(), threads=1):
+    with tempfile.TemporaryDirectory() as d:
+        run(load("demo", OVERRIDES + list(cfg_overrides)), Path(d) / "r", quiet=True,
+            threads=threads)
+        s, _ = load_state(checkpoint_path(Path(d) / "r"))
+        n = s.n_cells
+        return dict(x=s.x[: 2 * n].copy(), v=s.v[: 2 * n].copy(), T=s.T[: 2 * n].copy(),
+                    motile=s.motile[:n].copy(), tag=s.tag[:n].copy())
+
+
+if __name__ == "__main__":
+    out = Path(__file__).with_name("regular_golden.npz")
+    np.savez_compressed(out, **final_arrays())
+    print(out, file=sys.stderr)
