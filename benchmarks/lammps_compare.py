@@ -8,10 +8,17 @@ one MPI rank, neighbour list with skin 0.3 rebuilt when needed.  epifinger runs 
 (all forces and rules of the regular-cell model) on the same packing.
 
     python benchmarks/lammps_compare.py [--n 50000] [--steps 2000] [--rounds 3]
+    python benchmarks/lammps_compare.py --scaling [--rules] [--n 200000] [--rounds 5]
 
 Runs the two codes alternately ``--rounds`` times (the shared VM's speed drifts by tens of per
 cent within minutes) and prints the median throughput of each (particle-steps per second),
 the ratio of the medians and the ratio of every round.
+
+``--scaling`` measures, in every round, epifinger on 1 and 2 threads and LAMMPS on 1 and 2 MPI
+ranks (``mpiexec`` of the mpich wheel), and prints each code's 2-way speed-up per round and the
+ratio of the two speed-ups (the median of the rounds is the figure of merit).  ``--rules``
+runs epifinger with every phenotype rule active (three leaders, graded followers, boundary
+cells, the cable; ``benchmarks/bench_phenotypes.py``) instead of regular cells only.
 """
 
 from __future__ import annotations
@@ -98,14 +105,72 @@ def lammps_rate(n_particles: int, steps: int, coord: bool = False) -> float:
     return natoms * steps / el
 
 
+def lammps_rate_ranks(n_particles: int, steps: int, ranks: int) -> float:
+    """LAMMPS on ``ranks`` MPI ranks, in a fresh process started by the wheel's mpiexec."""
+    import subprocess
+    mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
+    cmd = [str(mpiexec), "-n", str(ranks), sys.executable, __file__, "--lammps-worker",
+           str(n_particles), str(steps)]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
+    return float(out.stdout.split()[-1])
+
+
+def epifinger_rate(n: int, threads: int, rules: bool, seconds: float = 3.0) -> float:
+    """epifinger's whole step: regular cells (``epifinger.bench``) or every phenotype rule."""
+    if not rules:
+        from epifinger.bench import bench
+        return bench(n, threads=threads, seconds=seconds)["particle_steps_per_s"]
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_phenotypes import sheet, timed
+    sim = sheet(n, threads, True)
+    per_step = timed(sim, 20)
+    steps = max(20, int(seconds / per_step))
+    return 2 * sim.n_cells / timed(sim, steps)
+
+
+def scaling(args) -> None:
+    rows = []
+    for n in args.n:
+        per = []
+        for _ in range(args.rounds):
+            r = {"ours_1": epifinger_rate(n, 1, args.rules), "ours_2": epifinger_rate(n, 2, args.rules),
+                 "lammps_1": lammps_rate_ranks(n, args.steps, 1),
+                 "lammps_2": lammps_rate_ranks(n, args.steps, 2)}
+            r["speedup_ours"] = r["ours_2"] / r["ours_1"]
+            r["speedup_lammps"] = r["lammps_2"] / r["lammps_1"]
+            r["ratio"] = r["speedup_ours"] / r["speedup_lammps"]
+            per.append(r)
+            print(json.dumps({"n": n, **r}) if args.json else
+                  f"N = {n}: epifinger {r['ours_1']:.3g} / {r['ours_2']:.3g} (x{r['speedup_ours']:.2f}), "
+                  f"LAMMPS {r['lammps_1']:.3g} / {r['lammps_2']:.3g} (x{r['speedup_lammps']:.2f}); "
+                  f"ratio of speed-ups {r['ratio']:.2f}", flush=True)
+        med = float(np.median([r["ratio"] for r in per]))
+        rows.append(med)
+        print(f"N = {n}: median ratio of the 2-way speed-ups over {args.rounds} rounds: {med:.2f}"
+              f" (rules {'on' if args.rules else 'off'})")
+
+
 def main(argv=None):
+    if argv is None and len(sys.argv) > 1 and sys.argv[1] == "--lammps-worker":
+        rate = lammps_rate(int(sys.argv[2]), int(sys.argv[3]))
+        lammps = _load_lammps()  # noqa: F841 (loaded: the rank is known from MPI below)
+        if os.environ.get("PMI_RANK", "0") == "0":
+            print(rate)
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[50000])
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=3,
                     help="alternate the two codes this many times (the VM's speed drifts)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--scaling", action="store_true",
+                    help="1 vs 2 threads against 1 vs 2 MPI ranks, in the same rounds")
+    ap.add_argument("--rules", action="store_true",
+                    help="with --scaling: epifinger with every phenotype rule active")
     args = ap.parse_args(argv)
+    if args.scaling:
+        return scaling(args)
     from epifinger.bench import bench
     rows = []
     for n in args.n:

@@ -21,7 +21,7 @@ from epifinger.runner import run
 from epifinger.state import (BOUNDARY, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_NLINKS, I_REMOVED,
                              I_SELECTED, LEADER, REGULAR)
 
-from helpers import config, make_sim
+from helpers import REGULAR_ONLY, config, make_sim
 
 sys.path.insert(0, str(Path(__file__).parent / "data"))
 
@@ -75,6 +75,24 @@ def test_leader_with_seven_elements_in_front_is_demoted():
     assert s.ctype[c] == LEADER and s.ints[I_DEMOTED] == 0
 
 
+def test_a_demoted_leader_starts_from_the_leaders_values_and_relaxes():
+    """With graded followers, a demoted leader gets g = 1 (exactly its friction, contraction
+    and division threshold) and g relaxes with graded.relax_time, so its friction does not
+    drop tenfold in one step."""
+    cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
+                 leader={"enabled": True, **QUIET}, graded={"enabled": True, "relax_time": 1.0})
+    sim = _sim(cfg, [LEADER_CELL] + BEHIND[:3], types=[LEADER] + [REGULAR] * 3)
+    sim.advance(1)
+    s = sim.state
+    c = int(np.flatnonzero(s.tag[: s.n_cells] == 0)[0])
+    assert s.ctype[c] == REGULAR and s.ints[I_DEMOTED] == 1
+    a = math.exp(-cfg.run.dt / 1.0)
+    np.testing.assert_allclose(s.g[2 * c: 2 * c + 2], a, rtol=1e-12)
+    sim.advance(199)  # no leader left: every g decays
+    np.testing.assert_allclose(s.g[2 * c: 2 * c + 2], a ** 200, rtol=1e-9)
+    assert np.all(s.mext[: 2 * s.n_cells] == 0.0)
+
+
 # --------------------------------------------------------------------------- selection
 def _released_strip(extra=(), until=2.0, seed=3):
     """A small strip released and run with the s1 rules (fast leader selection)."""
@@ -87,7 +105,7 @@ def _released_strip(extra=(), until=2.0, seed=3):
 
 
 def test_leaders_are_selected_at_the_front_apart_and_away_from_the_walls(tmp_path):
-    cfg = _released_strip(until=1.0)
+    cfg = _released_strip(["graded.relax_time=0.0"], until=1.0)  # g = its target at once
     run(cfg, tmp_path / "r", quiet=True)
     s, _ = load_state(checkpoint_path(tmp_path / "r"))
     n = s.n_cells
@@ -418,3 +436,16 @@ def test_gsd_bonds_are_the_cable_links(tmp_path):
     assert got == want
     typ = np.asarray(f.particles.typeid)
     assert np.all(typ[np.asarray(f.bonds.group)] == BOUNDARY)
+
+
+def test_a_phenotype_preset_prepares_the_same_strip_as_its_regular_base(tmp_path):
+    """The rules act only after the release: `prepare s1` and `prepare paper` give one strip
+    (here the small demo strip, with and without its phenotype rules)."""
+    from epifinger.runner import prepare
+    sets = ["prepare.relax_time=3.0"]
+    prepare(load("demo", sets), tmp_path / "a", quiet=True)
+    prepare(load("demo", sets + REGULAR_ONLY), tmp_path / "b", quiet=True)
+    a, _ = load_state(tmp_path / "a" / "strip.npz")
+    b, _ = load_state(tmp_path / "b" / "strip.npz")
+    for k, v in a.to_arrays().items():
+        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)

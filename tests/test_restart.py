@@ -351,13 +351,17 @@ def test_run_with_every_phenotype_rule_resumes_bitwise_across_its_events(tmp_pat
         assert a[k] == b[k], k
 
 
-def test_kill9_of_a_run_with_phenotypes_after_its_event_resumes_bitwise(tmp_path):
-    sets = [a for s in SMALL + PHENO for a in ("--set", s)]
-    args = ["run", "demo", "--quiet", *sets, "--set", "run.until=60.0", "--set",
-            "output.checkpoint_interval=1.0", "--set", "box.height=60.0"]
+@pytest.mark.parametrize("event_at, kill_after", [(3.0, 5.0), (40.0, 2.0)])
+def test_kill9_of_a_run_with_phenotypes_resumes_bitwise_after_and_before_its_event(
+        tmp_path, event_at, kill_after):
+    keep = ("box.", "prepare.")  # SMALL's strip; the model's rates and time step
+    sets = [a for s in SMALL + PHENO if s.startswith(keep) or s in PHENO for a in ("--set", s)]
+    args = ["run", "demo", "--quiet", *sets, "--set", "run.until=150.0", "--set",
+            "output.checkpoint_interval=1.0", "--set", "box.width=30.0", "--set",
+            "box.height=80.0", "--set", "output.interval=1.0"]
     cfg_file = tmp_path / "s4.toml"
-    cfg_file.write_text('preset = "demo"\n[[events]]\nat = 3.0\naction = "remove_leaders"\n'
-                        'forbid_radius = 3.0\n')
+    cfg_file.write_text(f'preset = "demo"\n[[events]]\nat = {event_at}\n'
+                        'action = "remove_leaders"\nforbid_radius = 3.0\n')
     args[1] = str(cfg_file)
     ref = tmp_path / "ref"
     r = _cli(*args, "-o", str(ref))
@@ -367,7 +371,7 @@ def test_kill9_of_a_run_with_phenotypes_after_its_event_resumes_bitwise(tmp_path
     t0 = time.time()
     while True:  # kill once the run is past its event
         try:
-            if json.loads((out / "summary.json").read_text()).get("time", 0) > 5.0:
+            if json.loads((out / "summary.json").read_text()).get("time", 0) > kill_after:
                 break
         except (OSError, ValueError):
             pass
@@ -380,6 +384,7 @@ def test_kill9_of_a_run_with_phenotypes_after_its_event_resumes_bitwise(tmp_path
     assert r.returncode == 0, r.stderr
     assert_same_state(ref, out)
     assert_same_trajectory(ref / "trajectory.gsd", out / "trajectory.gsd")
+    assert json.loads((ref / "summary.json").read_text())["phenotype"]["leaders_removed"] >= 1
 
 
 def test_one_thread_equals_two_threads_bitwise_with_every_phenotype_rule():

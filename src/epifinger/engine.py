@@ -165,6 +165,7 @@ def build_phenotype_parameters(cfg: Config) -> np.ndarray:
     Q[RQ.Q_EXIT] = B.exit_balance
     Q[RQ.Q_MAXDEF] = B.max_deficient
     Q[RQ.Q_BEVERY] = max(1, round(B.interval / dt))
+    Q[RQ.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
     Q[RQ.Q_EXIT_RULE] = RQ.EXIT_BALANCED if B.exit_rule == "balanced" else RQ.EXIT_ENTRY_LOST
     Q[RQ.Q_CAB_F] = C.f_contr
     Q[RQ.Q_CAB_EXP] = C.f_exp
@@ -220,6 +221,8 @@ class Simulation:
         self.lead = np.zeros((n_el // 2, 3))
         self.cand = np.zeros(n_el // 2, np.int64)
         self.bflags = np.zeros(n_el, np.int64)
+        self.gt = np.zeros(n_el)  # graded targets: all zero between steps
+        self.gl = np.zeros(n_el, np.int64)
         self.sel = np.full((n_el, MAX_LINKS), -1, np.int32)
 
     def _hit_scratch(self):
@@ -316,7 +319,7 @@ class Simulation:
                     s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
                     self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
                     *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
-                    self.cj, self.cd)
+                    self.cj, self.cd, self.gt, self.gl)
                 if code == K.OK:
                     continue
                 if code == K.NEED_CAPACITY:
@@ -381,6 +384,9 @@ class Simulation:
             cells = self.leader_cells()
             centres = self.cell_centres(cells)
             s.ctype[cells] = REGULAR
+            if self.Q[RQ.Q_GRADED] > 0.5:  # like a demotion: from the leader's values, g = 1
+                s.g[2 * cells] = 1.0
+                s.g[2 * cells + 1] = 1.0
             s.ints[I_REMOVED] += len(cells)
             if ev.forbid_radius > 0:
                 for cx, cy in centres:
@@ -452,15 +458,26 @@ class Simulation:
         return int(self.state.ints[I_NCELLS])
 
 
-class numba_threads:
-    """Context manager setting numba's thread count for the duration of a block."""
+# prange iterations (the passes' fixed chunks) handed out this many at a time, dynamically:
+# with numba's default static split, the faster thread of a VM whose two vCPUs run at
+# different speeds waits for the slower one at the end of every pass (docs/PERFORMANCE.md).
+# The chunks themselves, and so the results, do not depend on it.
+PARALLEL_CHUNKSIZE = 4
 
-    def __init__(self, n: int):
+
+class numba_threads:
+    """Context manager setting numba's thread count (and dynamic scheduling of the parallel
+    passes) for the duration of a block."""
+
+    def __init__(self, n: int, chunksize: int = PARALLEL_CHUNKSIZE):
         self.n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+        self.chunksize = chunksize
 
     def __enter__(self):
         self.old = numba.get_num_threads()
         numba.set_num_threads(self.n)
+        self.old_chunk = numba.set_parallel_chunksize(self.chunksize if self.n > 1 else 0)
 
     def __exit__(self, *exc):
+        numba.set_parallel_chunksize(self.old_chunk)
         numba.set_num_threads(self.old)

@@ -609,7 +609,7 @@ leader_pass = boundary_pass = link_pass = cable_pass = None
 def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints, nsteps, x,
              v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, clen, rcc, invrcc,
              rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems,
-             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cd):
+             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cd, gt, gl):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -657,7 +657,7 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
             cur = ints[I_CURSOR]
             nlead = leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones,
                                 bin_start, bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
-                                lead, cand)
+                                lead, cand, gt, gl)
             ints[I_CURSOR] += 2
             if Q[Q_BOUNDARY] > 0.5 and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0:
                 boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags)

@@ -336,6 +336,12 @@ class GradedParams(_Section):
                              paper="R_div^ext")
     xi_ext: float = param(27.0, "additional friction at g = 1", "F0 t0/l0", lo=0.0,
                           paper="xi^ext")
+    relax_time: float = param(1.0, "g of an element relaxes toward g(d) with this time constant "
+                              "(0: at once, the literal reading); a demoted or removed leader "
+                              "starts from g = 1 (its own friction, contraction and division "
+                              "threshold) and relaxes too, so its and its followers' friction "
+                              "does not drop tenfold in one step (an unstable step otherwise)",
+                              "t0", lo=0.0)
     pull: str = param("cell", "the extra propulsion m_max g toward the leader: cell (a force per "
                       "cell, split over its two elements: m_max g / 2 each) or element (the "
                       "literal reading: m_max g on every element)", choices=("cell", "element"))

@@ -12,11 +12,15 @@ Every step after the release (``kernels._advance``, between the force and the ce
    half-disk, at least ``min_behind`` below, and eligible), at least ``side_margin`` from a
    side wall, ``exclusion_radius`` from every leader and outside every forbidden disk.  Two
    uniforms per step, at fixed places of the random buffer.
-3. **Graded field**: every element within ``graded.R_LC`` of a leader's centre gets
-   g(d) = (exp(-D d/R_LC) - exp(-D)) / (1 - exp(-D)) (the largest over leaders) and the pull
-   ``mext`` = pull m_max g toward that leader's centre; every other element g = 0, mext = 0.
+3. **Graded field**: the target of an element within ``graded.R_LC`` of a leader's centre is
+   g(d) = (exp(-D d/R_LC) - exp(-D)) / (1 - exp(-D)) (the largest over leaders), elsewhere 0;
+   g relaxes toward it, g += a (target - g) with a = 1 - exp(-dt / graded.relax_time) (a = 1:
+   g is the target), and the pull is ``mext`` = pull m_max g toward the centre of the leader of
+   the largest target (none without a target).
 
-A leader's own elements keep g = 0: its values come from the leader's type tables.
+A leader's own elements keep g = 0: its values come from the leader's type tables.  A demoted
+leader starts from g = 1, which gives exactly the leader's friction, contraction and division
+threshold, and relaxes from there like any element.
 """
 
 from __future__ import annotations
@@ -30,8 +34,8 @@ from ..state import (I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_LEADERS_OFF, I_NZON
                      I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, REGULAR)
 from .grid import min_image, window
 from .params import (DIR_POLARITY, DIR_VELOCITY, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED,
-                     Q_LEADER, Q_MARGIN, Q_MAX_FRONT, Q_MAXLEAD, Q_MIN_BEHIND, Q_P_SEL, Q_PULL,
-                     Q_RLC, Q_RNEI_L, Q_START)
+                     Q_G_RELAX, Q_LEADER, Q_MARGIN, Q_MAX_FRONT, Q_MAXLEAD, Q_MIN_BEHIND,
+                     Q_P_SEL, Q_PULL, Q_RLC, Q_RNEI_L, Q_START)
 
 
 @njit(cache=True)
@@ -119,7 +123,7 @@ def promote(c, ctype, motile, g, mext, ints):
 
 @njit(cache=True)
 def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_start,
-                bin_elems, nbx, nby, u_sel, u_pick, lead, cand):
+                bin_elems, nbx, nby, u_sel, u_pick, lead, cand, gt, gl):
     """Eligibility, selection and the graded field (serial; see the module docstring).
 
     ``lead`` (scratch, >= n rows of 3) receives the centres and cell indices of the leaders
@@ -136,6 +140,9 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
         why = eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby)
         if why != 0:
             ctype[c] = REGULAR
+            if Q[Q_GRADED] > 0.5:
+                g[2 * c] = 1.0
+                g[2 * c + 1] = 1.0
             ints[I_DEMOTED] += 1
             ints[I_DEM_BEHIND if why == 1 else I_DEM_FRONT] += 1
             continue
@@ -187,9 +194,9 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
             lead[nlead, 1] = cy
             lead[nlead, 2] = c
             nlead += 1
-    # 3. the graded field of the followers
-    if Q[Q_GRADED] > 0.5:
-        graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead)
+    # 3. the graded field of the followers (also relaxes what is left after the leaders)
+    graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead,
+                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl)
     return nlead
 
 
@@ -203,35 +210,52 @@ def graded_value(d, D, R_LC):
 
 
 @njit(cache=True)
-def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead):
-    """g and the pull of every non-leader element from the leaders' centres (largest g)."""
+def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead, gt,
+                 gl):
+    """g of every element relaxed toward its target, and the pull (see the module docstring).
+
+    ``gt`` and ``gl`` are scratch (target, index of its leader); ``gt`` is zero on entry and
+    on return, so it needs no state.
+    """
+    a = Q[Q_G_RELAX]
+    keep = 1.0 - a
     for i in range(2 * n):
         if g[i] != 0.0:
-            g[i] = 0.0
+            gi = g[i] * keep
+            g[i] = gi if gi > 1e-9 else 0.0
             mext[i, 0] = 0.0
             mext[i, 1] = 0.0
     lx = P[P_LX]
     D = Q[Q_D]
     R = Q[Q_RLC]
     pull = Q[Q_PULL]
-    for k in range(nlead):
-        cx = lead[k, 0]
-        cy = lead[k, 1]
-        y0, y1, x0, x1, wrap = window(cx, cy, R, P, nbx, nby)
-        for by in range(y0, y1 + 1):
-            for bxx in range(x0, x1 + 1):
-                bx = bxx % nbx if wrap else bxx
-                b = by * nbx + bx
-                for kk in range(bin_start[b], bin_start[b + 1]):
-                    j = bin_elems[kk]
-                    if ctype[j >> 1] == LEADER:
-                        continue
-                    dx = min_image(cx - x[j, 0], lx, wrap)
-                    dy = cy - x[j, 1]
-                    d = math.sqrt(dx * dx + dy * dy)
-                    gv = graded_value(d, D, R)
-                    if gv > g[j]:
-                        g[j] = gv
-                        s = pull * gv / d if d > 0.0 else 0.0
-                        mext[j, 0] = s * dx
-                        mext[j, 1] = s * dy
+    for sweep in range(2):  # 0: the largest target over leaders; 1: apply and clear it
+        for k in range(nlead):
+            cx = lead[k, 0]
+            cy = lead[k, 1]
+            y0, y1, x0, x1, wrap = window(cx, cy, R, P, nbx, nby)
+            for by in range(y0, y1 + 1):
+                for bxx in range(x0, x1 + 1):
+                    bx = bxx % nbx if wrap else bxx
+                    b = by * nbx + bx
+                    for kk in range(bin_start[b], bin_start[b + 1]):
+                        j = bin_elems[kk]
+                        if ctype[j >> 1] == LEADER:
+                            continue
+                        if sweep == 0:
+                            dx = min_image(cx - x[j, 0], lx, wrap)
+                            dy = cy - x[j, 1]
+                            gv = graded_value(math.sqrt(dx * dx + dy * dy), D, R)
+                            if gv > gt[j]:
+                                gt[j] = gv
+                                gl[j] = k
+                        elif gt[j] > 0.0:
+                            g[j] += a * gt[j]
+                            gt[j] = 0.0
+                            q = gl[j]
+                            dx = min_image(lead[q, 0] - x[j, 0], lx, wrap)
+                            dy = lead[q, 1] - x[j, 1]
+                            d = math.sqrt(dx * dx + dy * dy)
+                            s = pull * g[j] / d if d > 0.0 else 0.0
+                            mext[j, 0] = s * dx
+                            mext[j, 1] = s * dy

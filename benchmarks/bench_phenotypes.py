@@ -1,0 +1,92 @@
+"""Cost of the phenotype rules in the step at N elements (leaders, graded followers, boundary
+cells and the cable all active), against the same sheet with every phenotype rule off.
+
+    python benchmarks/bench_phenotypes.py [--n 50000] [--threads 1 2] [--steps 400] [--rounds 3]
+
+A walled strip of N elements at 2 elements per l0^2 (width 2.5 x its height), released, with
+three leaders promoted at its front and its boundary cells and cable built; both variants step
+from that same state, alternately, ``--rounds`` times (the VM's speed drifts).  Prints the
+median step time of each, the overhead of the rules in per cent, and the median over rounds of
+the per-round overhead.  Results go in docs/PERFORMANCE.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import time
+
+import numpy as np
+
+
+def sheet(n: int, threads: int, rules: bool):
+    from epifinger.engine import Simulation
+    from epifinger.params import Config
+    from epifinger.protocols import fill_region
+    from epifinger.rules.leaders import promote
+    from epifinger.state import State
+
+    h = math.sqrt(n / 2.0 / 2.5)
+    w = 2.5 * h
+    on = {"enabled": rules}
+    cfg = Config().replace(box={"width": w, "height": h + 40.0, "strip_height": h},
+                           leader={**on, "selection_rate": 0.0, "side_margin": 5.0},
+                           graded=on, boundary=on, cable=on)
+    rng = np.random.default_rng(1)
+    f, r = fill_region(0.0, 0.0, w, h, 1.0, 0.63, rng)
+    sim = Simulation(cfg, State.from_cells(f, r), rng, threads=threads)
+    sim.refresh()
+    sim.refill_rng()
+    sim.advance(200)  # relax the packing (walled)
+    sim.release()
+    s = sim.state
+    if rules:
+        top = np.argsort(-s.x[0: 2 * s.n_cells: 2, 1])
+        cx = s.x[2 * top, 0]
+        for x0 in (0.25 * w, 0.5 * w, 0.75 * w):  # the highest cell near each of three columns
+            c = int(top[np.flatnonzero(np.abs(cx - x0) < 2.0)[0]])
+            promote(c, s.ctype, s.motile, s.g, s.mext, s.ints)
+    sim.advance(100)
+    return sim
+
+
+def timed(sim, steps: int) -> float:
+    t0 = time.perf_counter()
+    sim.advance(steps)
+    return (time.perf_counter() - t0) / steps
+
+
+def main(argv=None):
+    from epifinger.state import BOUNDARY, I_NLINKS, I_REBUILD, LEADER
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=50000)
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--rounds", type=int, default=3)
+    args = ap.parse_args(argv)
+    for threads in args.threads:
+        base = {k: sheet(args.n, threads, k) for k in (False, True)}
+        s = base[True].state
+        n = s.n_cells
+        print(f"N = {2 * n} elements, {threads} thread(s): {np.sum(s.ctype[:n] == LEADER)} "
+              f"leaders, {np.sum(s.ctype[:n] == BOUNDARY)} boundary cells, "
+              f"{s.ints[I_NLINKS]} cable links, {np.sum(s.g[:2 * n] > 0)} graded elements")
+        start = {k: (copy.deepcopy(sim.state), copy.deepcopy(sim.rng)) for k, sim in base.items()}
+        t = {False: [], True: []}
+        for _ in range(args.rounds):
+            for k in (False, True):
+                sim = base[k]
+                sim.state, sim.rng = copy.deepcopy(start[k][0]), copy.deepcopy(start[k][1])
+                sim.state.ints[I_REBUILD] = 1  # the bins of the simulation are stale
+                t[k].append(timed(sim, args.steps))
+        off, on = np.median(t[False]), np.median(t[True])
+        per_round = np.median([b / a - 1 for a, b in zip(t[False], t[True])])
+        print(f"  step: off {off * 1e3:.3f} ms, on {on * 1e3:.3f} ms; rules cost "
+              f"{100 * (on / off - 1):.1f} % (median of per-round ratios {100 * per_round:.1f} %)"
+              f"; {2 * n / on:.3g} particle-steps/s with the rules")
+
+
+if __name__ == "__main__":
+    main()

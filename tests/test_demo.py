@@ -1,0 +1,22 @@
+"""The demo preset (a small S1) grows a finger that ``epifinger analyze`` lists."""
+
+import json
+
+from epifinger.cli import main
+from epifinger.io.config import load
+from epifinger.runner import run
+
+
+def test_demo_grows_an_attached_finger_with_its_leader(tmp_path, capsys):
+    out = tmp_path / "demo"
+    res = run(load("demo"), out, quiet=True)
+    assert res.exit_reason == "completed"
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["leaders_selected"] >= 1 and summ["detachments"] == 0
+    assert summ["phenotype"]["cable_links"] > 0
+    assert main(["analyze", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["time"] == 300.0
+    fingers = [f for f in d["fingers"] if f["leaders"] >= 1]
+    assert fingers, d
+    assert max(f["length"] for f in fingers) >= 8.0, fingers

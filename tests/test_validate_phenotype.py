@@ -1,0 +1,174 @@
+"""Slow validation of the phenotype layer against the paper's claims (CLAIMS in docs/CLAIMS.md
+of the analysis: C1, C2, C3 asserted; C9, C10 measured and reported).
+
+Every experiment starts from one strip prepared by the paper's protocol (``paper`` preset), as a
+user would: ``epifinger prepare paper``, then ``epifinger run sN --from strip --set
+run.seed=K``.  Runs go to ``$EPIFINGER_VALIDATION_DIR`` (default: a temporary folder); a run
+already completed there is reused, an interrupted one resumed, so the suite can be stopped and
+started again.  ``$EPIFINGER_VALIDATE_SEEDS`` seeds per experiment (default 5).  The measured
+values are printed and written to ``phenotype_claims.json`` in that folder.
+
+Run with ``make validate``; on 2 cores this file takes about an hour.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from epifinger.analysis.claims import (ablation_orientations, leader_demotions, leader_history,
+                                       removal_time, tip_speed_ratio)
+from epifinger.analysis.frames import open_trajectory
+from epifinger.analysis.front import analyze_front
+from epifinger.io.config import load
+from epifinger.runner import prepare, resume, run
+
+pytestmark = pytest.mark.validate
+
+SEEDS = list(range(1, int(os.environ.get("EPIFINGER_VALIDATE_SEEDS", "5")) + 1))
+RESULTS: dict = {}
+
+
+@pytest.fixture(scope="module")
+def vdir(tmp_path_factory):
+    d = os.environ.get("EPIFINGER_VALIDATION_DIR")
+    d = Path(d) if d else tmp_path_factory.mktemp("validation")
+    d.mkdir(parents=True, exist_ok=True)
+    yield d
+    out = d / "phenotype_claims.json"  # merged: parts of this file may run in other processes
+    old = json.loads(out.read_text()) if out.is_file() else {}
+    old.update(json.loads(json.dumps(RESULTS, default=float)))
+    out.write_text(json.dumps(old, indent=2) + "\n")
+
+
+def _done(folder: Path) -> bool:
+    try:
+        return json.loads((folder / "summary.json").read_text())["exit_reason"] == "completed"
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+@pytest.fixture(scope="module")
+def strip(vdir):
+    s = vdir / "strip"
+    if not (s / "strip.npz").is_file():
+        if (s / "config.toml").is_file():
+            resume(s, quiet=True)
+        else:
+            prepare(load("paper"), s, quiet=True, force=True)
+    return s
+
+
+def experiment(vdir, strip, name, seed):
+    """The run folder of preset ``name`` with ``run.seed = seed`` (run, resumed or reused)."""
+    out = vdir / f"{name}_seed{seed}"
+    if not _done(out):
+        if (out / "checkpoint" / "state.npz").is_file():
+            resume(out, quiet=True)
+        else:
+            run(load(name, [f"run.seed={seed}"]), out, from_dir=strip, force=True, quiet=True)
+    assert _done(out), out
+    return out
+
+
+def fingers_at(traj, t):
+    k = int(np.argmin(np.abs(traj.times - t)))
+    fa = analyze_front(traj[k], leader_ids=leader_history(traj, k))
+    return fa
+
+
+def summary(out):
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
+    rows = {}
+    for seed in SEEDS:
+        out = experiment(vdir, strip, "s1", seed)
+        traj = open_trajectory(out)
+        fa = fingers_at(traj, 610.0)
+        tips = tip_speed_ratio(traj, 300.0, 610.0)
+        sm = summary(out)
+        fingers = [{"L": f.length, "W": f.width, "aspect": f.length / max(f.width, 1e-9),
+                    "tip_speed_ratio": tips[i]["ratio"] if i < len(tips) else float("nan"),
+                    "tip_speed": tips[i]["tip_speed"] if i < len(tips) else float("nan"),
+                    "front_speed": tips[i]["front_speed"] if i < len(tips) else float("nan")}
+                   for i, f in enumerate(fa.fingers)]
+        good = [f for f in fingers if f["L"] >= 10.0 and f["aspect"] >= 1.5
+                and f["tip_speed_ratio"] >= 1.5]
+        dem = leader_demotions(traj)
+        ok = bool(good) and dem <= 2 * max(1, len(fa.fingers)) and sm["detachments"] == 0
+        rows[seed] = {"fingers": fingers, "demotions": dem, "detachments": sm["detachments"],
+                      "leaders_selected": sm["leaders_selected"], "front_std": fa.front_std,
+                      "pass": ok}
+        print(f"\nC1 seed {seed}: {rows[seed]}")
+    frac = np.mean([r["pass"] for r in rows.values()])
+    RESULTS["C1"] = {"values": rows, "pass_fraction": frac}
+    assert frac >= 0.8, rows
+
+
+def test_C2_no_leader_gives_a_flat_front(vdir, strip):
+    rows = {}
+    for seed in SEEDS:
+        traj = open_trajectory(experiment(vdir, strip, "s2", seed))
+        k = int(np.argmin(np.abs(traj.times - 610.0)))
+        fa = analyze_front(traj[k], require_leader=False)
+        big = [f for f in fa.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
+        rows[seed] = {"front_std": fa.front_std, "longest_bump":
+                      max((f.length for f in fa.fingers), default=0.0), "fingers": len(big),
+                      "pass": not big and fa.front_std <= 3.0}
+        print(f"\nC2 seed {seed}: {rows[seed]}")
+    RESULTS["C2"] = {"values": rows,
+                     "pass_fraction": np.mean([r["pass"] for r in rows.values()])}
+    assert all(r["fingers"] == 0 for r in rows.values()), rows
+    assert np.median([r["front_std"] for r in rows.values()]) <= 3.0, rows
+
+
+def test_C3_no_graded_behaviour_gives_no_finger(vdir, strip):
+    full = []
+    dem_full = []
+    for seed in SEEDS:
+        traj = open_trajectory(experiment(vdir, strip, "s1", seed))
+        full.append(max((f.length for f in fingers_at(traj, 610.0).fingers), default=0.0))
+        dem_full.append(leader_demotions(traj))
+    L_full = float(np.median(full))
+    rows = {}
+    for seed in SEEDS:
+        traj = open_trajectory(experiment(vdir, strip, "s6", seed))
+        fa = fingers_at(traj, 610.0)
+        L = max((f.length for f in fa.fingers), default=0.0)
+        dem = leader_demotions(traj)
+        rows[seed] = {"L_f": L, "demotions": dem, "pass": L <= 0.3 * L_full}
+        print(f"\nC3 seed {seed}: {rows[seed]} (L_f of S1: median {L_full:.1f})")
+    rate_full = float(np.mean(dem_full))
+    rate = float(np.mean([r["demotions"] for r in rows.values()]))
+    RESULTS["C3"] = {"values": rows, "L_f_full_median": L_full, "demotions_s1_mean": rate_full,
+                     "demotions_s6_mean": rate,
+                     "pass_fraction": np.mean([r["pass"] for r in rows.values()])}
+    print(f"\nC3 demotions per run: S6 {rate:.1f}, S1 {rate_full:.1f}")
+    assert np.mean([r["pass"] for r in rows.values()]) >= 0.8, rows
+
+
+@pytest.mark.parametrize("name", ["s4", "s5"])
+def test_C9_C10_leader_removal_measured(vdir, strip, name):
+    """Measured and reported (not asserted): length and orientation after removing the leader
+    (S4, cable kept) or the leader and the cable (S5) at t_r = 610."""
+    rows = {}
+    for seed in SEEDS:
+        traj = open_trajectory(experiment(vdir, strip, name, seed))
+        t_r = removal_time(traj)
+        assert t_r == pytest.approx(610.0), t_r
+        res = ablation_orientations(traj, t_r, delays=(0.0, 50.0, 100.0, 200.0))
+        per = {}
+        for r in res:
+            per.setdefault(r["finger"], {})[r["delay"]] = {
+                "f30": r["f30"], "sideways": r["sideways"], "length": r["length"],
+                "length_at_removal": r["length_at_removal"]}
+        rows[seed] = per
+        print(f"\n{name} seed {seed}: {per}")
+    RESULTS["C9" if name == "s4" else "C10"] = {"values": rows}
+    assert rows
