@@ -134,7 +134,8 @@ def scaling(args) -> None:
     for n in args.n:
         per = []
         for _ in range(args.rounds):
-            r = {"ours_1": epifinger_rate(n, 1, args.rules), "ours_2": epifinger_rate(n, 2, args.rules),
+            r = {"ours_1": epifinger_rate(n, 1, args.rules),
+                 "ours_2": epifinger_rate(n, 2, args.rules),
                  "lammps_1": lammps_rate_ranks(n, args.steps, 1),
                  "lammps_2": lammps_rate_ranks(n, args.steps, 2)}
             r["speedup_ours"] = r["ours_2"] / r["ours_1"]
@@ -142,7 +143,8 @@ def scaling(args) -> None:
             r["ratio"] = r["speedup_ours"] / r["speedup_lammps"]
             per.append(r)
             print(json.dumps({"n": n, **r}) if args.json else
-                  f"N = {n}: epifinger {r['ours_1']:.3g} / {r['ours_2']:.3g} (x{r['speedup_ours']:.2f}), "
+                  f"N = {n}: epifinger {r['ours_1']:.3g} / {r['ours_2']:.3g} "
+                  f"(x{r['speedup_ours']:.2f}), "
                   f"LAMMPS {r['lammps_1']:.3g} / {r['lammps_2']:.3g} (x{r['speedup_lammps']:.2f}); "
                   f"ratio of speed-ups {r['ratio']:.2f}", flush=True)
         med = float(np.median([r["ratio"] for r in per]))

@@ -5,8 +5,9 @@ The other analysis and render tests use synthetic trajectories; this one runs th
 that the three commands work on what the engine really writes.
 
 This run has the phenotype rules off (the demo preset is a small S1; see test_demo.py for a
-run with a finger), so it has no finger (a finger must hold, or have held, a leader). For such a run ``analyze`` reports an empty finger list and ``figures`` writes only
-the panels that need no finger (``front`` and ``divisions``); the finger panels
+run with a finger), so it has no finger (a finger must hold, or have held, a leader). For
+such a run ``analyze`` reports an empty finger list and ``figures`` writes only the panels
+that need no finger (``front`` and ``divisions``); the finger panels
 (``voronoi_finger``, ``velocity_field``, ``speed_profile``, ``orientation``,
 ``traction_pattern``, ``traction_longitudinal``, ``traction_transverse``) and the ablation
 panel are skipped. The tests below check that rule both ways, so they keep holding once the

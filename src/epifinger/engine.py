@@ -206,8 +206,12 @@ class Simulation:
         self.bin_fill = np.zeros(nbx * nby, np.int64)
         self.bin_elems = self.bin_of = None
         self._scratch(len(state.x))
-        self.cj = np.zeros((K.MAX_CHUNKS, _cable.CAND_WIDTH), np.int64)
-        self.cd = np.zeros((K.MAX_CHUNKS, _cable.CAND_WIDTH))
+        # per-chunk scratch of the disk queries (rules/grid.disk) of the parallel passes
+        w = _cable.CAND_WIDTH
+        self.cj = np.zeros((K.MAX_CHUNKS, w), np.int64)
+        self.cx = np.zeros((K.MAX_CHUNKS, w))
+        self.cy = np.zeros((K.MAX_CHUNKS, w))
+        self.cd = np.zeros((K.MAX_CHUNKS, w))
 
     def _scratch(self, n_el):
         """Per-element scratch of the step, sized by the capacity.  The bins are kept when it
@@ -223,6 +227,9 @@ class Simulation:
         self.bflags = np.zeros(n_el, np.int64)
         self.gt = np.zeros(n_el)  # graded targets: all zero between steps
         self.gl = np.zeros(n_el, np.int64)
+        self.sj = np.zeros(n_el, np.int64)  # the serial leader pass's disk queries
+        self.sx = np.zeros(n_el)
+        self.sy = np.zeros(n_el)
         self.sel = np.full((n_el, MAX_LINKS), -1, np.int32)
 
     def _hit_scratch(self):
@@ -319,7 +326,8 @@ class Simulation:
                     s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
                     self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
                     *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
-                    self.cj, self.cd, self.gt, self.gl)
+                    self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj, self.sx,
+                    self.sy)
                 if code == K.OK:
                     continue
                 if code == K.NEED_CAPACITY:
@@ -425,7 +433,8 @@ class Simulation:
         nbx, nby = K.grid_shape(self.P)
         if boundary and self.Q[RQ.Q_BOUNDARY] > 0.5:
             self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
-                                       self.bin_elems, nbx, nby, self.bflags)
+                                       self.bin_elems, nbx, nby, self.bflags, self.cj, self.cx,
+                                       self.cy)
         if cable:
             cells = self.leader_cells()
             lead = np.zeros((max(1, len(cells)), 3))
@@ -433,7 +442,7 @@ class Simulation:
             lead[: len(cells), 2] = cells
             s.ints[I_NLINKS] = self.kernels.link_pass(
                 self.P, self.Q, n, s.x, s.ctype, self.bin_start, self.bin_elems, nbx, nby, lead,
-                len(cells), self.sel, s.links, self.cj, self.cd)
+                len(cells), self.sel, s.links, self.cj, self.cx, self.cy, self.cd)
         return int(s.ints[I_NLINKS])
 
     def forbid_leaders(self, x: float, y: float, radius: float) -> None:

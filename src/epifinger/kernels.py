@@ -234,8 +234,9 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x
     For element i of cell c (partner p = i ^ 1):
     F_i = intracellular (along the cell axis) + sum_j pair_force (other cells within R_cc of the
     pair, f_adh = fadh_t[t_i, t_j] + gadh_t[t_i, t_j] (g_i + g_j): the graded increase
-    f_adh_ext mean(g) between followers, none for a pair with a leader) + walls; R_i = sum of unit vectors from i to the partner and to those j, n_i their
-    count; m_i = -m0_i R_i / n_i + mext_i; v_i = (F_i + m_i) / xi_i; T_i = xi_i v_i - m_i = F_i.
+    f_adh_ext mean(g) between followers, none for a pair with a leader) + walls; R_i = sum of
+    unit vectors from i to the partner and to those j, n_i their count;
+    m_i = -m0_i R_i / n_i + mext_i; v_i = (F_i + m_i) / xi_i; T_i = xi_i v_i - m_i = F_i.
 
     The neighbour loop runs in two parts.  The first walks the whole list without a branch
     and compacts the interacting entries (about a third of them) into the scratch ``hit_j``
@@ -609,7 +610,8 @@ leader_pass = boundary_pass = link_pass = cable_pass = None
 def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints, nsteps, x,
              v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, clen, rcc, invrcc,
              rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems,
-             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cd, gt, gl):
+             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cx, cy, cd, gt, gl, sj,
+             sx, sy):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -657,13 +659,14 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
             cur = ints[I_CURSOR]
             nlead = leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones,
                                 bin_start, bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
-                                lead, cand, gt, gl)
+                                lead, cand, gt, gl, sj, sx, sy)
             ints[I_CURSOR] += 2
             if Q[Q_BOUNDARY] > 0.5 and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0:
-                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags)
+                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags, cj, cx,
+                              cy)
                 if Q[Q_CABLE] > 0.5 and ints[I_CABLE_OFF] == 0:
                     ints[I_NLINKS] = link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx,
-                                               nby, lead, nlead, sel, links, cj, cd)
+                                               nby, lead, nlead, sel, links, cj, cx, cy, cd)
             if ints[I_NLINKS] > 0:
                 ints[I_CAB_BROKEN] += cable_pass(P, Q, xi_t, P[P_XI_EXT], 2 * n, x, v, T, g,
                                                  ctype, links)

@@ -15,44 +15,29 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from ..kernels import P_LX, _chunks
+from ..kernels import _chunks
 from ..state import BOUNDARY, LEADER, REGULAR
-from .grid import min_image, window
+from .grid import disk
 from .params import EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B
 
 ENTER, BALANCED = 1, 2
 
 
 @njit(cache=True)
-def quadrant_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
+def quadrant_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby, sj, sx, sy):
     """Other cells' elements within ``radius`` of element i in NE, SE, SW, NW."""
-    cx = x[i, 0]
-    cy = x[i, 1]
-    y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
-    lx = P[P_LX]
-    r2 = radius * radius
-    own = i >> 1
+    m = disk(x[i, 0], x[i, 1], radius, i >> 1, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
     q0 = q1 = q2 = q3 = 0
-    for by in range(y0, y1 + 1):
-        for bxx in range(x0, x1 + 1):
-            bx = bxx % nbx if wrap else bxx
-            b = by * nbx + bx
-            for k in range(bin_start[b], bin_start[b + 1]):
-                j = bin_elems[k]
-                if (j >> 1) == own:
-                    continue
-                dx = min_image(x[j, 0] - cx, lx, wrap)
-                dy = x[j, 1] - cy
-                if dx * dx + dy * dy < r2:
-                    if dx >= 0.0:
-                        if dy >= 0.0:
-                            q0 += 1
-                        else:
-                            q1 += 1
-                    elif dy < 0.0:
-                        q2 += 1
-                    else:
-                        q3 += 1
+    for k in range(m):
+        if sx[k] >= 0.0:
+            if sy[k] >= 0.0:
+                q0 += 1
+            else:
+                q1 += 1
+        elif sy[k] < 0.0:
+            q2 += 1
+        else:
+            q3 += 1
     return q0, q1, q2, q3
 
 
@@ -76,13 +61,14 @@ def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
 
 
 @njit(cache=True)
-def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags):
+def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     for i in range(lo, hi):
         if ctype[i >> 1] == LEADER:
             flags[i] = 0
             continue
-        q0, q1, q2, q3 = quadrant_counts(i, x, P, Q[Q_RNEI_B], bin_start, bin_elems, nbx, nby)
+        q0, q1, q2, q3 = quadrant_counts(i, x, P, Q[Q_RNEI_B], bin_start, bin_elems, nbx, nby,
+                                         sj, sx, sy)
         flags[i] = classify(q0, q1, q2, q3, e1, e2, ex, md)
 
 
@@ -99,14 +85,14 @@ def types_range(lo, hi, ctype, flags, need_balance):
             ctype[c] = REGULAR
 
 
-def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags):
+def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
     """Boundary detection over all elements, then all cells (chunks; prange in the parallel
-    variant; each element and cell writes only its own entry)."""
+    variant; each element and cell writes only its own entry; chunk ch uses scratch row ch)."""
     ne = 2 * n
     nch = _chunks(ne)
     for ch in prange(nch):
         flags_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
-                    nbx, nby, flags)
+                    nbx, nby, flags, cj[ch], cx[ch], cy[ch])
     nch = _chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,

@@ -20,13 +20,14 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import MAX_CHUNKS, P_LX, P_PERIODIC, _chunks
+from ..kernels import P_LX, P_PERIODIC, _chunks
 from ..state import BOUNDARY, MAX_LINKS
-from .grid import min_image, window
+from .grid import disk, min_image
 from .params import (FORM_PRINTED, Q_BREAK, Q_CAB_CAP, Q_CAB_EXP, Q_CAB_F, Q_CAB_FORM, Q_CAB_R,
                      Q_LINKMAX, Q_TIP)
 
-CAND_WIDTH = 64  # nearest candidates kept per element (far more than fit within link_max)
+CAND_WIDTH = 512  # scratch per chunk for the elements within a disk of R_nei or link_max
+# (about 25 at the sheet's density; 512 would need 40 elements per l0^2)
 
 
 @njit(cache=True)
@@ -53,64 +54,56 @@ def linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
 
 @njit(cache=True)
 def select_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel,
-                 cj, cd):
-    """Each linkable element's unhidden nearest neighbours (at most three) into ``sel``."""
+                 cj, cx, cy, cd):
+    """Each linkable element's unhidden nearest neighbours (at most three) into ``sel``.
+
+    Candidates are walked by (distance, index), so the result never depends on the bins.
+    ``cj``, ``cx``, ``cy``, ``cd``: this chunk's scratch rows.
+    """
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
-    rmax = Q[Q_LINKMAX]
-    r2max = rmax * rmax
     tip2 = Q[Q_TIP] * Q[Q_TIP]
     for i in range(lo, hi):
         for s in range(MAX_LINKS):
             sel[i, s] = -1
         if not linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
             continue
-        own = i >> 1
-        y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], rmax, P, nbx, nby)
+        m = disk(x[i, 0], x[i, 1], Q[Q_LINKMAX], i >> 1, x, P, bin_start, bin_elems, nbx, nby,
+                 cj, cx, cy)
         nc = 0
-        for by in range(y0, y1 + 1):
-            for bxx in range(x0, x1 + 1):
-                bx = bxx % nbx if wrap else bxx
-                b = by * nbx + bx
-                for k in range(bin_start[b], bin_start[b + 1]):
-                    j = bin_elems[k]
-                    if (j >> 1) == own:
-                        continue
-                    dx = min_image(x[j, 0] - x[i, 0], lx, wrap)
-                    dy = x[j, 1] - x[i, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 >= r2max or not linkable(j, ctype, x, lead, nlead, tip2, lx, periodic):
-                        continue
-                    if nc == CAND_WIDTH and (d2 > cd[nc - 1] or (d2 == cd[nc - 1]
-                                                                 and j > cj[nc - 1])):
-                        continue
-                    # insertion by (distance, index): the order never depends on the bins
-                    p = min(nc, CAND_WIDTH - 1)
-                    while p > 0 and (cd[p - 1] > d2 or (cd[p - 1] == d2 and cj[p - 1] > j)):
-                        cd[p] = cd[p - 1]
-                        cj[p] = cj[p - 1]
-                        p -= 1
-                    cd[p] = d2
-                    cj[p] = j
-                    nc = min(nc + 1, CAND_WIDTH)
+        for q in range(m):  # keep the linkable ones, sorted by (distance, index)
+            j = cj[q]
+            if not linkable(j, ctype, x, lead, nlead, tip2, lx, periodic):
+                continue
+            dxj, dyj = cx[q], cy[q]  # read before the shift below may overwrite entry q
+            d2 = dxj * dxj + dyj * dyj
+            p = nc
+            while p > 0 and (cd[p - 1] > d2 or (cd[p - 1] == d2 and cj[p - 1] > j)):
+                cd[p] = cd[p - 1]
+                cj[p] = cj[p - 1]
+                cx[p] = cx[p - 1]
+                cy[p] = cy[p - 1]
+                p -= 1
+            cd[p] = d2
+            cj[p] = j
+            cx[p] = dxj
+            cy[p] = dyj
+            nc += 1
         kept = 0
         for a in range(nc):
-            k = cj[a]
-            kx = min_image(x[k, 0] - x[i, 0], lx, periodic)
-            ky = x[k, 1] - x[i, 1]
             ok = True
-            for s in range(kept):
-                j = sel[i, s]
-                jx = min_image(x[j, 0] - x[i, 0], lx, periodic)
-                jy = x[j, 1] - x[i, 1]
-                if jx * kx + jy * ky >= 0.0:
+            for s in range(kept):  # hidden: 90 degrees or less from a kept one
+                b = sel[i, s]
+                if cx[b] * cx[a] + cy[b] * cy[a] >= 0.0:
                     ok = False
                     break
             if ok:
-                sel[i, kept] = k
+                sel[i, kept] = a  # an index into the candidates for now
                 kept += 1
                 if kept == MAX_LINKS:
                     break
+        for s in range(kept):
+            sel[i, s] = cj[sel[i, s]]
 
 
 @njit(cache=True)
@@ -136,14 +129,14 @@ def mutual_range(lo, hi, sel, links):
 
 
 def _link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel, links,
-               cj, cd):
+               cj, cx, cy, cd):
     """Rebuild every link; returns the number of links (chunks; prange in the parallel
     variant: each element writes only its own rows, chunk ch its own candidate scratch)."""
     ne = 2 * n
     nch = _chunks(ne)
     for ch in prange(nch):
         select_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
-                     nbx, nby, lead, nlead, sel, cj[ch], cd[ch])
+                     nbx, nby, lead, nlead, sel, cj[ch], cx[ch], cy[ch], cd[ch])
     ends = 0
     for ch in prange(nch):
         ends += mutual_range(ch * ne // nch, (ch + 1) * ne // nch, sel, links)

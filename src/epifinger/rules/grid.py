@@ -46,3 +46,42 @@ def min_image(dx, lx, periodic):
     if periodic:
         dx -= lx * np.rint(dx / lx)
     return dx
+
+
+@njit(cache=True)
+def disk(cx, cy, radius, own, x, P, bin_start, bin_elems, nbx, nby, js, dxs, dys):
+    """The elements within ``radius`` of (cx, cy), except those of cell ``own`` (-1: none).
+
+    Writes their indices and offsets x_j - (cx, cy) (nearest periodic image) into ``js``,
+    ``dxs``, ``dys`` and returns their number; at most ``len(js)`` are written (the callers
+    size the scratch so that no physical packing fills it).  A row of the window is one or two
+    contiguous runs of ``bin_elems``: the bins of a row are consecutive.
+    """
+    y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
+    lx = P[P_LX]
+    r2 = radius * radius
+    cap = len(js)
+    m = 0
+    for by in range(y0, y1 + 1):
+        row = by * nbx
+        for part in range(2):
+            if part == 0:
+                a, b = max(x0, 0), min(x1, nbx - 1)
+            elif wrap and x0 < 0:
+                a, b = x0 + nbx, nbx - 1
+            elif wrap and x1 >= nbx:
+                a, b = 0, x1 - nbx
+            else:
+                break
+            for k in range(bin_start[row + a], bin_start[row + b + 1]):
+                j = bin_elems[k]
+                if (j >> 1) == own:
+                    continue
+                dx = min_image(x[j, 0] - cx, lx, wrap)
+                dy = x[j, 1] - cy
+                if dx * dx + dy * dy < r2 and m < cap:
+                    js[m] = j
+                    dxs[m] = dx
+                    dys[m] = dy
+                    m += 1
+    return m

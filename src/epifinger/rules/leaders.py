@@ -32,7 +32,7 @@ from numba import njit
 from ..kernels import P_LX, P_PERIODIC
 from ..state import (I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_LEADERS_OFF, I_NZONES,
                      I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, REGULAR)
-from .grid import min_image, window
+from .grid import disk, min_image
 from .params import (DIR_POLARITY, DIR_VELOCITY, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED,
                      Q_G_RELAX, Q_LEADER, Q_MARGIN, Q_MAX_FRONT, Q_MAXLEAD, Q_MIN_BEHIND,
                      Q_P_SEL, Q_PULL, Q_RLC, Q_RNEI_L, Q_START)
@@ -50,30 +50,19 @@ def cell_centre(x, c, lx, periodic):
 
 
 @njit(cache=True)
-def half_counts(cx, cy, ex, ey, radius, own, x, P, bin_start, bin_elems, nbx, nby):
+def half_counts(cx, cy, ex, ey, radius, own, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy):
     """Other cells' elements (not of cell ``own``) within ``radius`` of (cx, cy): the numbers
-    behind (e . (x_j - c) < 0) and in front (> 0) of the unit direction e."""
-    y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
-    lx = P[P_LX]
-    r2 = radius * radius
+    behind (e . (x_j - c) < 0) and in front (> 0) of the unit direction e.  ``sj``, ``sx``,
+    ``sy``: scratch for :func:`grid.disk`."""
+    m = disk(cx, cy, radius, own, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
     nb = 0
     nf = 0
-    for by in range(y0, y1 + 1):
-        for bxx in range(x0, x1 + 1):
-            bx = bxx % nbx if wrap else bxx
-            b = by * nbx + bx
-            for k in range(bin_start[b], bin_start[b + 1]):
-                j = bin_elems[k]
-                if (j >> 1) == own:
-                    continue
-                dx = min_image(x[j, 0] - cx, lx, wrap)
-                dy = x[j, 1] - cy
-                if dx * dx + dy * dy < r2:
-                    s = dx * ex + dy * ey
-                    if s < 0.0:
-                        nb += 1
-                    elif s > 0.0:
-                        nf += 1
+    for k in range(m):
+        s = sx[k] * ex + sy[k] * ey
+        if s < 0.0:
+            nb += 1
+        elif s > 0.0:
+            nf += 1
     return nb, nf
 
 
@@ -96,12 +85,13 @@ def leader_direction(c, mode, x, vm, front, lx, periodic):
 
 
 @njit(cache=True)
-def eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby):
+def eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy):
     """0: cell c may lead; 1: too few elements behind (detached); 2: too many in front."""
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
     ex, ey = leader_direction(c, int(Q[Q_DIR]), x, vm, front, lx, periodic)
-    nb, nf = half_counts(cx, cy, ex, ey, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems, nbx, nby)
+    nb, nf = half_counts(cx, cy, ex, ey, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems, nbx, nby,
+                         sj, sx, sy)
     if nb < Q[Q_MIN_BEHIND]:
         return 1
     if nf > Q[Q_MAX_FRONT]:
@@ -123,11 +113,12 @@ def promote(c, ctype, motile, g, mext, ints):
 
 @njit(cache=True)
 def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_start,
-                bin_elems, nbx, nby, u_sel, u_pick, lead, cand, gt, gl):
+                bin_elems, nbx, nby, u_sel, u_pick, lead, cand, gt, gl, sj, sx, sy):
     """Eligibility, selection and the graded field (serial; see the module docstring).
 
     ``lead`` (scratch, >= n rows of 3) receives the centres and cell indices of the leaders
-    after this pass; returns their number.
+    after this pass; returns their number.  ``cand``, ``gt``, ``gl``, ``sj``, ``sx``, ``sy``:
+    scratch as long as the elements.
     """
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
@@ -137,7 +128,7 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
         if ctype[c] != LEADER:
             continue
         cx, cy = cell_centre(x, c, lx, periodic)
-        why = eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby)
+        why = eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
         if why != 0:
             ctype[c] = REGULAR
             if Q[Q_GRADED] > 0.5:
@@ -179,10 +170,11 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
             if near:
                 continue
             nb, nf = half_counts(cx, cy, 0.0, 1.0, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems,
-                                 nbx, nby)
+                                 nbx, nby, sj, sx, sy)
             if nf > Q[Q_CAND_FRONT] or nb < Q[Q_MIN_BEHIND]:
                 continue
-            if eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby) != 0:
+            if eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx,
+                        sy) != 0:
                 continue
             cand[ncand] = c
             ncand += 1
@@ -196,7 +188,7 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
             nlead += 1
     # 3. the graded field of the followers (also relaxes what is left after the leaders)
     graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead,
-                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl)
+                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl, sj, sx, sy)
     return nlead
 
 
@@ -211,7 +203,7 @@ def graded_value(d, D, R_LC):
 
 @njit(cache=True)
 def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead, gt,
-                 gl):
+                 gl, sj, sx, sy):
     """g of every element relaxed toward its target, and the pull (see the module docstring).
 
     ``gt`` and ``gl`` are scratch (target, index of its leader); ``gt`` is zero on entry and
@@ -225,37 +217,26 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
             g[i] = gi if gi > 1e-9 else 0.0
             mext[i, 0] = 0.0
             mext[i, 1] = 0.0
-    lx = P[P_LX]
     D = Q[Q_D]
     R = Q[Q_RLC]
+    for k in range(nlead):  # the largest target over the leaders
+        m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
+        for q in range(m):
+            j = sj[q]
+            if ctype[j >> 1] != LEADER:
+                gv = graded_value(math.sqrt(sx[q] * sx[q] + sy[q] * sy[q]), D, R)
+                if gv > gt[j]:
+                    gt[j] = gv
+                    gl[j] = k
     pull = Q[Q_PULL]
-    for sweep in range(2):  # 0: the largest target over leaders; 1: apply and clear it
-        for k in range(nlead):
-            cx = lead[k, 0]
-            cy = lead[k, 1]
-            y0, y1, x0, x1, wrap = window(cx, cy, R, P, nbx, nby)
-            for by in range(y0, y1 + 1):
-                for bxx in range(x0, x1 + 1):
-                    bx = bxx % nbx if wrap else bxx
-                    b = by * nbx + bx
-                    for kk in range(bin_start[b], bin_start[b + 1]):
-                        j = bin_elems[kk]
-                        if ctype[j >> 1] == LEADER:
-                            continue
-                        if sweep == 0:
-                            dx = min_image(cx - x[j, 0], lx, wrap)
-                            dy = cy - x[j, 1]
-                            gv = graded_value(math.sqrt(dx * dx + dy * dy), D, R)
-                            if gv > gt[j]:
-                                gt[j] = gv
-                                gl[j] = k
-                        elif gt[j] > 0.0:
-                            g[j] += a * gt[j]
-                            gt[j] = 0.0
-                            q = gl[j]
-                            dx = min_image(lead[q, 0] - x[j, 0], lx, wrap)
-                            dy = lead[q, 1] - x[j, 1]
-                            d = math.sqrt(dx * dx + dy * dy)
-                            s = pull * g[j] / d if d > 0.0 else 0.0
-                            mext[j, 0] = s * dx
-                            mext[j, 1] = s * dy
+    for k in range(nlead):  # apply each target once, with the pull toward its leader
+        m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
+        for q in range(m):
+            j = sj[q]
+            if gt[j] > 0.0 and gl[j] == k:
+                g[j] += a * gt[j]
+                gt[j] = 0.0
+                d = math.sqrt(sx[q] * sx[q] + sy[q] * sy[q])
+                s = pull * g[j] / d if d > 0.0 else 0.0
+                mext[j, 0] = -s * sx[q]
+                mext[j, 1] = -s * sy[q]
