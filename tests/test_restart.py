@@ -201,9 +201,10 @@ class Killed(Exception):
     """What a kill -9 does to the preparation, raised from inside ``save_state``."""
 
 
-def _prepare_killed_then_resumed(cfg, folder, monkeypatch, before=None, after=None):
-    """Prepare into ``folder``, "killed" at the first save where ``before(path, state, meta)``
-    (instead of saving) or ``after(...)`` (just after saving) holds; then resume it."""
+def _prepare_killed_then_resumed(cfg, folder, monkeypatch, before=None, after=None, start=None):
+    """Prepare into ``folder`` (or ``start(cfg, folder, quiet=True)``, e.g. ``run``), "killed" at
+    the first save where ``before(path, state, meta)`` (instead of saving) or ``after(...)``
+    (just after saving) holds; then resume it."""
     import epifinger.runner as R
     real = R.save_state
 
@@ -216,7 +217,7 @@ def _prepare_killed_then_resumed(cfg, folder, monkeypatch, before=None, after=No
 
     monkeypatch.setattr(R, "save_state", dying)
     with pytest.raises(Killed):
-        prepare(cfg, folder, quiet=True)
+        (start or prepare)(cfg, folder, quiet=True)
     monkeypatch.setattr(R, "save_state", real)
     assert resume(folder, quiet=True).exit_reason == "completed"
 
@@ -317,21 +318,11 @@ def pheno_cfg(*extra):
 
 
 def _run_killed_then_resumed(cfg, folder, monkeypatch, at_time):
-    """Run into ``folder``, "killed" (kill -9 inside save_state) at the checkpoint of
-    ``at_time``; then resume it."""
-    import epifinger.runner as R
-    real = R.save_state
-
-    def dying(path, state, meta):
-        real(path, state, meta)
-        if meta.get("kind") == "run" and state.step == meta["origin_step"] + round(at_time / 0.01):
-            raise Killed
-
-    monkeypatch.setattr(R, "save_state", dying)
-    with pytest.raises(Killed):
-        run(cfg, folder, quiet=True)
-    monkeypatch.setattr(R, "save_state", real)
-    assert resume(folder, quiet=True).exit_reason == "completed"
+    """Run into ``folder``, "killed" just after the checkpoint of ``at_time``; then resume."""
+    def at(path, state, meta):
+        return meta.get("kind") == "run" and state.step == meta["origin_step"] + round(
+            at_time / cfg.run.dt)
+    _prepare_killed_then_resumed(cfg, folder, monkeypatch, after=at, start=run)
 
 
 @pytest.mark.parametrize("kill_at", [2.0, 4.0])  # before and after the events at t = 3
