@@ -1,14 +1,15 @@
 """Which readings keep the finger attached: S1 variants over seeds, from one prepared strip.
 
-    python studies/attachment.py --from STRIP [--seeds 1 2 3] [--variants default literal_pull]
-        [-o studies/out/attachment] [--jobs 2]
+    python studies/attachment.py --from STRIP [--preset s1] [--seeds 1 2 3]
+        [--variants default literal_pull] [-o studies/out/attachment] [--jobs 2] [--docs]
 
-Each variant is the ``s1`` preset plus a few overrides (VARIANTS below).  Every run goes to its
-own folder under the output (reused when complete), so the study can be stopped and restarted.
-Writes ``attachment.csv`` (one row per variant and seed: how the run ended, the fingers at the
-last frame, detachments and demotions from summary.json) and ``attachment.png`` (the last frame
-of every run, cells coloured by type) into the output folder and, with ``--docs``, copies both
-to ``docs/figures/``.
+Each variant is the preset (``s1`` unless ``--preset``) plus a few overrides (VARIANTS below).
+Every run goes to its own folder under the output (reused when complete), so the study can be
+stopped and restarted.
+Writes ``attachment_PRESET.csv`` (one row per variant and seed: how the run ended, the fingers
+at the last frame, detachments and demotions from summary.json) and ``attachment_PRESET.png``
+(the last frame of every run, cells coloured by type) into the output folder and, with
+``--docs``, copies both to ``docs/figures/``.
 """
 
 from __future__ import annotations
@@ -29,15 +30,16 @@ VARIANTS = {
     "no_guard": ["boundary.max_deficient=-1"],
     "velocity_direction": ['leader.direction="velocity"'],
     "one_leader": ["leader.max_leaders=1"],
+    "instant_g": ["graded.relax_time=0.0"],
 }
 
 
-def run_one(strip: Path, out: Path, sets: list[str], seed: int) -> None:
+def run_one(preset: str, strip: Path, out: Path, sets: list[str], seed: int) -> None:
     summ = out / "summary.json"
     if summ.is_file() and json.loads(summ.read_text()).get("exit_reason") in ("completed",
                                                                             "blowup"):
         return
-    args = [sys.executable, "-m", "epifinger.cli", "run", "s1", "--from", str(strip), "-o",
+    args = [sys.executable, "-m", "epifinger.cli", "run", preset, "--from", str(strip), "-o",
             str(out), "--force", "--quiet", "--threads", "1", "--set", f"run.seed={seed}"]
     for s in sets:
         args += ["--set", s]
@@ -104,6 +106,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--from", dest="strip", type=Path, required=True)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--preset", default="s1", help="the experiment the variants change")
     ap.add_argument("--variants", nargs="+", default=["default", "literal_pull",
                                                       "sticky_boundary"], choices=VARIANTS)
     ap.add_argument("-o", "--output", type=Path, default=Path("studies/out/attachment"))
@@ -111,11 +114,13 @@ def main(argv=None):
     ap.add_argument("--docs", action="store_true", help="copy the table and figure to docs/")
     args = ap.parse_args(argv)
     args.output.mkdir(parents=True, exist_ok=True)
-    folders = {(v, s): args.output / f"{v}_seed{s}" for v in args.variants for s in args.seeds}
+    folders = {(v, s): args.output / f"{args.preset}_{v}_seed{s}" for v in args.variants
+               for s in args.seeds}
     with ThreadPoolExecutor(args.jobs) as ex:
-        list(ex.map(lambda k: run_one(args.strip, folders[k], VARIANTS[k[0]], k[1]), folders))
+        list(ex.map(lambda k: run_one(args.preset, args.strip, folders[k], VARIANTS[k[0]], k[1]),
+                    folders))
     rows = {k: measure(f) for k, f in folders.items()}
-    table = args.output / "attachment.csv"
+    table = args.output / f"attachment_{args.preset}.csv"
     with open(table, "w", newline="") as fh:
         w = csv.writer(fh)
         keys = list(next(iter(rows.values())))
@@ -123,7 +128,7 @@ def main(argv=None):
         for (v, s), r in rows.items():
             w.writerow([v, " ".join(VARIANTS[v]), s, *[r[k] for k in keys]])
             print(v, s, r)
-    fig = args.output / "attachment.png"
+    fig = args.output / f"attachment_{args.preset}.png"
     picture(rows, folders, fig)
     if args.docs:
         for p in (table, fig):
