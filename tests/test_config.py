@@ -219,7 +219,8 @@ def test_presets_name_their_base_and_sN_share_the_paper_strip():
     assert load("s1").leader.enabled and load("s1").cable.enabled
     assert not load("s2").leader.enabled and not load("s3").cable.enabled
     assert not load("s6").graded.enabled and load("s6").leader.enabled
-    assert [e.action for e in load("s5").events] == ["remove_leaders", "remove_cable"]
+    assert [e.action for e in load("s5").events] == ["remove_leaders", "stop_leaders",
+                                                      "remove_cable"]
     assert [e.at for e in load("s4").events] == [610.0]
 
 

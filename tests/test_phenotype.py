@@ -223,6 +223,26 @@ def test_boundary_cells_on_a_strip_are_its_edges_only():
     assert b[edge < 0.6].mean() > 0.6
 
 
+@pytest.mark.parametrize("walls_open", [False, True])
+def test_cells_along_a_wall_are_boundary_cells_only_if_walls_count_as_open(walls_open):
+    rng = np.random.default_rng(2)
+    f, r = fill_region(0.0, 0.0, 30.0, 10.0, 1.0, 0.63, rng)  # on the bottom and side walls
+    cfg = config(box={"width": 30.0, "height": 40.0, "strip_height": 39.0},
+                 boundary={"enabled": True, "walls_open": walls_open})
+    sim = make_sim(cfg, f, r, wall_top=False)
+    sim.update_phenotypes(cable=False)
+    n = sim.n_cells
+    c = 0.5 * (sim.state.x[0:2 * n:2] + sim.state.x[1:2 * n:2])
+    b = sim.state.ctype[:n] == BOUNDARY
+    at_wall = (c[:, 1] < 0.6) | (c[:, 0] < 0.6) | (c[:, 0] > 29.4)
+    top = (c[:, 1] > 9.4) & (c[:, 0] > 2.5) & (c[:, 0] < 27.5)
+    assert b[top].mean() > 0.6  # the open edge, either way
+    if walls_open:
+        assert b[at_wall].mean() > 0.5
+    else:
+        assert not np.any(b[at_wall])
+
+
 def test_boundary_status_does_not_creep_into_the_bulk(tmp_path):
     """A released strip with boundary cells (and the cable): after 20 t0 the bulk, more than 4 l0
     from the front, the walls and the bottom, holds (almost) no boundary cell."""
@@ -241,7 +261,7 @@ def test_boundary_status_does_not_creep_into_the_bulk(tmp_path):
     frac = np.mean(typ[bulk] == BOUNDARY)
     print(f'boundary cells in the bulk: {frac:.3f}')
     assert frac < 0.02
-    assert np.sum(typ == BOUNDARY) > 20
+    assert np.sum(typ == BOUNDARY) > 8  # on the front
 
 
 # --------------------------------------------------------------------------- cable links

@@ -166,6 +166,7 @@ def build_phenotype_parameters(cfg: Config) -> np.ndarray:
     Q[RQ.Q_MAXDEF] = B.max_deficient
     Q[RQ.Q_BEVERY] = max(1, round(B.interval / dt))
     Q[RQ.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
+    Q[RQ.Q_WALLS_OPEN] = float(B.walls_open)
     Q[RQ.Q_EXIT_RULE] = RQ.EXIT_BALANCED if B.exit_rule == "balanced" else RQ.EXIT_ENTRY_LOST
     Q[RQ.Q_CAB_F] = C.f_contr
     Q[RQ.Q_CAB_EXP] = C.f_exp

@@ -382,6 +382,9 @@ class BoundaryParams(_Section):
                            "element is balanced; in a packed sheet that is rare, so boundary "
                            "status sticks and spreads into the bulk)",
                            choices=("entry_lost", "balanced"))
+    walls_open: bool = param(False, "count a wall as open space (the literal rule: cells along "
+                             "the walls become boundary cells); false: an element within R_nei "
+                             "of a wall never becomes boundary")
     interval: float = param(0.1, "time between boundary detections (and cable rebuilds)", "t0",
                             lo=0.0, lo_open=True)
 

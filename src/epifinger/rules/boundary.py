@@ -8,17 +8,20 @@ q_k + q_k+1 <= (the other two) - entry_two, with every deficient quadrant holdin
 |q_k - mean(others)| < exit_balance.  A non-leader cell with an entering element becomes a
 boundary cell.  A boundary cell with no entering element becomes regular again at once
 (``exit_rule = entry_lost``) or only when one of its elements is balanced (``balanced``, the
-SI's rule).  Leaders are never boundary cells.
+SI's rule).  Leaders are never boundary cells, and an element within R_nei of a wall never
+enters (``boundary.walls_open = false``): a wall is not open space, and chains of boundary cells
+pressed along a wall (f_adh 4.8 between them, friction 3) made steps of dt = 0.005 unstable.
 """
 
 from __future__ import annotations
 
 from numba import njit, prange
 
-from ..kernels import _chunks
+from ..kernels import P_LX, P_PERIODIC, P_YTOP, _chunks
 from ..state import BOUNDARY, LEADER, REGULAR
 from .grid import disk
-from .params import EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B
+from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B,
+                     Q_WALLS_OPEN)
 
 ENTER, BALANCED = 1, 2
 
@@ -63,13 +66,23 @@ def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
 @njit(cache=True)
 def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
+    R = Q[Q_RNEI_B]
+    lx = P[P_LX]
+    sides = P[P_PERIODIC] < 0.5
+    ytop = P[P_YTOP]  # > 0 while the upper wall is in place
+    walls_shut = Q[Q_WALLS_OPEN] < 0.5
     for i in range(lo, hi):
         if ctype[i >> 1] == LEADER:
             flags[i] = 0
             continue
-        q0, q1, q2, q3 = quadrant_counts(i, x, P, Q[Q_RNEI_B], bin_start, bin_elems, nbx, nby,
-                                         sj, sx, sy)
-        flags[i] = classify(q0, q1, q2, q3, e1, e2, ex, md)
+        q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx, sy)
+        f = classify(q0, q1, q2, q3, e1, e2, ex, md)
+        xi = x[i, 0]
+        yi = x[i, 1]
+        if walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
+                           or (ytop > 0.0 and yi > ytop - R)):
+            f &= ~ENTER
+        flags[i] = f
 
 
 @njit(cache=True)
