@@ -14,8 +14,8 @@ Pipeline for one frame (:func:`analyze_front`):
    least ``min_length`` = 3 l0 long, measured as their largest distance from the body).
 3. **Front** h(x): per pixel column, the top edge of the highest body pixel; averaged over 1 l0
    bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not when periodic).
-4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0); the
-   baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
+4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0), except
+   a core reaching into a wall margin (the cells that climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
    to a fixed point (with ``require_leader``, a core holding no leader is no finger and stays in
    the median). A finger's mask is the part of the body above ``y_b`` connected to its core,
    limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
@@ -444,8 +444,9 @@ def find_fingers(
             if sl is None:
                 continue
             cols = np.flatnonzero((core_lab[sl] == k).any(axis=0)) + sl[1].start
-            xc = col_x[cols].mean()
-            if not vimg.periodic_x and (xc < wall_margin or xc > Lx - wall_margin):
+            # a core reaching into a wall margin is the cells climbing that wall, not a finger
+            if not vimg.periodic_x and (col_x[cols].min() < wall_margin
+                                        or col_x[cols].max() > Lx - wall_margin):
                 continue
             cores.append((k, int(cols.min()), int(cols.max())))
         windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
