@@ -144,6 +144,15 @@ def test_bump_at_the_side_wall_is_not_a_finger():
     assert fingers == []
 
 
+def test_column_climbing_into_the_wall_margin_is_not_a_finger():
+    """A bump whose centre lies outside the 5 l0 margin but which reaches into it (the cells
+    climbing a side wall); the same bump 4 l0 further in is a finger."""
+    fingers, _, _ = _fingers(gaussian_front(18.0, [(6.0, 10.0, 1.0)]))
+    assert fingers == []
+    fingers, _, _ = _fingers(gaussian_front(18.0, [(10.0, 10.0, 1.0)]))
+    assert len(fingers) == 1
+
+
 def test_detachment_series_and_empty_frames(tmp_path):
     from epifinger.analysis.frames import frame_from_arrays, open_trajectory, write_trajectory
     from epifinger.analysis.front import detachment_series
