@@ -12,6 +12,8 @@ from epifinger.cli import main
 from epifinger.io.config import load, parse_override, presets, to_toml
 from epifinger.params import SECTIONS, Config, ConfigError
 
+from helpers import REGULAR_ONLY
+
 
 def cli(*args):
     return subprocess.run([sys.executable, "-m", "epifinger.cli", *args], capture_output=True,
@@ -234,3 +236,14 @@ def test_events_round_trip_through_toml_and_bad_events_are_refused(tmp_path):
     p.write_text('preset = "s1"\n[[events]]\nat = 5.0\naction = "forbid_leaders"\n')
     with pytest.raises(ConfigError, match="radius"):
         load(p)
+
+
+def test_resume_of_a_finished_run_says_it_is_complete(tmp_path):
+    out = tmp_path / "o"
+    r = cli("run", "demo", "-o", str(out), "--quiet", "--set", "prepare.relax_time=0.5",
+            "--set", "run.until=0.5", *[a for o in REGULAR_ONLY for a in ("--set", o)])
+    assert r.returncode == 0, r.stderr
+    r = cli("resume", str(out))
+    assert r.returncode == 2 and "is complete" in r.stderr and "--until" in r.stderr
+    r = cli("resume", str(out), "--until", "0.2")
+    assert r.returncode == 2 and "--until 0.2" in r.stderr

@@ -626,8 +626,12 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
     if phase == PHASE_RUN:
         meta["end_step"] = meta["origin_step"] + _steps(cfg.run.until, cfg.run.dt)
         if meta["end_step"] <= sim.step:
-            raise ConfigError(f"run.until = {cfg.run.until} is not after the checkpoint's time "
-                              f"{(sim.step - meta['origin_step']) * cfg.run.dt:.6g} t0")
+            t = (sim.step - meta["origin_step"]) * cfg.run.dt
+            if until is None:
+                raise ConfigError(f"{str(out)!r} is complete (t = {t:.6g} t0 = run.until); to go "
+                                  f"on, resume it with --until T, T > {t:.6g}")
+            raise ConfigError(f"--until {until:g} is not after the checkpoint's time {t:.6g} t0 "
+                              f"of {str(out)!r}; give T > {t:.6g}")
         (out / "config.toml").write_text(to_toml(cfg))
     traj = "prepare.gsd" if phase == PHASE_PREPARE else "trajectory.gsd"
     truncate_after(out / traj, sim.step)
