@@ -24,6 +24,7 @@ from epifinger.analysis.claims import (ablation_orientations, leader_demotions, 
                                        removal_time, tip_speed_ratio)
 from epifinger.analysis.frames import open_trajectory
 from epifinger.analysis.front import analyze_front
+from epifinger.engine import SimulationError
 from epifinger.io.config import load
 from epifinger.runner import prepare, resume, run
 
@@ -63,14 +64,31 @@ def strip(vdir):
     return s
 
 
+def _blew_up(folder: Path) -> str | None:
+    try:
+        s = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return s.get("message") if s.get("exit_reason") == "blowup" else None
+
+
 def experiment(vdir, strip, name, seed):
-    """The run folder of preset ``name`` with ``run.seed = seed`` (run, resumed or reused)."""
+    """The run folder of preset ``name`` with ``run.seed = seed`` (run, resumed or reused);
+    None if the run blew up (a failed seed, reported with its message)."""
     out = vdir / f"{name}_seed{seed}"
+    if _blew_up(out):
+        return None
     if not _done(out):
-        if (out / "checkpoint" / "state.npz").is_file():
-            resume(out, quiet=True)
-        else:
-            run(load(name, [f"run.seed={seed}"]), out, from_dir=strip, force=True, quiet=True)
+        try:
+            if (out / "checkpoint" / "state.npz").is_file():
+                resume(out, quiet=True)
+            else:
+                run(load(name, [f"run.seed={seed}"]), out, from_dir=strip, force=True,
+                    quiet=True)
+        except SimulationError as e:
+            print(f"\n{name} seed {seed}: blow-up: {e}")
+            RESULTS.setdefault("blowups", {})[f"{name}_seed{seed}"] = str(e)
+            return None
     assert _done(out), out
     return out
 
@@ -89,6 +107,9 @@ def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
     rows = {}
     for seed in SEEDS:
         out = experiment(vdir, strip, "s1", seed)
+        if out is None:
+            rows[seed] = {"blowup": True, "pass": False}
+            continue
         traj = open_trajectory(out)
         fa = fingers_at(traj, 610.0)
         tips = tip_speed_ratio(traj, 300.0, 610.0)
@@ -114,7 +135,12 @@ def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
 def test_C2_no_leader_gives_a_flat_front(vdir, strip):
     rows = {}
     for seed in SEEDS:
-        traj = open_trajectory(experiment(vdir, strip, "s2", seed))
+        out = experiment(vdir, strip, "s2", seed)
+        if out is None:
+            rows[seed] = {"blowup": True, "fingers": -1, "front_std": float("nan"),
+                          "pass": False}
+            continue
+        traj = open_trajectory(out)
         k = int(np.argmin(np.abs(traj.times - 610.0)))
         fa = analyze_front(traj[k], require_leader=False)
         big = [f for f in fa.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
@@ -125,20 +151,27 @@ def test_C2_no_leader_gives_a_flat_front(vdir, strip):
     RESULTS["C2"] = {"values": rows,
                      "pass_fraction": np.mean([r["pass"] for r in rows.values()])}
     assert all(r["fingers"] == 0 for r in rows.values()), rows
-    assert np.median([r["front_std"] for r in rows.values()]) <= 3.0, rows
+    assert np.nanmedian([r["front_std"] for r in rows.values()]) <= 3.0, rows
 
 
 def test_C3_no_graded_behaviour_gives_no_finger(vdir, strip):
     full = []
     dem_full = []
     for seed in SEEDS:
-        traj = open_trajectory(experiment(vdir, strip, "s1", seed))
+        out = experiment(vdir, strip, "s1", seed)
+        if out is None:
+            continue
+        traj = open_trajectory(out)
         full.append(max((f.length for f in fingers_at(traj, 610.0).fingers), default=0.0))
         dem_full.append(leader_demotions(traj))
     L_full = float(np.median(full))
     rows = {}
     for seed in SEEDS:
-        traj = open_trajectory(experiment(vdir, strip, "s6", seed))
+        out = experiment(vdir, strip, "s6", seed)
+        if out is None:
+            rows[seed] = {"blowup": True, "L_f": float("nan"), "demotions": 0, "pass": False}
+            continue
+        traj = open_trajectory(out)
         fa = fingers_at(traj, 610.0)
         L = max((f.length for f in fa.fingers), default=0.0)
         dem = leader_demotions(traj)
@@ -159,7 +192,11 @@ def test_C9_C10_leader_removal_measured(vdir, strip, name):
     (S4, cable kept) or the leader and the cable (S5) at t_r = 610."""
     rows = {}
     for seed in SEEDS:
-        traj = open_trajectory(experiment(vdir, strip, name, seed))
+        out = experiment(vdir, strip, name, seed)
+        if out is None:
+            rows[seed] = {"blowup": True}
+            continue
+        traj = open_trajectory(out)
         t_r = removal_time(traj)
         assert t_r == pytest.approx(610.0), t_r
         res = ablation_orientations(traj, t_r, delays=(0.0, 50.0, 100.0, 200.0))

@@ -110,7 +110,7 @@ def build_parameters(cfg: Config, wall_top: bool = True):
 
     types = (REGULAR, BOUNDARY, LEADER)
     fcontr = np.array([c.f_contr, cfg.boundary.f_contr, cfg.leader.f_contr])
-    xi = np.array([c.xi, c.xi, cfg.leader.xi])
+    xi = np.array([c.xi, cfg.boundary.xi, cfg.leader.xi])
     mextra = np.array([0.0, 0.0, cfg.leader.m_max])
     rdiv = np.array([c.R_div, c.R_div, cfg.leader.R_div])
     fadh = np.empty((3, 3))

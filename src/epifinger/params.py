@@ -367,6 +367,8 @@ class BoundaryParams(_Section):
                            lo=0.0, paper="f_contr^b")
     R_nei: float = param(2.0, "neighbour range of the quadrant count", "l0", lo=0.0,
                          lo_open=True, hi=5.0, paper="R_nei")
+    xi: float = param(3.0, "substrate friction of a boundary element (the SI gives none: the "
+                      "regular cell's by default)", "F0 t0/l0", lo=0.0, lo_open=True)
     entry_one: float = param(5.0, "deficit of one quadrant against the mean of the other three "
                              "that makes a boundary cell", lo=0.0, paper="5")
     entry_two: float = param(8.0, "deficit of two adjacent quadrants against the other two that "
