@@ -214,16 +214,20 @@ def test_a_bad_value_in_a_file_is_refused_even_when_an_option_overrides_it(tmp_p
 
 
 def test_presets_name_their_base_and_sN_share_the_paper_strip():
+    from epifinger.runner import preparation_config
     paper = load("paper")
     for k in range(1, 8):
         c = load(f"s{k}")
-        assert c.box == paper.box and c.prepare == paper.prepare and c.run.dt == paper.run.dt
+        assert c.box == paper.box and c.prepare == paper.prepare
+        # the preparation runs with the paper's step (prepare.dt), the run with a smaller one
+        assert preparation_config(c).run.dt == preparation_config(paper).run.dt == 0.005
+        assert c.run.dt == 0.0025
     assert load("s1").leader.enabled and load("s1").cable.enabled
     assert not load("s2").leader.enabled and not load("s3").cable.enabled
     assert not load("s6").graded.enabled and load("s6").leader.enabled
     assert [e.action for e in load("s5").events] == ["remove_leaders", "stop_leaders",
                                                       "remove_cable"]
-    assert [e.at for e in load("s4").events] == [610.0]
+    assert [e.at for e in load("s4").events] == [610.0, 610.0]
 
 
 def test_events_round_trip_through_toml_and_bad_events_are_refused(tmp_path):

@@ -5,7 +5,8 @@ Every experiment starts from one strip prepared by the paper's protocol (``paper
 user would: ``epifinger prepare paper``, then ``epifinger run sN --from strip --set
 run.seed=K``.  Runs go to ``$EPIFINGER_VALIDATION_DIR`` (default: a temporary folder); a run
 already completed there is reused, an interrupted one resumed, so the suite can be stopped and
-started again.  ``$EPIFINGER_VALIDATE_SEEDS`` seeds per experiment (default 5).  The measured
+started again.  ``$EPIFINGER_VALIDATE_SEEDS`` seeds per experiment (default 5;
+``$EPIFINGER_VALIDATE_SEEDS_S4`` and so on for one experiment).  The measured
 values are printed and written to ``phenotype_claims.json`` in that folder.
 
 Run with ``make validate``; on 2 cores this file takes about an hour.
@@ -31,6 +32,12 @@ from epifinger.runner import prepare, resume, run
 pytestmark = pytest.mark.validate
 
 SEEDS = list(range(1, int(os.environ.get("EPIFINGER_VALIDATE_SEEDS", "5")) + 1))
+
+
+def seeds(name):
+    """Seeds of one experiment: ``$EPIFINGER_VALIDATE_SEEDS_S2`` etc., else SEEDS."""
+    k = os.environ.get(f"EPIFINGER_VALIDATE_SEEDS_{name.upper()}")
+    return list(range(1, int(k) + 1)) if k else SEEDS
 RESULTS: dict = {}
 
 
@@ -105,7 +112,7 @@ def summary(out):
 
 def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
     rows = {}
-    for seed in SEEDS:
+    for seed in seeds("s1"):
         out = experiment(vdir, strip, "s1", seed)
         if out is None:
             rows[seed] = {"blowup": True, "pass": False}
@@ -134,7 +141,7 @@ def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
 
 def test_C2_no_leader_gives_a_flat_front(vdir, strip):
     rows = {}
-    for seed in SEEDS:
+    for seed in seeds("s2"):
         out = experiment(vdir, strip, "s2", seed)
         if out is None:
             rows[seed] = {"blowup": True, "fingers": -1, "front_std": float("nan"),
@@ -157,7 +164,9 @@ def test_C2_no_leader_gives_a_flat_front(vdir, strip):
 def test_C3_no_graded_behaviour_gives_no_finger(vdir, strip):
     full = []
     dem_full = []
-    for seed in SEEDS:
+    for seed in seeds("s1"):
+        if not (_done(vdir / f"s1_seed{seed}") or seed <= len(seeds("s6"))):
+            continue  # the S1 reference: the runs C1 made, at least as many as S6's
         out = experiment(vdir, strip, "s1", seed)
         if out is None:
             continue
@@ -166,7 +175,7 @@ def test_C3_no_graded_behaviour_gives_no_finger(vdir, strip):
         dem_full.append(leader_demotions(traj))
     L_full = float(np.median(full))
     rows = {}
-    for seed in SEEDS:
+    for seed in seeds("s6"):
         out = experiment(vdir, strip, "s6", seed)
         if out is None:
             rows[seed] = {"blowup": True, "L_f": float("nan"), "demotions": 0, "pass": False}
@@ -191,14 +200,14 @@ def test_C9_C10_leader_removal_measured(vdir, strip, name):
     """Measured and reported (not asserted): length and orientation after removing the leader
     (S4, cable kept) or the leader and the cable (S5) at t_r = 610."""
     rows = {}
-    for seed in SEEDS:
+    for seed in seeds(name):
         out = experiment(vdir, strip, name, seed)
         if out is None:
             rows[seed] = {"blowup": True}
             continue
         traj = open_trajectory(out)
         t_r = removal_time(traj)
-        assert t_r == pytest.approx(610.0), t_r
+        assert t_r == pytest.approx(610.0, abs=1e-6), t_r
         res = ablation_orientations(traj, t_r, delays=(0.0, 50.0, 100.0, 200.0))
         per = {}
         for r in res:

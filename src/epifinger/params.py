@@ -474,6 +474,8 @@ class PrepareParams(_Section):
                             "after this long (fill: plus relax_time)", "t0", lo=0.1)
     output_interval: float = param(50.0, "time between frames of the preparation trajectory",
                                    "t0", lo=0.0, lo_open=True)
+    dt: float = param(0.0, "time step of the preparation (0: run.dt); lets presets that run with "
+                      "a smaller step share one strip", "t0", lo=0.0, hi=0.1)
 
 
 @section("output")

@@ -372,6 +372,14 @@ def detached_leaders(state, cfg: Config, min_cells: int = 10) -> set[int]:
 
 
 # ---------------------------------------------------------------------------- preparation
+def preparation_config(cfg: Config) -> Config:
+    """The configuration the preparation runs with: ``run.dt`` replaced by ``prepare.dt`` when
+    that is set (so presets that run with a smaller step share the paper's strip)."""
+    if cfg.prepare.dt > 0 and cfg.prepare.dt != cfg.run.dt:
+        return cfg.replace(run={"dt": cfg.prepare.dt})
+    return cfg
+
+
 def _prepare_meta(cfg: Config, n_cells: int) -> dict:
     dt, p = cfg.run.dt, cfg.prepare
     fill = p.protocol == "fill"
@@ -491,6 +499,7 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     out = Path(out)
     _new_folder(out, force, "prepare")
     (out / "config.toml").write_text(to_toml(cfg))
+    cfg = preparation_config(cfg)
     rng = phase_rng(cfg.run.seed, PHASE_PREPARE)
     state = remove_overlaps(cfg, initial_state(cfg, rng), rng, threads=threads)
     sim = Simulation(cfg, state, rng, threads)
@@ -612,6 +621,8 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
         return _start_run(out, cfg, quiet, threads)
     state, meta = load_state(ck)
     phase = meta["phase"]
+    if phase == PHASE_PREPARE:
+        cfg = preparation_config(cfg)
     if phase == PHASE_PREPARE and (out / STRIP_FILE).is_file() and meta.get("steady"):
         set_times(out / "prepare.gsd", meta["origin_step"], cfg.run.dt)  # if a kill came first
         summary = json.loads((out / "summary.json").read_text())

@@ -17,7 +17,8 @@ from epifinger.runner import run
 
 OVERRIDES = ["box.width=20.0", "box.height=24.0", "box.strip_height=8.0", "prepare.relax_time=5.0",
              "prepare.density=0.85", "prepare.start_density=0.85", "run.until=8.0",
-             "run.seed=11", "output.interval=2.0", "output.checkpoint_interval=4.0",
+             "run.seed=11", "run.dt=0.005", "output.interval=2.0",
+             "output.checkpoint_interval=4.0",
              # the demo preset became a small S1 later: switch every phenotype rule off
              "leader.enabled=false", "graded.enabled=false", "boundary.enabled=false",
              "cable.enabled=false"]
