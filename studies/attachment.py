@@ -63,9 +63,7 @@ def measure(out: Path) -> dict:
     row.update(fingers=len(fingers),
                longest=max((L for L, _ in fingers), default=0.0),
                aspect=max((L / max(W, 1e-9) for L, W in fingers), default=0.0),
-               c1_size=any(L >= 10 and L >= 1.5 * W for L, W in fingers),
-               detached_clusters_with_leader=fa.detached.get("clusters_with_leader", 0)
-               if isinstance(fa.detached, dict) else None)
+               c1_size=any(L >= 10 and L >= 1.5 * W for L, W in fingers))
     return row
 
 

@@ -15,8 +15,8 @@ Pipeline for one frame (:func:`analyze_front`):
 3. **Front** h(x): per pixel column, the top edge of the highest body pixel; averaged over 1 l0
    bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not when periodic).
 4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0), except
-   where the core or the finger's mask reaches into a wall margin (the cells that climb a side
-   wall); the baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
+   where the core reaches into a wall margin or the finger's tip lies in one (the cells that
+   climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
    to a fixed point (with ``require_leader``, a core holding no leader is no finger and stays in
    the median). A finger's mask is the part of the body above ``y_b`` connected to its core,
    limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
@@ -497,9 +497,6 @@ def find_fingers(
         ids_here = np.unique(rl[core & region])
         ids_here = ids_here[ids_here > 0]
         mask = np.isin(rl, ids_here) | core
-        mcols = col_x[mask.any(axis=0)]
-        if not vimg.periodic_x and (mcols.min() < wall_margin or mcols.max() > Lx - wall_margin):
-            continue  # it leans into a wall margin: the cells climbing that wall
         rows = np.flatnonzero(mask.any(axis=1))
         jtop = rows.max()
         y_tip = float(yrow_top[jtop])
@@ -528,6 +525,8 @@ def find_fingers(
             if np.hypot(*(new_tip - tip)) < 1e-6:
                 break
             tip = new_tip
+        if not vimg.periodic_x and (tip[0] < wall_margin or tip[0] > Lx - wall_margin):
+            continue  # its tip leans into a wall margin: the cells climbing that wall
         ax = tip - base
         ax = ax / np.hypot(*ax) if np.hypot(*ax) > 0 else np.array([0.0, 1.0])
         normal = np.array([ax[1], -ax[0]])
