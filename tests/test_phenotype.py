@@ -469,3 +469,14 @@ def test_a_phenotype_preset_prepares_the_same_strip_as_its_regular_base(tmp_path
     b, _ = load_state(tmp_path / "b" / "strip.npz")
     for k, v in a.to_arrays().items():
         np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
+
+
+def test_remove_boundary_event_makes_every_boundary_cell_regular_for_good(tmp_path):
+    ev = [{"at": 1.0, "action": "remove_boundary"}]
+    cfg = _released_strip(["leader.enabled=false"], until=2.0).replace(events=ev)
+    run(cfg, tmp_path / "r", quiet=True)
+    frames = _frames(tmp_path / "r" / "trajectory.gsd")
+    by_t = {round(t, 6): (typ, nb) for t, typ, nb, _ in frames}
+    assert np.any(by_t[0.5][0] == BOUNDARY) and by_t[0.5][1] > 0
+    for t in (1.0, 1.5, 2.0):
+        assert not np.any(by_t[t][0] == BOUNDARY) and by_t[t][1] == 0

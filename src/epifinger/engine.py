@@ -38,7 +38,8 @@ from .params import Config, ConfigError
 from .rules import cable as _cable
 from .rules import params as RQ
 from .state import (
-    BOUNDARY, I_CABLE_OFF, I_CURSOR, I_ERR_CELL, I_LEADERS_OFF, I_NBR_NEED, I_NCELLS,
+    BOUNDARY, I_BOUNDARY_OFF, I_CABLE_OFF, I_CURSOR, I_ERR_CELL, I_LEADERS_OFF, I_NBR_NEED,
+    I_NCELLS,
     I_NDIVLOG, I_NLINKS, I_NZONES, I_PHENO, I_PHENO_STEP, I_REBUILD, I_REMOVED, I_SORTED,
     I_STEP, I_WALL_TOP, LEADER, MAX_LINKS, REGULAR, State,
 )
@@ -406,6 +407,15 @@ class Simulation:
             s.ints[I_NLINKS] = 0
             s.links[:] = -1
             return "removed the cable"
+        if ev.action == "remove_boundary":
+            n = s.n_cells
+            b = np.flatnonzero(s.ctype[:n] == BOUNDARY)
+            s.ctype[b] = REGULAR
+            s.ints[I_BOUNDARY_OFF] = 1
+            s.ints[I_CABLE_OFF] = 1
+            s.ints[I_NLINKS] = 0
+            s.links[:] = -1
+            return f"made {len(b)} boundary cell(s) regular; no boundary cells or cable after"
         if ev.action == "forbid_leaders":
             self.forbid_leaders(ev.x, ev.y, ev.radius)
             return f"no new leaders within {ev.radius} of ({ev.x}, {ev.y})"

@@ -24,7 +24,8 @@ from numba import njit, prange
 
 from .rules.params import Q_BEVERY, Q_BOUNDARY, Q_CABLE
 from .state import (
-    I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_DEFERRED, I_ERR_CELL, I_ERR_CODE, I_NBR_NEED,
+    I_BOUNDARY_OFF, I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_DEFERRED, I_ERR_CELL, I_ERR_CODE,
+    I_NBR_NEED,
     I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, I_NLINKS, I_PHENO, I_PHENO_STEP,
     I_REBUILD, I_STEP, LEADER, REGULAR,
 )
@@ -661,7 +662,8 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
                                 bin_start, bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
                                 lead, cand, gt, gl, sj, sx, sy)
             ints[I_CURSOR] += 2
-            if Q[Q_BOUNDARY] > 0.5 and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0:
+            if (Q[Q_BOUNDARY] > 0.5 and ints[I_BOUNDARY_OFF] == 0
+                    and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0):
                 boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags, cj, cx,
                               cy)
                 if Q[Q_CABLE] > 0.5 and ints[I_CABLE_OFF] == 0:

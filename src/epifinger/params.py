@@ -513,7 +513,8 @@ class AnalysisParams(_Section):
                          lo=0.0, lo_open=True, paper="D_max")
 
 
-EVENT_ACTIONS = ("remove_leaders", "remove_cable", "forbid_leaders", "stop_leaders")
+EVENT_ACTIONS = ("remove_leaders", "remove_cable", "remove_boundary", "forbid_leaders",
+                 "stop_leaders")
 
 
 @section("events")
@@ -522,7 +523,9 @@ class EventParams(_Section):
 
     Actions: ``remove_leaders`` demotes every leader (and, with ``forbid_radius`` > 0, forbids new
     leaders within that distance of where each one was); ``remove_cable`` deletes the cable's
-    links and builds none after; ``forbid_leaders`` forbids new leaders within ``radius`` of
+    links and builds none after; ``remove_boundary`` makes every boundary cell regular and
+    detects none after (the cable goes with them); ``forbid_leaders`` forbids new leaders
+    within ``radius`` of
     (``x``, ``y``); ``stop_leaders`` stops the selection of new leaders.
     """
 

@@ -45,6 +45,7 @@ I_LEADERS_OFF = 22  # 1 after a stop_leaders event
 I_NZONES = 23       # forbidden disks for new leaders in use (rows of State.zones)
 I_CAB_BROKEN = 24   # link-steps skipped because a link was longer than cable.break_length
 I_PHENO_STEP = 25   # step at which the phenotype rules started (the release)
+I_BOUNDARY_OFF = 26  # 1 after a remove_boundary event
 N_INTS = 32
 MAX_ZONES = 64
 MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)

@@ -16,9 +16,9 @@ Pipeline for one frame (:func:`analyze_front`):
    bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not when periodic).
 4. **Fingers**: connected parts ("cores") of the body above ``y_b + threshold`` (3 l0), except
    where the core reaches into a wall margin or the finger's tip lies in one (the cells that
-   climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the fingers' base windows, iterated
-   to a fixed point (with ``require_leader``, a core holding no leader is no finger and stays in
-   the median). A finger's mask is the part of the body above ``y_b`` connected to its core,
+   climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the
+   fingers' base windows, iterated to a fixed point (with ``require_leader``, a core holding no
+   leader is no finger and stays in the median). A finger's mask is the part of the body above ``y_b`` connected to its core,
    limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
    (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
    or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
