@@ -19,8 +19,8 @@ Pipeline for one frame (:func:`analyze_front`):
    climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the
    fingers' base windows, iterated to a fixed point (with ``require_leader``, a core holding no
    leader is no finger and stays in the median). A finger's mask is the part of the body above
-   ``y_b`` connected to its core, limited (below the core) to the contiguous window of pixel columns whose top exceeds ``y_b``
-   (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
+   ``y_b`` connected to its core, limited (below the core) to the contiguous window of pixel
+   columns whose top exceeds ``y_b`` (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
    or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
    construction (it is part of the sheet). ``L_f = y_tip - y_b`` with ``y_tip`` the top of the
    finger's mask; the axis e_f runs from the base point (centroid of the finger's lowest 1 l0
