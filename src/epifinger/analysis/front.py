@@ -20,14 +20,14 @@ Pipeline for one frame (:func:`analyze_front`):
    fingers' base windows, iterated to a fixed point (with ``require_leader``, a core holding no
    leader is no finger and stays in the median). A finger's mask is the part of the body above
    ``y_b`` connected to its core, limited (below the core) to the contiguous window of pixel
-   columns whose top exceeds ``y_b`` (split between neighbouring cores at the lowest column). A finger must hold a leader (current,
-   or a cell id that has been a leader) unless ``require_leader=False``; it is attached by
-   construction (it is part of the sheet). ``L_f = y_tip - y_b`` with ``y_tip`` the top of the
-   finger's mask; the axis e_f runs from the base point (centroid of the finger's lowest 1 l0
-   above ``y_b``, at ``y_b``) to the tip point, the far end of the finger along its own axis
-   (found by a short fixed-point iteration from the centroid of its top 1 l0, so that a tilted
-   finger gets a tilted axis); ``W_f`` is the chord at mid-height through the axis, times
-   ``|e_f . y|`` (the perpendicular width of a tilted strip).
+   columns whose top exceeds ``y_b`` (split between neighbouring cores at the lowest column). A
+   finger must hold a leader (current, or a cell id that has been a leader) unless
+   ``require_leader=False``; it is attached by construction (it is part of the sheet). ``L_f =
+   y_tip - y_b`` with ``y_tip`` the top of the finger's mask; the axis e_f runs from the base
+   point (centroid of the finger's lowest 1 l0 above ``y_b``, at ``y_b``) to the tip point, the
+   far end of the finger along its own axis (found by a short fixed-point iteration from the
+   centroid of its top 1 l0, so that a tilted finger gets a tilted axis); ``W_f`` is the chord at
+   mid-height through the axis, times ``|e_f . y|`` (the perpendicular width of a tilted strip).
 """
 
 from __future__ import annotations
