@@ -444,8 +444,8 @@ class Simulation:
         nbx, nby = K.grid_shape(self.P)
         if boundary and self.Q[RQ.Q_BOUNDARY] > 0.5:
             self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
-                                       self.bin_elems, nbx, nby, self.bflags, self.cj, self.cx,
-                                       self.cy)
+                                       self.bin_elems, nbx, nby, s.nbr, s.nn, self.bflags,
+                                       self.cj, self.cx, self.cy)
         if cable:
             cells = self.leader_cells()
             lead = np.zeros((max(1, len(cells)), 3))
@@ -478,11 +478,12 @@ class Simulation:
         return int(self.state.ints[I_NCELLS])
 
 
-# prange iterations (the passes' fixed chunks) handed out this many at a time, dynamically:
-# with numba's default static split, the faster thread of a VM whose two vCPUs run at
-# different speeds waits for the slower one at the end of every pass (docs/PERFORMANCE.md).
-# The chunks themselves, and so the results, do not depend on it.
-PARALLEL_CHUNKSIZE = 4
+# prange iterations (the passes' fixed chunks) handed out this many at a time, dynamically
+# (0: numba's static split into one share per thread).  Dynamic shares were meant to keep the
+# faster vCPU from waiting for the slower one; measured at 200k elements they gave no gain
+# (2-thread speed-up 1.15 and 1.18 with chunks of 4 against 1.18 and 1.30 static, alternating
+# rounds, docs/PERFORMANCE.md), so the static split stays.  Results never depend on it.
+PARALLEL_CHUNKSIZE = 0
 
 
 class numba_threads:

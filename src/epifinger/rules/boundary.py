@@ -19,7 +19,7 @@ from numba import njit, prange
 
 from ..kernels import P_LX, P_PERIODIC, P_YTOP, _chunks
 from ..state import BOUNDARY, LEADER, REGULAR
-from .grid import disk
+from .grid import disk, min_image
 from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B,
                      Q_WALLS_OPEN)
 
@@ -64,17 +64,47 @@ def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
 
 
 @njit(cache=True)
-def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
+def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, flags, sj, sx,
+                sy):
+    """ENTER / BALANCED flags of elements lo..hi-1.
+
+    Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
+    (``max_deficient >= 0``), an element whose Verlet neighbours within R_nei already put more
+    than max_deficient elements in every quadrant cannot enter (the full count only adds
+    elements): it skips the full count.  That is most of the sheet, and the same flags.
+    """
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     R = Q[Q_RNEI_B]
+    R2 = R * R
     lx = P[P_LX]
-    sides = P[P_PERIODIC] < 0.5
+    periodic = P[P_PERIODIC] > 0.5
+    sides = not periodic
     ytop = P[P_YTOP]  # > 0 while the upper wall is in place
     walls_shut = Q[Q_WALLS_OPEN] < 0.5
+    quick = md >= 0 and Q[Q_EXIT_RULE] != EXIT_BALANCED
     for i in range(lo, hi):
         if ctype[i >> 1] == LEADER:
             flags[i] = 0
             continue
+        if quick:
+            c0 = c1 = c2 = c3 = 0
+            for k in range(nn[i]):
+                j = nbr[i, k]
+                dx = min_image(x[j, 0] - x[i, 0], lx, periodic)
+                dy = x[j, 1] - x[i, 1]
+                if dx * dx + dy * dy < R2:
+                    if dx >= 0.0:
+                        if dy >= 0.0:
+                            c0 += 1
+                        else:
+                            c1 += 1
+                    elif dy < 0.0:
+                        c2 += 1
+                    else:
+                        c3 += 1
+            if min(min(c0, c1), min(c2, c3)) > md:
+                flags[i] = 0
+                continue
         q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx, sy)
         f = classify(q0, q1, q2, q3, e1, e2, ex, md)
         xi = x[i, 0]
@@ -98,14 +128,15 @@ def types_range(lo, hi, ctype, flags, need_balance):
             ctype[c] = REGULAR
 
 
-def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
+def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, flags, cj, cx,
+                   cy):
     """Boundary detection over all elements, then all cells (chunks; prange in the parallel
     variant; each element and cell writes only its own entry; chunk ch uses scratch row ch)."""
     ne = 2 * n
     nch = _chunks(ne)
     for ch in prange(nch):
         flags_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
-                    nbx, nby, flags, cj[ch], cx[ch], cy[ch])
+                    nbx, nby, nbr, nn, flags, cj[ch], cx[ch], cy[ch])
     nch = _chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,
