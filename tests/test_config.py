@@ -218,7 +218,9 @@ def test_presets_name_their_base_and_sN_share_the_paper_strip():
     paper = load("paper")
     for k in range(1, 8):
         c = load(f"s{k}")
-        assert c.box == paper.box and c.prepare == paper.prepare
+        same = {k: v for k, v in c.prepare.to_dict().items() if k != "dt"}
+        assert c.box == paper.box and same == {k: v for k, v in paper.prepare.to_dict().items()
+                                               if k != "dt"}
         # the preparation runs with the paper's step (prepare.dt), the run with a smaller one
         assert preparation_config(c).run.dt == preparation_config(paper).run.dt == 0.005
         assert c.run.dt == 0.0025

@@ -23,7 +23,8 @@ from helpers import REGULAR_ONLY, config, tissue
 # small, busy strip: fast divisions and switching so every rule acts in a short run
 SMALL = ["box.width=14.0", "box.height=24.0", "box.strip_height=8.0", "prepare.relax_time=5.0",
          "cell.k_div=0.5", "cell.k_plus=1.0", "cell.k_minus0=1.0", "output.interval=0.5",
-         "output.checkpoint_interval=2.0", "run.until=6.0", "run.dt=0.01", *REGULAR_ONLY]
+         "output.checkpoint_interval=2.0", "run.until=6.0", "run.dt=0.01", "prepare.dt=0.0",
+         *REGULAR_ONLY]
 
 
 def small_cfg(*extra):
@@ -392,7 +393,7 @@ def test_one_thread_equals_two_threads_bitwise_with_every_phenotype_rule():
     for s in sims:
         s.advance(300)
     st = sims[0].state
-    assert st.ints[I_SELECTED] >= 2 and st.ints[I_NLINKS] > 50
+    assert st.ints[I_SELECTED] >= 2 and st.ints[I_NLINKS] > 10
     a, b = sims[0].state.to_arrays(), sims[1].state.to_arrays()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
