@@ -391,11 +391,11 @@ def test_cable_force_is_equal_and_opposite_and_enters_the_traction():
 
 # --------------------------------------------------------------------------- all off
 def test_every_mechanism_off_is_bitwise_the_regular_cell_engine():
-    from make_regular_golden import final_arrays
-    ref = np.load(Path(__file__).parent / "data" / "regular_golden.npz")
-    got = final_arrays()
-    for k in ref.files:
-        np.testing.assert_array_equal(got[k], ref[k], err_msg=k)
+    """Against fingerprints of the same run made before the phenotype rules existed."""
+    import json
+    from make_regular_golden import final_arrays, fingerprints
+    ref = json.loads((Path(__file__).parent / "data" / "regular_golden.json").read_text())
+    assert fingerprints(final_arrays()) == ref
 
 
 # --------------------------------------------------------------------------- events

@@ -1,10 +1,13 @@
-"""Write tests/data/regular_golden.npz: the final state of a short run of the regular-cell engine.
+"""Write tests/data/regular_golden.json: fingerprints of the final state of a short run of the
+regular-cell engine (SHA-256 of each array's dtype, shape and bytes; no state file is kept).
 
 Made with epifinger 0.1.0 at commit 75ae9f6 (before the phenotype rules existed) by
 ``python tests/data/make_regular_golden.py``.  ``tests/test_phenotype.py`` checks that a run with
 every phenotype mechanism switched off still gives exactly these arrays, bitwise.
 """
 
+import hashlib
+import json
 from pathlib import Path
 import sys
 import tempfile
@@ -24,6 +27,17 @@ OVERRIDES = ["box.width=20.0", "box.height=24.0", "box.strip_height=8.0", "prepa
              "cable.enabled=false"]
 
 
+def fingerprints(arrays: dict) -> dict:
+    """SHA-256 of each array's dtype, shape and bytes: equal exactly when the arrays are."""
+    out = {}
+    for k, a in sorted(arrays.items()):
+        a = np.ascontiguousarray(a)
+        h = hashlib.sha256(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+        out[k] = h.hexdigest()
+    return out
+
+
 def final_arrays(cfg_overrides=(), threads=1):
     with tempfile.TemporaryDirectory() as d:
         run(load("demo", OVERRIDES + list(cfg_overrides)), Path(d) / "r", quiet=True,
@@ -35,6 +49,6 @@ def final_arrays(cfg_overrides=(), threads=1):
 
 
 if __name__ == "__main__":
-    out = Path(__file__).with_name("regular_golden.npz")
-    np.savez_compressed(out, **final_arrays())
+    out = Path(__file__).with_name("regular_golden.json")
+    out.write_text(json.dumps(fingerprints(final_arrays()), indent=2) + "\n")
     print(out, file=sys.stderr)
