@@ -1,0 +1,89 @@
+"""``epifinger sweep``: run a sweep spec on Dask; ``--metrics`` lists what it can measure."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..params import ConfigError
+
+EXIT_OK, EXIT_INTERRUPTED = 0, 130
+
+
+def _cmd_sweep(args) -> int:
+    from .metrics import METRICS
+    from .spec import SPEC_KEYS, load_spec
+
+    if args.metrics:
+        for name, (line, _) in METRICS.items():
+            print(f"{name:<22} {line}")
+        return EXIT_OK
+    if args.keys:
+        for name, line in SPEC_KEYS.items():
+            print(f"{name:<12} {line}")
+        return EXIT_OK
+    if args.spec is None:
+        raise ConfigError("sweep: give a spec file (SPEC.toml), or --metrics to list the metrics")
+    spec = load_spec(args.spec)
+    if args.workers is not None:
+        if args.workers < 1:
+            raise ConfigError(f"--workers {args.workers}: must be >= 1")
+        spec.workers = args.workers
+    if args.dry_run:
+        if not args.slurm:
+            raise ConfigError("--dry-run goes with --slurm (it prints the job script)")
+        from .driver import slurm_cluster
+        cluster = slurm_cluster(spec)
+        try:
+            print(cluster.job_script())
+        finally:
+            cluster.close()
+        n = len(spec.points) * spec.replicates
+        print(f"# {n} runs ({len(spec.points)} points x {spec.replicates} replicates) on "
+              f"{spec.slurm.get('jobs', 1)} jobs; nothing was submitted")
+        return EXIT_OK
+    if args.output is None:
+        raise ConfigError("sweep: -o/--output SWEEP is required")
+    from .driver import run_sweep
+    try:
+        res = run_sweep(spec, args.output, scheduler=args.scheduler, slurm=args.slurm,
+                        quiet=args.quiet)
+    except KeyboardInterrupt:
+        print(f"epifinger: sweep interrupted; rerun the same command to go on from the last "
+              f"checkpoints in {args.output}/runs")
+        return EXIT_INTERRUPTED
+    print(f"{res.path}: {res.tasks} runs ({res.ran} run now, {res.skipped} already done, "
+          f"{res.failed} failed); {len(res.table)} rows in "
+          + ", ".join(str(p) for p in res.files))
+    return EXIT_OK
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "sweep", help="run a parameter and seed sweep on Dask (resumable; docs/SWEEPS.md)",
+        description="Run every point x replicate of a sweep spec (a TOML file) on a Dask "
+                    "cluster: a LocalCluster of single-thread workers by default. Finished runs "
+                    "are skipped on a rerun; interrupted ones go on from their last checkpoint.")
+    p.add_argument("spec", nargs="?", type=Path, metavar="SPEC.toml",
+                   help="the sweep spec (keys: `epifinger sweep --keys`)")
+    p.add_argument("-o", "--output", type=Path, metavar="SWEEP",
+                   help="sweep folder: runs/KEY/ per run, results.csv, .parquet, .nc")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use a running Dask scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--slurm", action="store_true",
+                   help="start workers as SLURM jobs with dask-jobqueue ([slurm] of the spec)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="with --slurm: print the job script that would be submitted, run nothing")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: spec's workers, else cores)")
+    p.add_argument("--metrics", action="store_true", help="list the metric names and exit")
+    p.add_argument("--keys", action="store_true", help="list the keys of a spec and exit")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="epifinger-sweep")
+    sub = ap.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    return ap

@@ -1,0 +1,326 @@
+"""Sweep specs: a TOML file naming a base, parameter points, replicate seeds and metrics.
+
+A spec is read, checked and expanded into *tasks* before anything runs: one task per parameter
+point and replicate seed, each with its fully resolved :class:`~epifinger.params.Config`, a
+stable key and its run folder ``SWEEP/runs/KEY/``.  Every error names the key of the spec that
+caused it.
+
+The format (docs/SWEEPS.md)::
+
+    base = "s1"               # a preset or a config file
+    from = "strip/"           # optional prepared strip (else each point prepares its own)
+    until = 610.0             # optional: run.until of every point (default: the base's)
+    replicates = 5
+    root_seed = 20261213
+    metrics = ["front_std", "finger_length", "finger_width", "f30"]
+    times = [550.0, 610.0]    # optional: default [until]
+    set = ["output.interval=5.0"]   # optional: overrides applied to every point
+    workers = 2               # optional: LocalCluster worker processes (default: the cores)
+    [grid]                    # every combination; [[points]] tables instead give explicit points
+    "leader.m_max" = [2.5, 3.5, 4.5]
+    [slurm]                   # optional: dask_jobqueue.SLURMCluster keywords, plus `jobs`
+    cores = 1
+    memory = "4GB"
+    walltime = "04:00:00"
+    jobs = 8
+
+Seeds: replicate ``r`` runs with ``run.seed = SeedSequence(root_seed).spawn(replicates)[r]``
+drawn as one 31-bit word (:func:`replicate_seeds`); every point shares the same replicate seeds
+(common random numbers), so differences between points are not differences of noise.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io.config import load, parse_override, to_toml
+from ..params import Config, ConfigError
+
+__all__ = ["SweepSpec", "Task", "load_spec", "parse_spec", "replicate_seeds", "point_key",
+           "SPEC_KEYS"]
+
+#: the keys of a spec, with one line each (``epifinger sweep --help`` and docs/SWEEPS.md)
+SPEC_KEYS = {
+    "base": "a preset name or a config file that every point starts from",
+    "from": "a prepared strip (`epifinger prepare`) that every point starts from (optional)",
+    "until": "run.until of every point [t0 after release] (optional)",
+    "replicates": "number of replicate seeds per point (>= 1)",
+    "root_seed": "root of the SeedSequence that derives the replicate seeds (>= 0)",
+    "metrics": "metric names (`epifinger sweep --metrics`)",
+    "times": "times at which the metrics are measured [t0 after release] (default: [until])",
+    "set": "overrides applied to every point, as --set takes them (optional)",
+    "workers": "worker processes of the LocalCluster (default: the number of cores)",
+    "name": "a label for the sweep (optional)",
+    "grid": "table: key -> list of values; every combination is a point",
+    "points": "list of tables: key -> value; each table is a point",
+    "slurm": "table of dask_jobqueue.SLURMCluster keywords, plus `jobs` (jobs to start)",
+}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep: a parameter point and one replicate seed."""
+
+    key: str
+    point: int
+    replicate: int
+    seed: int
+    overrides: dict  # config key -> value of this point
+    config_toml: str  # the fully resolved config, seed included
+    folder: str  # SWEEP/runs/KEY (absolute when the sweep was expanded)
+    from_dir: str | None
+    metrics: tuple[str, ...]
+    times: tuple[float, ...]
+
+
+@dataclass
+class SweepSpec:
+    """A checked sweep spec (see the module docstring for the keys)."""
+
+    base: str
+    replicates: int
+    root_seed: int
+    metrics: tuple[str, ...]
+    times: tuple[float, ...] = ()
+    from_dir: str | None = None
+    until: float | None = None
+    sets: tuple[str, ...] = ()
+    workers: int | None = None
+    name: str = ""
+    dims: dict = field(default_factory=dict)  # grid: key -> values (ordered); empty for points
+    points: list = field(default_factory=list)  # one dict key -> value per point
+    slurm: dict = field(default_factory=dict)
+    source: str = "<spec>"
+
+    @property
+    def is_grid(self) -> bool:
+        return bool(self.dims)
+
+    def seeds(self) -> list[int]:
+        return replicate_seeds(self.root_seed, self.replicates)
+
+    def tasks(self, out: str | os.PathLike) -> list[Task]:
+        """Every (point, replicate) with its resolved config; checks every value first."""
+        out = Path(out).resolve()
+        strip_id = _strip_identity(self.from_dir) if self.from_dir else ""
+        seeds = self.seeds()
+        tasks = []
+        for p, ov in enumerate(self.points):
+            sets = list(self.sets) + [f"{k}={_toml_value(v)}" for k, v in ov.items()]
+            if self.until is not None:
+                sets.append(f"run.until={self.until!r}")
+            try:
+                cfg = load(self.base, sets)
+            except ConfigError as e:
+                where = ", ".join(f"{k} = {v!r}" for k, v in ov.items()) or "the base"
+                raise ConfigError(f"{self.source}: point {p} ({where}): {e}") from None
+            if self.times and max(self.times) > cfg.run.until + 1e-9:
+                raise ConfigError(f"{self.source}: times: {max(self.times):g} is after "
+                                  f"run.until = {cfg.run.until:g} of point {p}")
+            for r, seed in enumerate(seeds):
+                c = cfg.replace(run={"seed": seed})
+                text = to_toml(c, comments=False)
+                key = point_key(text, strip_id)
+                tasks.append(Task(key=key, point=p, replicate=r, seed=seed, overrides=dict(ov),
+                                  config_toml=text, folder=str(out / "runs" / key),
+                                  from_dir=str(Path(self.from_dir).resolve())
+                                  if self.from_dir else None,
+                                  metrics=self.metrics,
+                                  times=self.times or (float(c.run.until),)))
+        return tasks
+
+
+def replicate_seeds(root_seed: int, replicates: int) -> list[int]:
+    """The run seeds of the replicates: the first 32-bit word of each child of
+    ``SeedSequence(root_seed)``, its top bit cleared (31 bits: an int32 in every table format).
+
+    Stable across runs, platforms and numpy versions (SeedSequence's hashing is specified).
+    """
+    children = np.random.SeedSequence(int(root_seed)).spawn(int(replicates))
+    return [int(c.generate_state(1, np.uint32)[0]) & 0x7FFFFFFF for c in children]
+
+
+def point_key(config_toml: str, strip_id: str = "") -> str:
+    """Stable key of a run: SHA-256 of its resolved config (seed included) and its strip."""
+    h = hashlib.sha256(config_toml.encode())
+    h.update(b"\0strip:" + strip_id.encode())
+    return h.hexdigest()[:16]
+
+
+def _strip_identity(from_dir: str) -> str:
+    f = Path(from_dir) / "strip.npz"
+    if not f.is_file():
+        raise ConfigError(f"from = {from_dir!r}: no prepared strip there (expected {f}; make one "
+                          "with `epifinger prepare`)")
+    h = hashlib.sha256()
+    with open(f, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_override_key(src: str, where: str, key: str) -> None:
+    if not isinstance(key, str) or "." not in key:
+        raise ConfigError(f"{src}: {where}: {key!r} is not a config key (expected "
+                          "'section.key', e.g. \"leader.m_max\")")
+    parse_override(f"{key}=0")
+
+
+def parse_spec(d: dict, source: str = "<spec>") -> SweepSpec:
+    """Check a spec given as nested dicts (as read from TOML) and return a :class:`SweepSpec`."""
+    from .metrics import METRICS
+
+    src = source
+    unknown = sorted(set(d) - set(SPEC_KEYS))
+    if unknown:
+        raise ConfigError(f"{src}: unknown key {unknown[0]!r}; allowed keys: "
+                          + ", ".join(SPEC_KEYS))
+    if "base" not in d:
+        raise ConfigError(f"{src}: base is missing (a preset name or a config file)")
+    base = d["base"]
+    if not isinstance(base, str) or not base:
+        raise ConfigError(f"{src}: base must be a preset name or a config file, got {base!r}")
+
+    def integer(k, lo, default=None):
+        v = d.get(k, default)
+        if v is None:
+            raise ConfigError(f"{src}: {k} is missing ({SPEC_KEYS[k]})")
+        if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+            raise ConfigError(f"{src}: {k} = {v!r}: must be an integer >= {lo}")
+        return v
+
+    replicates = integer("replicates", 1, 1)
+    root_seed = integer("root_seed", 0)
+    workers = integer("workers", 1) if "workers" in d else None
+
+    metrics = d.get("metrics")
+    if not isinstance(metrics, list) or not metrics:
+        raise ConfigError(f"{src}: metrics must be a non-empty list of metric names "
+                          "(`epifinger sweep --metrics`)")
+    for m in metrics:
+        if m not in METRICS:
+            raise ConfigError(f"{src}: metrics: unknown metric {m!r}; known: "
+                              + ", ".join(METRICS))
+    if len(set(metrics)) != len(metrics):
+        raise ConfigError(f"{src}: metrics: a metric is named twice")
+
+    until = d.get("until")
+    if until is not None and (not _is_number(until) or not math.isfinite(until) or until <= 0):
+        raise ConfigError(f"{src}: until = {until!r}: must be a number > 0 [t0]")
+    times = d.get("times", [])
+    if not isinstance(times, list) or any(not _is_number(t) or not math.isfinite(t) or t <= 0
+                                          for t in times):
+        raise ConfigError(f"{src}: times = {times!r}: must be a list of numbers > 0 [t0]")
+    if until is not None and times and max(times) > until + 1e-9:
+        raise ConfigError(f"{src}: times: {max(times):g} is after until = {until:g}")
+    times = tuple(sorted({float(t) for t in times}))
+
+    sets = d.get("set", [])
+    if not isinstance(sets, list) or any(not isinstance(s, str) for s in sets):
+        raise ConfigError(f"{src}: set must be a list of 'section.key=value' strings")
+    for s in sets:
+        parse_override(s)
+
+    from_dir = d.get("from")
+    if from_dir is not None and (not isinstance(from_dir, str) or not from_dir):
+        raise ConfigError(f"{src}: from must be a folder (a prepared strip)")
+
+    if "grid" in d and "points" in d:
+        raise ConfigError(f"{src}: give either [grid] or [[points]], not both")
+    dims: dict = {}
+    points: list = []
+    if "grid" in d:
+        g = d["grid"]
+        if not isinstance(g, dict) or not g:
+            raise ConfigError(f"{src}: grid is empty: give at least one key with a list of values")
+        for k, vals in g.items():
+            _check_override_key(src, "grid", k)
+            if not isinstance(vals, list) or not vals:
+                raise ConfigError(f"{src}: grid: {k!r} must be a non-empty list of values")
+            if len(set(map(repr, vals))) != len(vals):
+                raise ConfigError(f"{src}: grid: {k!r} names a value twice")
+            dims[k] = list(vals)
+        points = [dict(zip(dims, combo)) for combo in itertools.product(*dims.values())]
+    elif "points" in d:
+        pts = d["points"]
+        if not isinstance(pts, list) or not pts:
+            raise ConfigError(f"{src}: points is empty: give at least one [[points]] table")
+        for i, p in enumerate(pts):
+            if not isinstance(p, dict):
+                raise ConfigError(f"{src}: points[{i}] must be a table of key = value")
+            for k in p:
+                _check_override_key(src, f"points[{i}]", k)
+            points.append(dict(p))
+    else:
+        points = [{}]  # replicates of the base alone
+
+    slurm = d.get("slurm", {})
+    if not isinstance(slurm, dict):
+        raise ConfigError(f"{src}: slurm must be a table of SLURMCluster keywords")
+    if "jobs" in slurm and (not isinstance(slurm["jobs"], int) or slurm["jobs"] < 1):
+        raise ConfigError(f"{src}: slurm.jobs = {slurm['jobs']!r}: must be an integer >= 1")
+
+    return SweepSpec(base=base, replicates=replicates, root_seed=root_seed,
+                     metrics=tuple(metrics), times=times, from_dir=from_dir, until=until,
+                     sets=tuple(sets), workers=workers, name=str(d.get("name", "")),
+                     dims=dims, points=points, slurm=dict(slurm), source=src)
+
+
+def load_spec(path: str | os.PathLike) -> SweepSpec:
+    """Read and check a spec file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"sweep spec {str(p)!r} not found")
+    try:
+        d = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{p} is not valid TOML: {e}") from None
+    return parse_spec(d, source=str(p))
+
+
+def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:
+    """The spec as the nested dicts of its TOML (written to ``SWEEP/spec.json``)."""
+    d: dict[str, Any] = {"base": spec.base, "replicates": spec.replicates,
+                         "root_seed": spec.root_seed, "metrics": list(spec.metrics)}
+    if spec.times:
+        d["times"] = list(spec.times)
+    if spec.from_dir:
+        d["from"] = spec.from_dir
+    if spec.until is not None:
+        d["until"] = spec.until
+    if spec.sets:
+        d["set"] = list(spec.sets)
+    if spec.name:
+        d["name"] = spec.name
+    if spec.dims:
+        d["grid"] = spec.dims
+    elif spec.points != [{}]:
+        d["points"] = spec.points
+    if spec.slurm:
+        d["slurm"] = spec.slurm
+    return d
+
+
+def resolved_config(task: Task) -> Config:
+    return Config.from_dict(tomllib.loads(task.config_toml))

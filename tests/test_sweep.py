@@ -1,0 +1,190 @@
+"""Sweeps on Dask: tasks, seeds, skipping finished runs, a killed worker, errors, the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from epifinger.cli import main
+from epifinger.io.config import load
+from epifinger.params import ConfigError
+from epifinger.runner import prepare
+from epifinger.sweep import METRICS, load_spec, parse_spec, replicate_seeds, run_sweep
+
+SMALL = ["box.width=20.0", "box.height=30.0", "box.strip_height=8.0", "prepare.relax_time=2.0",
+         "output.interval=1.0", "output.checkpoint_interval=2.0", "run.dt=0.01",
+         "prepare.dt=0.0"]
+METRIC_NAMES = ["front_std", "finger_length", "mean_speed", "cells"]
+
+
+@pytest.fixture(scope="module")
+def strip(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "strip"
+    prepare(load("demo", SMALL), out, quiet=True)
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import Client
+
+    from epifinger.sweep.driver import local_cluster
+
+    c = local_cluster(2)
+    client = Client(c)
+    yield client
+    client.close()
+    c.close()
+
+
+def spec_dict(strip, until=6.0, **kw):
+    d = {"base": "demo", "from": str(strip), "until": until, "replicates": 2,
+         "root_seed": 20261213, "metrics": METRIC_NAMES, "times": [until],
+         "set": SMALL, "grid": {"leader.m_max": [2.5, 4.5]}}
+    d.update(kw)
+    return d
+
+
+def test_seed_derivation_is_pinned():
+    # SeedSequence(root).spawn(n)[r].generate_state(1, uint32)[0] with the top bit cleared
+    assert replicate_seeds(20261213, 3) == [369703956, 1944307185, 1051862449]
+    assert replicate_seeds(20261213, 2) == replicate_seeds(20261213, 3)[:2]
+    assert replicate_seeds(1, 2) != replicate_seeds(2, 2)
+
+
+def test_tiny_sweep_gives_one_row_per_point_and_seed_and_reruns_nothing(strip, cluster,
+                                                                       tmp_path):
+    spec = parse_spec(spec_dict(strip))
+    res = run_sweep(spec, tmp_path / "sw", client=cluster, quiet=True)
+    df = res.table
+    assert len(df) == 4 and res.ran == 4 and res.failed == 0
+    assert sorted(df["leader.m_max"]) == [2.5, 2.5, 4.5, 4.5]
+    assert set(df["seed"]) == set(replicate_seeds(20261213, 2))
+    assert df["key"].nunique() == 4 and (df["error"].fillna("") == "").all()
+    assert (df["cells"] > 50).all() and np.isfinite(df["front_std"]).all()
+    for name in ("results.csv", "results.parquet", "results.nc"):
+        assert (tmp_path / "sw" / name).is_file()
+    import pandas as pd
+    import xarray as xr
+    back = pd.read_parquet(tmp_path / "sw" / "results.parquet")
+    assert back["seed"].tolist() == df["seed"].tolist()
+    ds = xr.open_dataset(tmp_path / "sw" / "results.nc")
+    assert dict(ds.sizes) == {"leader.m_max": 2, "replicate": 2, "time": 1}
+    np.testing.assert_allclose(ds["cells"].values.ravel(), df["cells"].values)
+    ds.close()
+    # every run folder is an ordinary run folder
+    run0 = tmp_path / "sw" / "runs" / df["key"][0] / "run"
+    assert json.loads((run0 / "summary.json").read_text())["exit_reason"] == "completed"
+
+    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "sw" / "runs").glob("*/rows.json")}
+    again = run_sweep(spec, tmp_path / "sw", client=cluster, quiet=True)
+    assert again.ran == 0 and again.skipped == 4
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    assert again.table.equals(df)
+
+
+def test_a_killed_worker_changes_nothing(strip, cluster, tmp_path):
+    d = spec_dict(strip, until=60.0, times=[30.0, 60.0])
+    ref = run_sweep(parse_spec(d), tmp_path / "ref", client=cluster, quiet=True)
+    assert len(ref.table) == 8
+    out = tmp_path / "killed"
+    killed = {}
+
+    def killer():
+        deadline = time.time() + 60
+        while time.time() < deadline and not killed:
+            for task in out.glob("runs/*/task.json"):
+                folder = task.parent
+                ck = folder / "run" / "checkpoint" / "state.npz"
+                if ck.is_file() and not (folder / "rows.json").exists():
+                    pid = json.loads(task.read_text())["pid"]
+                    os.kill(pid, signal.SIGKILL)
+                    killed.update(pid=pid, folder=folder)
+                    return
+            time.sleep(0.05)
+
+    th = threading.Thread(target=killer)
+    th.start()
+    res = run_sweep(parse_spec(d), out, client=cluster, quiet=True)
+    th.join()
+    assert killed, "no worker was killed mid-run"
+    timing = json.loads((killed["folder"] / "timing.json").read_text())
+    assert timing["pid"] != killed["pid"]  # the task was done again, by another process
+    assert len(res.table) == 8
+    assert (out / "results.csv").read_bytes() == (tmp_path / "ref" / "results.csv").read_bytes()
+
+
+def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
+    d = spec_dict(strip, until=2.0, times=[2.0], replicates=1)
+    d["grid"] = {"run.dt": [0.01, 0.1]}  # 0.1 blows up within a few steps
+    res = run_sweep(parse_spec(d), tmp_path / "sw", client=cluster, quiet=True)
+    df = res.table
+    assert len(df) == 2 and res.failed == 1
+    bad = df[df["run.dt"] == 0.1].iloc[0]
+    assert bad["error"].startswith("blow-up") and np.isnan(bad["cells"])
+    good = df[df["run.dt"] == 0.01].iloc[0]
+    assert good["error"] == "" and good["cells"] > 50
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"colour": 1}, "unknown key 'colour'"),
+    ({"metrics": ["front_std", "beauty"]}, "unknown metric 'beauty'"),
+    ({"grid": {}}, "grid is empty"),
+    ({"grid": {"leader.m_max": []}}, "'leader.m_max' must be a non-empty list"),
+    ({"grid": {"leader.m_max": [-1.0]}}, "leader.m_max"),
+    ({"grid": {"leader.nonsense": [1.0]}}, "leader.nonsense"),
+    ({"replicates": 0}, "replicates = 0"),
+    ({"times": [100.0]}, "after until"),
+])
+def test_bad_spec_names_the_key_before_anything_runs(strip, tmp_path, change, words):
+    d = spec_dict(strip)
+    d.update(change)
+    with pytest.raises(ConfigError, match=words.replace("(", r"\(")):
+        spec = parse_spec(d)
+        run_sweep(spec, tmp_path / "sw", quiet=True)
+    assert not (tmp_path / "sw").exists()
+
+
+def test_cli_lists_metrics_and_refuses_a_bad_spec(tmp_path, capsys):
+    assert main(["sweep", "--metrics"]) == 0
+    out = capsys.readouterr().out
+    for name in METRICS:
+        assert name in out
+    for name in ("front_std", "finger_length", "finger_width", "f30"):
+        assert name in METRICS
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "s1"\nroot_seed = 1\nmetrics = ["front_std"]\n[grid]\n')
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "sw")]) == 2
+    assert "grid is empty" in capsys.readouterr().err
+    assert not (tmp_path / "sw").exists()
+
+
+def test_slurm_dry_run_prints_the_job_script(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text('base = "s1"\nroot_seed = 1\nreplicates = 3\nmetrics = ["front_std"]\n'
+                    '[grid]\n"leader.m_max" = [2.5, 3.5]\n'
+                    '[slurm]\nqueue = "short"\nwalltime = "01:00:00"\njobs = 4\n')
+    assert main(["sweep", str(spec), "--slurm", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "#SBATCH" in out and "-p short" in out and "01:00:00" in out
+    assert "export NUMBA_NUM_THREADS=1" in out and "6 runs" in out
+
+
+def test_spec_file_round_trip(strip, tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(f'base = "demo"\nfrom = "{strip}"\nreplicates = 2\nroot_seed = 5\n'
+                 'metrics = ["cells"]\n[[points]]\n"leader.m_max" = 2.5\n'
+                 '[[points]]\n"leader.m_max" = 3.5\n"graded.R_LC" = 8.0\n')
+    spec = load_spec(p)
+    tasks = spec.tasks(tmp_path / "sw")
+    assert len(tasks) == 4 and len({t.key for t in tasks}) == 4
+    assert [t.overrides for t in tasks[2:]] == [{"leader.m_max": 3.5, "graded.R_LC": 8.0}] * 2
+    assert spec.tasks(tmp_path / "sw") == tasks  # keys are stable
+    assert load(spec.base).run.seed not in {t.seed for t in tasks}
