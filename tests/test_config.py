@@ -253,3 +253,21 @@ def test_resume_of_a_finished_run_says_it_is_complete(tmp_path):
     assert r.returncode == 2 and "is complete" in r.stderr and "--until" in r.stderr
     r = cli("resume", str(out), "--until", "0.2")
     assert r.returncode == 2 and "--until 0.2" in r.stderr
+
+
+def test_base_of_and_base_note(tmp_path):
+    from epifinger.io.config import base_note, base_of, to_toml
+
+    bare = tmp_path / "bare.toml"
+    bare.write_text("[box]\nwidth = 30.0\n")
+    named = tmp_path / "named.toml"
+    named.write_text('preset = "s1"\n[box]\nwidth = 30.0\n')
+    full = tmp_path / "full.toml"
+    full.write_text(to_toml(load(str(bare))))
+    assert base_of("paper") == "preset paper" and base_note("paper") is None
+    assert base_of(named) == "preset s1" and base_note(named) is None
+    assert base_of(bare) == "the built-in defaults"
+    note = base_note(bare)
+    assert note and "names no preset" in note and "box.strip_height = 15.0" in note
+    assert base_note(full) is None  # every key set: the base does not matter
+    assert load(str(full)) == load(str(bare))

@@ -78,3 +78,35 @@ def test_plot_functions_take_and_return_axes():
     assert figures.plot_fig7(ax=ax) is ax
     assert figures.plot_alert() is not None
     plt.close("all")
+
+
+def test_text_output_has_units_rounded_numbers_and_says_stable(capsys):
+    rc, out, _ = run(capsys, "threshold")
+    assert rc == 0 and "Pa s/um" in out and "None" not in out
+    a1c = a1_critical_longwave(FrontParams())
+    assert f"critical a1 = {a1c:.4g} Pa s/um" in out and repr(a1c) not in out
+    rc, out, _ = run(capsys, "threshold", "--compressible")
+    assert rc == 0 and "stable for every q" in out and "None" not in out
+    rc, out, _ = run(capsys, "most-unstable", "--a1", "10")
+    assert rc == 0 and out.startswith("stable for every q at a1 = 10 Pa s/um") and "None" not in out
+    rc, out, _ = run(capsys, "most-unstable", "--a1", "200")
+    assert rc == 0 and "1/um" in out and "1/s" in out and "unstable band 0 < q <" in out
+    d = json.loads(run(capsys, "most-unstable", "--a1", "200", "--json")[1])
+    assert f"q* = {d['q_star']:.4g} 1/um" in out and repr(d["q_star"]) not in out
+    rc, out, _ = run(capsys, "omega", "--a1", "200", "--q", "0.05", "0.1")
+    lines = out.strip().splitlines()
+    assert rc == 0 and "[1/um]" in lines[1] and "[1/s]" in lines[1] and len(lines) == 4
+    w = json.loads(run(capsys, "omega", "--a1", "200", "--q", "0.05", "--json")[1])["omega_re"]
+    assert lines[2].split()[:2] == ["0.05", f"{w:.4g}"]
+
+
+def test_help_gives_units(capsys):
+    for argv, units in [(["--help"], ["1/um", "1/s", "Pa s/um"]),
+                        (["omega", "--help"], ["[1/um]", "[Pa s/um]", "mu [Pa s]", "[um]"]),
+                        (["threshold", "--help"], ["gamma [Pa um]", "[um]"]),
+                        (["most-unstable", "--help"], ["[Pa s/um]", "alpha [1/s]"])]:
+        with pytest.raises(SystemExit):
+            main(["stability", *argv])
+        text = " ".join(capsys.readouterr().out.split())
+        for u in units:
+            assert u in text, (argv, u)

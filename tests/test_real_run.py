@@ -24,7 +24,7 @@ import pytest
 from epifinger.analysis.frames import open_trajectory
 from epifinger.cli import main
 from epifinger.io.config import load
-from epifinger.render.movie import BACKGROUND
+from epifinger.render.movie import BACKGROUND, band_height, movie_resolution
 from epifinger.runner import run
 
 from helpers import REGULAR_ONLY
@@ -109,20 +109,24 @@ def test_figures_of_a_leaderless_run(real_run, capsys):
     printed = capsys.readouterr().out
     files = sorted(folder.iterdir())
     assert f"wrote {len(files)} files to {folder}" in printed
-    names = {p.stem for p in files}
+    # every name ends in the frame's time (t = 6): NAME_t6.png
+    assert all(p.stem.endswith("_t6") for p in files)
+    names = {p.stem[: -len("_t6")] for p in files}
     assert {"front", "divisions"} <= names
     # finger panels exactly when there are fingers (none yet: no leaders), no ablation panel
     assert (names & FINGER_PANELS) == (FINGER_PANELS if d["fingers"] else set())
     assert "orientation_ablation" not in names
+    if not d["fingers"]:  # and it says why
+        assert "no finger: no leader in this run" in printed
     for n in names:
-        png, pdf, cv = (folder / f"{n}.{ext}" for ext in ("png", "pdf", "csv"))
+        png, pdf, cv = (folder / f"{n}_t6.{ext}" for ext in ("png", "pdf", "csv"))
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
         assert pdf.read_bytes()[:5] == b"%PDF-", pdf
         assert cv.stat().st_size > 0, cv
         _csv(cv)
     assert len(files) == 3 * len(names)
 
-    header, rows = _csv(folder / "front.csv")
+    header, rows = _csv(folder / "front_t6.csv")
     assert header == ["x", "h", "valid", "baseline"]
     a = np.array(rows, float)
     last = frames[-1]
@@ -136,7 +140,7 @@ def test_figures_of_a_leaderless_run(real_run, capsys):
     # std(h) over the valid columns is the front_std that analyze reports (no finger)
     assert np.std(a[valid, 1]) == pytest.approx(d["front_std"], abs=1e-3)
 
-    header, rows = _csv(folder / "divisions.csv")
+    header, rows = _csv(folder / "divisions_t6.csv")
     assert header == ["t", "x", "y", "depth_below_last_front"]
     assert len(rows) == sum(fr.divisions.shape[0] for fr in frames)
 
@@ -149,23 +153,32 @@ def test_movie_has_one_frame_per_trajectory_frame(real_run, capsys):
     meta, pics = _read_movie(path)
     assert len(pics) == len(frames) == 7
     assert meta["fps"] == 15
-    # 0.1 l0 per pixel, padded to a multiple of 16; height cropped 3 l0 above the top element
-    res = 0.1
+    # 1080 px on the longer side of the picture (at least 8 px per l0), padded to a multiple
+    # of 16; height cropped 3 l0 above the top element; a legend band under the picture
     ytop = max(fr.pos[:, 1].max() for fr in frames) + 3.0
-    assert meta["size"] == (-(-round(frames[0].Lx / res) // 16) * 16,
-                            -(-round(ytop / res) // 16) * 16)
+    res = movie_resolution(frames[0].Lx, ytop)
+    assert max(frames[0].Lx, ytop) / res == pytest.approx(1080) and res <= 1 / 8
+    ny = round(ytop / res)
+    W = -(-round(frames[0].Lx / res) // 16) * 16
+    hb = band_height(W)
+    assert meta["size"] == (W, -(-(ny + hb) // 16) * 16)
     for k, (fr, img) in enumerate(zip(frames, pics)):
-        tissue = np.abs(img.astype(int) - BACKGROUND).sum(-1) > 30
-        H = tissue.shape[0]
+        H = img.shape[0]
+        pic, band = img[: H - hb], img[H - hb :]
+        tissue = np.abs(pic.astype(int) - BACKGROUND).sum(-1) > 30
+        Hp = tissue.shape[0]
         # the strip fills the bottom of the picture
-        assert tissue[int(0.7 * H):].mean() > 0.8, k
-        # a time stamp in the top-left corner (above the tissue), different in every frame
-        assert tissue[:25, :80].sum() > 20, k
-        # the highest tissue row, stamp left out, sits just above the highest element
-        tissue[:25, :80] = False
+        assert tissue[int(0.7 * Hp):].mean() > 0.8, k
+        # the highest tissue row sits just above the highest element
         rows = np.flatnonzero(tissue.any(1))
-        y_edge = (H - rows[0]) * res
+        y_edge = (Hp - rows[0]) * res
         assert 0.0 < y_edge - fr.pos[:, 1].max() < 1.2, k
+        # a time stamp at the left of the band, different in every frame; the legend on the
+        # right of the band is the same in every frame
+        ink = np.abs(band[:, : W // 4].astype(int) - BACKGROUND).sum(-1) > 30
+        assert ink.sum() > 20, k
         if k:
-            prev = pics[k - 1][:25, :80].astype(int)
-            assert (np.abs(img[:25, :80].astype(int) - prev).sum(-1) > 30).sum() > 10, k
+            prev = pics[k - 1][H - hb :]
+            assert (np.abs(band[:, : W // 4].astype(int) - prev[:, : W // 4]).sum(-1)
+                    > 30).sum() > 10, k
+            assert np.abs(band[:, W // 3 :].astype(int) - prev[:, W // 3 :]).mean() < 2, k

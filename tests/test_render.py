@@ -16,7 +16,16 @@ from epifinger.render.figures import (
     plot_velocity_field,
     plot_voronoi,
 )
-from epifinger.render.movie import BACKGROUND, LEADER_RGB, movie_frame, render_movie, voronoi_rgb
+from epifinger.render.movie import (
+    BACKGROUND,
+    LEADER_RGB,
+    band_height,
+    legend_band,
+    movie_frame,
+    movie_resolution,
+    render_movie,
+    voronoi_rgb,
+)
 
 from test_analysis_claims import synthetic_run  # noqa: E402
 
@@ -67,12 +76,21 @@ def test_movie_has_expected_frames_and_size(run, tmp_path):
     meta, frames = _read_movie(path)
     assert len(frames) == 7
     # 60 l0 at 0.2 l0 per pixel = 300 px, padded to a multiple of 16; the height is cropped
-    # to 3 l0 above the highest element (about 29.6 l0 -> ~163 px, padded to 176)
+    # to 3 l0 above the highest element (about 29.6 l0 -> ~163 px), plus the legend band
+    # (40 px at this width), padded to a multiple of 16
     assert meta["size"][0] == 304 and meta["size"][1] % 16 == 0
     with open_trajectory(run) as traj:
         ytop = max(fr.pos[:, 1].max() for fr in traj) + 3.0
-    assert meta["size"][1] == -(-int(round(ytop / 0.2)) // 16) * 16
+    assert meta["size"][1] == -(-(int(round(ytop / 0.2)) + band_height(304)) // 16) * 16
     assert meta["fps"] == 10
+    # the band is at the bottom: not the picture's background everywhere, and the same in
+    # every frame except where the time stamp is (its left)
+    band = [f[-band_height(304):] for f in frames]
+    assert (np.abs(band[0].astype(int) - BACKGROUND).sum(-1) > 60).mean() > 0.01
+    right = [b[:, 304 // 3 :].astype(int) for b in band]
+    assert all(np.abs(r - right[0]).mean() < 2 for r in right)  # (the codec blurs a little)
+    left = [b[:, : 304 // 4].astype(int) for b in band]
+    assert (np.abs(left[0] - left[-1]).sum(-1) > 60).sum() > 20  # t = 300 t0 vs t = 600 t0
     # the finger grows: more tissue pixels in the last frame than in the first
     tissue = [np.mean(np.abs(f.astype(int) - BACKGROUND).sum(-1) > 30) for f in frames]
     assert tissue[-1] > tissue[0]
@@ -98,6 +116,17 @@ def test_time_stamp_and_cable_are_drawn(run):
     d = movie_frame(fr1, resolution=0.2, stamp=TimeStamp(14))
     assert (c[:30, :150] != a[:30, :150]).any()  # text in the top-left corner
     assert (c[:30, :150] != d[:30, :150]).any()  # a different time, a different stamp
+    # with a band: the picture is unchanged above it, the stamp goes into the band's left
+    band = legend_band(a.shape[1], "type")
+    e = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14), band=band)
+    hb = band.shape[0]
+    H = e.shape[0]
+    assert H % 16 == 0 and H >= hb + 150 and e.shape[1] == a.shape[1]
+    assert np.array_equal(e[H - hb - 100 : H - hb], a[-100:])  # the picture's bottom rows
+    q = a.shape[1] // 4
+    assert (e[H - hb :, :q] != band[:, :q]).any()  # the time stamp
+    assert np.array_equal(e[H - hb :, a.shape[1] // 3 :], band[:, a.shape[1] // 3 :])
+    assert (e[:30, :150] == BACKGROUND).all() and not (c[:30, :150] == BACKGROUND).all()
 
 
 def test_voronoi_rgb_colours_the_leader_red(run):
@@ -118,15 +147,16 @@ def test_figures_for_a_short_run(run, tmp_path):
     expected = {"front", "voronoi_finger", "velocity_field", "speed_profile", "orientation",
                 "traction_pattern", "traction_longitudinal", "traction_transverse", "divisions",
                 "orientation_ablation"}
-    assert names == expected
+    assert names == {f"{n}_t400" for n in expected}  # the frame's time in every name
     for n in expected:
         for ext in ("png", "pdf", "csv"):
-            f = tmp_path / "fig" / f"{n}.{ext}"
+            f = tmp_path / "fig" / f"{n}_t400.{ext}"
             assert f.is_file() and f.stat().st_size > 0, f
-    header = (tmp_path / "fig" / "traction_transverse.csv").read_text().splitlines()[0]
+    header = (tmp_path / "fig" / "traction_transverse_t400.csv").read_text().splitlines()[0]
     assert header.split(",") == ["finger", "s", "T_t", "count", "sem", "T_in"]
-    rows = (tmp_path / "fig" / "speed_profile.csv").read_text().splitlines()
+    rows = (tmp_path / "fig" / "speed_profile_t400.csv").read_text().splitlines()
     assert len(rows) == 11  # header + 10 bins for the one finger
+
 
 
 def test_plot_functions_take_ax_and_return_it(run):
@@ -170,8 +200,43 @@ def test_write_demo_outputs_and_movie_cli(run, capsys):
     paths = write_demo_outputs(run)
     assert (run / "movie_type.mp4") in paths and all(p.exists() for p in paths)
     assert any(p.parent.name == "figures" for p in paths)
-    assert main(["movie", str(run), "--color", "g", "--fps", "5", "--quiet"]) == 0
+    assert main(["movie", str(run), "--color", "g", "--fps", "5", "--quiet",
+                 "--size", "320"]) == 0
     assert capsys.readouterr().out.strip().endswith("movie_g.mp4")
     assert len(_read_movie(run / "movie_g.mp4")[1]) == 7
     assert main(["figures", str(run)]) == 0
     assert "figures" in capsys.readouterr().out
+
+
+def test_default_size_and_the_band_legend_and_colour_bar():
+    # 1080 px on the long side, but at least 8 px per l0
+    assert movie_resolution(120.0, 60.0) == pytest.approx(120.0 / 1080)
+    assert movie_resolution(20.0, 11.0) == pytest.approx(20.0 / 1080)
+    assert movie_resolution(400.0, 100.0) == pytest.approx(1 / 8)
+    assert movie_resolution(60.0, 30.0, size=240) == pytest.approx(1 / 8)
+
+    def ink(img, rgb):
+        return (np.abs(img.astype(int) - np.asarray(rgb)).sum(-1) < 30).sum()
+
+    typ = legend_band(800, "type")
+    assert typ.shape == (band_height(800), 800, 3)
+    # the legend's patches: the leader's red and the boundary's blue are in the band
+    assert ink(typ, LEADER_RGB) > 20 and ink(typ, (31, 119, 180)) > 20
+    assert ink(legend_band(800, "type", cable=True), (20, 20, 20)) > ink(typ, (20, 20, 20))
+    # the colour bar: viridis from dark purple (0) to yellow (vmax); tick labels follow vmax
+    sp = legend_band(800, "speed", vmax=0.3)
+    assert ink(sp, (68, 1, 84)) > 10 and ink(sp, (253, 231, 37)) > 10
+    assert ink(sp, LEADER_RGB) == 0
+    assert not np.array_equal(sp, legend_band(800, "speed", vmax=3.0))
+    assert not np.array_equal(sp, legend_band(800, "traction", vmax=0.3))
+    g = legend_band(800, "g")
+    assert ink(g, (13, 8, 135)) > 10  # plasma's 0
+    with pytest.raises(ValueError, match="colour mode"):
+        legend_band(800, "pink")
+
+
+def test_render_movie_refuses_bad_arguments(run, tmp_path):
+    for kw, word in [(dict(path=tmp_path / "m.avi"), ".mp4"), (dict(every=0), "every"),
+                     (dict(fps=0), "fps")]:
+        with pytest.raises(ValueError, match=word):
+            render_movie(run, **{"path": tmp_path / "m.mp4", **kw}, progress=False)

@@ -10,17 +10,42 @@ from pathlib import Path
 from . import __version__
 from .params import ConfigError
 
+DESCRIPTION = """\
+Simulate, analyse and draw the leader-cell fingering of an epithelial sheet (Yang & Levine):
+prepare a walled strip of cells, release it with leader cells, graded followers and a cable,
+grow fingers, measure them, and draw the paper's figures and movies; plus the continuum theory
+of the front's stability. Lengths are in cell lengths l0, times in t0, forces in F0."""
+
+EPILOG = """\
+a first session:
+  epifinger presets                           the built-in experiments (s1 ... s7, paper, demo)
+  epifinger prepare paper -o strip/           prepare the paper's strip once
+  epifinger run s1 --from strip/ -o s1/       grow a finger (leader, followers, cable)
+  epifinger analyze s1/                       the finger's length, width, speeds, tractions
+  epifinger figures s1/                       the paper's panels into s1/figures/
+  epifinger movie s1/ --color speed           a movie of the run
+  epifinger demo                              all of it on a small strip, in a few minutes
+
+exit codes: 0 done, 2 bad input (one line naming the option), 3 blow-up, 130 interrupted
+(checkpointed: `epifinger resume` goes on). Every command takes --help."""
+
+
 EXIT_OK, EXIT_BAD_INPUT, EXIT_BLOWUP, EXIT_INTERRUPTED = 0, 2, 3, 130
 
 
 def _config(args):
-    from .io.config import load
+    from .io.config import base_note, load, presets
     sets = list(args.set or [])
     if getattr(args, "protocol", None):
         sets.append(f'prepare.protocol="{args.protocol}"')
     if getattr(args, "until", None) is not None:
         sets.append(f"run.until={args.until!r}")
-    return load(args.config, sets)
+    cfg = load(args.config, sets)
+    if args.config not in presets():  # a file: say which base it started from
+        note = base_note(args.config)
+        if note:
+            print(f"epifinger: note: {note}", file=sys.stderr)
+    return cfg
 
 
 def _report(res, quiet: bool) -> int:
@@ -69,7 +94,7 @@ def cmd_config(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import bench
     from .engine import check_threads
-    check_threads(args.threads)
+    args.threads = check_threads(args.threads)  # None: all of numba's threads, as for run
     for n in args.n:
         if n < 100:
             raise ConfigError(f"--n {n}: must be >= 100 particles")
@@ -104,9 +129,16 @@ def _common_run_args(p, config=True):
                    help="threads (default: NUMBA_NUM_THREADS); results do not depend on it")
 
 
+CONFIG_DESCRIPTION = ("Print the fully resolved configuration of a preset or a TOML file, "
+                      "with every key's meaning, unit and allowed range as comments: a "
+                      "starting point to edit (`epifinger config paper > my.toml`). ")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="epifinger", description=__doc__)
-    ap.add_argument("--version", action="version", version=f"epifinger {__version__}")
+    ap = argparse.ArgumentParser(prog="epifinger", description=DESCRIPTION, epilog=EPILOG,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"epifinger {__version__}",
+                    help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)")
@@ -123,38 +155,51 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_prepare, until=None)
 
     p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint")
-    p.add_argument("folder", type=Path)
+    p.add_argument("folder", type=Path, metavar="FOLDER",
+                   help="a run or prepare folder (after Ctrl-C, kill, or to run it longer)")
     p.add_argument("--until", type=float, help="new end time, t0 since release")
-    p.add_argument("--quiet", action="store_true")
-    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads (default: NUMBA_NUM_THREADS); results do not depend on it")
     p.set_defaults(func=cmd_resume)
 
     p = sub.add_parser("presets", help="list the built-in presets")
     p.set_defaults(func=cmd_presets)
 
-    p = sub.add_parser("config", help="print the fully resolved TOML of a preset or file")
-    p.add_argument("config", metavar="CONFIG|PRESET")
-    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    from .io.config import BASE_HELP
+    p = sub.add_parser("config", help="print the fully resolved TOML of a preset or file",
+                       description=CONFIG_DESCRIPTION + BASE_HELP)
+    p.add_argument("config", metavar="CONFIG|PRESET",
+                   help="a TOML file or a preset name (`epifinger presets`)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override one key; repeatable (e.g. --set run.seed=3)")
     p.set_defaults(func=cmd_config, until=None, protocol=None)
 
     p = sub.add_parser("bench", help="throughput of the step at the paper's density")
     p.add_argument("--n", type=int, nargs="+", default=[10000, 50000],
                    help="numbers of particles (elements), one or more")
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads (default: NUMBA_NUM_THREADS, as for run; --threads 1 for the "
+                   "single-thread figure)")
     p.add_argument("--seconds", type=float, default=2.0, help="timed seconds per size")
     p.add_argument("--json", action="store_true", help="one JSON object per size")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures")
-    p.add_argument("-o", "--output", type=Path, default=Path("demo_out"))
-    p.add_argument("--force", action="store_true")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("-o", "--output", type=Path, default=Path("demo_out"),
+                   help="output folder (default: demo_out)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_demo)
 
     from .analysis.cli import add_parsers as add_analysis
     from .continuum.cli import add_parser as add_stability
     add_analysis(sub)
     add_stability(sub)
+    from .sweep.cli import add_parser as add_sweep
+    from .report.cli import add_parser as add_claims
+    add_sweep(sub)
+    add_claims(sub)
     return ap
 
 

@@ -509,7 +509,9 @@ class EngineParams(_Section):
 class AnalysisParams(_Section):
     """Parameters of the pictures drawn from a run."""
 
-    D_max: float = param(0.75, "maximum separation of the generalized Voronoi construction", "l0",
+    D_max: float = param(0.75, "maximum separation of the generalized Voronoi construction "
+                         "(the tissue of analyze, figures and movie of this run; detachments: "
+                         "elements within 2 D_max are one cluster)", "l0",
                          lo=0.0, lo_open=True, paper="D_max")
 
 

@@ -137,6 +137,16 @@ class _Interrupt:
 
 
 # ---------------------------------------------------------------------------- progress
+def _in_notebook() -> bool:
+    """Running in a Jupyter kernel (where stderr is not a terminal but a bar is wanted)."""
+    ip = sys.modules.get("IPython")
+    try:
+        shell = ip.get_ipython() if ip is not None else None
+    except Exception:  # noqa: BLE001
+        return False
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
+
+
 class _Progress:
     """Simulated time, cells, particle-steps/s and ETA on stderr (only on a terminal).
 
@@ -145,8 +155,8 @@ class _Progress:
 
     def __init__(self, total_t: float | None, t0: float, quiet: bool, desc: str):
         self.bar = None
-        if not quiet and sys.stderr.isatty():
-            from tqdm import tqdm
+        if not quiet and (sys.stderr.isatty() or _in_notebook()):
+            from tqdm.auto import tqdm  # a widget in Jupyter, text on a terminal
             if total_t is None:
                 fmt = "{desc}: {n:.1f} t0 [{elapsed}{postfix}]"
             else:
@@ -552,12 +562,15 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
         quiet: bool = False, threads: int | None = None) -> RunResult:
     """Release a strip and run it to ``cfg.run.until`` in folder ``out``.
 
-    With ``from_dir`` (a finished prepare folder) the strip is copied into ``out/strip``;
+    With ``from_dir`` (a finished prepare folder, or a run folder: its ``strip/``) the strip is
+    copied into ``out/strip``;
     otherwise it is prepared there first by ``cfg.prepare``.
     """
     out = Path(out)
     if from_dir is not None:
         from_dir = Path(from_dir)
+        if not (from_dir / STRIP_FILE).is_file() and (from_dir / "strip" / STRIP_FILE).is_file():
+            from_dir = from_dir / "strip"  # a run folder: start from the strip it started from
         a, b = from_dir.resolve(), out.resolve()
         if a == b or b in a.parents:
             raise ConfigError(f"--from {str(from_dir)!r} lies in the output folder {str(out)!r}, "

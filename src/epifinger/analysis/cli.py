@@ -13,11 +13,29 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["add_parsers", "main", "analyze_run", "write_demo_outputs"]
+__all__ = ["add_parsers", "main", "analyze_run", "no_finger_reason", "run_d_max",
+           "write_demo_outputs"]
+
+D_MAX_DEFAULT = 0.75
 
 
 class _BadInput(Exception):
     pass
+
+
+def run_d_max(path) -> float:
+    """``analysis.D_max`` [l0] of the run: read from the ``config.toml`` next to the trajectory
+    (``path``: a run or prepare folder, or its GSD file); 0.75 (Table S1) when there is none."""
+    import tomllib
+
+    p = Path(path)
+    cfg = (p if p.is_dir() else p.parent) / "config.toml"
+    try:
+        v = tomllib.loads(cfg.read_text()).get("analysis", {}).get("D_max", D_MAX_DEFAULT)
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError):
+        return D_MAX_DEFAULT
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+    return float(v) if ok else D_MAX_DEFAULT
 
 
 def _fail(msg: str) -> int:
@@ -28,6 +46,10 @@ def _fail(msg: str) -> int:
 def _open(out: str):
     from .frames import open_trajectory
 
+    p = Path(out)
+    if p.is_dir() and not (p / "trajectory.gsd").is_file() and (p / "prepare.gsd").is_file():
+        raise _BadInput(f"{p} is a prepare folder: it has no trajectory.gsd; its frames (the "
+                        f"preparation, t < 0) are in {p / 'prepare.gsd'}: give that file")
     try:
         traj = open_trajectory(out)
     except FileNotFoundError as e:
@@ -40,29 +62,78 @@ def _open(out: str):
     return traj
 
 
-def _clean(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
+# lengths and positions [l0] to 0.001 l0 (the picture's pixel is 0.1 l0); time as written;
+# every other float (speeds, tractions, fractions, correlations) to 4 significant digits
+_L0_KEYS = {"length", "width", "tip_x", "tip_y", "base_x", "baseline", "front_std"}
+
+
+def _round(v: float, key: str | None) -> float:
+    if key == "time":
+        return round(v, 6)
+    if key in _L0_KEYS:
+        return round(v, 3)
+    return float(f"{v:.4g}")
+
+
+def _clean(v, key: str | None = None):
+    """JSON-ready: non-finite floats become None, floats rounded to meaningful digits."""
+    if isinstance(v, float):
+        return _round(v, key) if math.isfinite(v) else None
     if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
+        return {k: _clean(x, k) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
+        return [_clean(x, key) for x in v]
     return v
 
 
-def analyze_run(out: str, time: float | None = None) -> dict:
+def no_finger_reason(traj, k: int, fa, hist: set, require_leader: bool = True) -> str:
+    """Why frame ``k`` has no finger, in words (``fa``: its :class:`FrontAnalysis`)."""
+    import numpy as np
+
+    from . import claims
+
+    fr = traj[k]
+    if not fa.front.valid.any():
+        return "no finger: no sheet front to measure (empty frame or no valid column)"
+    rise = "rises 3 l0 above the baseline"
+    yb = f"y_b = {fa.baseline:.2f} l0" if math.isfinite(fa.baseline) else "no baseline"
+    if not require_leader:
+        return f"no finger: no bump of the front {rise} ({yb})"
+    if fr.leader_cells.size == 0 and not hist:
+        later = [t for t, _, lead in claims._typeid_cells(traj) if t > fr.time and lead.any()]
+        if later:
+            return (f"no finger: no leader yet at t = {fr.time:g} t0 (the first is seen at "
+                    f"t = {later[0]:g} t0)")
+        return "no finger: no leader in this run (a finger must hold, or have held, a leader)"
+    parts = fa.parts
+    if fr.leader_cells.size and any(c.kind == "cluster" and c.has_leader
+                                    for c in parts.components):
+        if not np.isin(fr.leader_cells, parts.sheet_cells).any():
+            return "no finger: the leaders are in clusters detached from the sheet"
+    return (f"no finger: no bump of the front that holds a current or past leader {rise} "
+            f"({yb}; `--any-bump` counts bumps without a leader)")
+
+
+def analyze_run(out: str, time: float | None = None, *, require_leader: bool = True,
+                d_max: float | None = None, explain: bool = False) -> dict:
     """The metrics of every finger at ``time`` (default: the last frame) as a plain dict.
 
     Keys: ``time``, ``step``, ``fingers`` (list of :func:`claims.finger_metrics` dicts: ``length``,
     ``width``, ``f30``, ...), ``front_std``, ``baseline``, ``n_cells``, ``sheet_cells``,
     ``detached`` (``small``, ``clusters``, ``cells``, ``clusters_with_leader``),
-    ``protrusions``, ``protrusions_per_100``, ``leaders``. Non-finite numbers become ``None``.
-    Raises ``_BadInput`` for a missing run or a time outside the run.
+    ``protrusions``, ``protrusions_per_100``, ``leaders``. Non-finite numbers become ``None``;
+    lengths and positions are rounded to 0.001 l0, other floats to 4 significant digits.
+    ``require_leader=False`` counts bumps without a leader as fingers (``--any-bump``);
+    ``d_max`` defaults to the run's ``analysis.D_max``. With ``explain``, a frame without a
+    finger adds ``no_finger`` (why, in words). Raises ``_BadInput`` for a missing run or a time
+    outside the run.
     """
     from . import claims
     from .front import analyze_front
 
     traj = _open(out)
+    if d_max is None:
+        d_max = run_d_max(traj.path)
     with traj:
         try:
             k = traj.index_at(time)
@@ -70,7 +141,9 @@ def analyze_run(out: str, time: float | None = None) -> dict:
             raise _BadInput(str(e)) from None
         hist = claims.leader_history(traj, k)
         fr = traj[k]
-    fa = analyze_front(fr, leader_ids=hist)
+        fa = analyze_front(fr, leader_ids=hist, require_leader=require_leader, d_max=d_max)
+        why = (no_finger_reason(traj, k, fa, hist, require_leader)
+               if explain and not fa.fingers else None)
     fingers = [claims.finger_metrics(fr, f, fa.vimg) for f in fa.fingers]
     res = {
         "time": fr.time,
@@ -91,33 +164,38 @@ def analyze_run(out: str, time: float | None = None) -> dict:
         "protrusions_per_100": fa.protrusions_per_100(),
         "leaders": int(fr.leader_cells.size),
     }
+    if why is not None:
+        res["no_finger"] = why
     return _clean(res)
 
 
 def _cmd_analyze(args) -> int:
     try:
-        res = analyze_run(args.out, args.time)
+        res = analyze_run(args.out, args.time, require_leader=not args.any_bump,
+                          explain=not args.json)
     except _BadInput as e:
         return _fail(str(e))
     if args.json:
         print(json.dumps(res))
         return 0
+
     def f(v, spec=".2f"):
         return "-" if v is None else format(v, spec)
 
-    print(f"t = {res['time']:g} (step {res['step']}), cells {res['n_cells']} "
+    print(f"t = {res['time']:g} t0 (step {res['step']}), cells {res['n_cells']} "
           f"(sheet {res['sheet_cells']}), leaders {res['leaders']}")
-    print(f"baseline y_b = {f(res['baseline'])}, std(h) = {f(res['front_std'])}, "
+    print(f"baseline y_b = {f(res['baseline'])} l0, std(h) = {f(res['front_std'])} l0, "
           f"one-cell protrusions {res['protrusions']} ({f(res['protrusions_per_100'])} per 100 l0)")
     d = res["detached"]
     print(f"detached: {d['small']} loose cells/chains, {d['clusters']} clusters "
           f"({d['clusters_with_leader']} with a leader), {d['cells']} cells")
     if not res["fingers"]:
-        print("no finger")
+        print(res.get("no_finger", "no finger"))
         return 0
     cols = [("length", "L_f"), ("width", "W_f"), ("aspect", "L/W"), ("f30", "f30"),
             ("tip_x", "tip_x"), ("tip_y", "tip_y"), ("n_cells", "cells"), ("leaders", "lead"),
             ("speed_spearman", "rho_v"), ("T_l_tip", "T_l_tip"), ("T_in_edge", "T_in_edge")]
+    print("lengths and positions in l0, tractions in F0")
     print("finger " + " ".join(f"{h:>9}" for _, h in cols))
     for i, fg in enumerate(res["fingers"]):
         cells = []
@@ -129,7 +207,8 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from ..render.figures import make_figures
+    from ..render.figures import render_figures
+    from ..render.movie import time_label
 
     try:
         traj = _open(args.out)
@@ -137,27 +216,46 @@ def _cmd_figures(args) -> int:
             traj.index_at(args.time)
     except (_BadInput, ValueError) as e:
         return _fail(str(e))
-    paths = make_figures(args.out, args.time, t_removal=getattr(args, "t_removal", None))
-    folder = paths[0].parent if paths else Path(args.out) / "figures"
-    print(f"wrote {len(paths)} files to {folder}")
+    rep = render_figures(args.out, args.time, t_removal=args.t_removal)
+    print(f"figures of {args.out} at {time_label(rep.time)} (PNG, PDF and CSV each):")
+    for name, paths in rep.written.items():
+        print(f"  wrote   {paths[0].stem}")
+    by_reason: dict[str, list[str]] = {}
+    for name, why in rep.skipped.items():
+        by_reason.setdefault(why, []).append(name)
+    for why, names in by_reason.items():
+        print(f"  skipped {', '.join(names)}: {why}")
+    print(f"wrote {len(rep.paths)} files to {rep.folder}")
     return 0
 
 
 def _cmd_movie(args) -> int:
-    from ..render.movie import render_movie
+    from ..render.movie import MOVIE_FORMATS, render_movie
 
     if args.fps < 1:
-        return _fail("--fps must be at least 1")
+        return _fail(f"--fps must be an integer >= 1, got {args.fps}")
+    if args.every < 1:
+        return _fail(f"--every must be an integer >= 1 (use every K-th frame), got {args.every}")
+    if args.size < 16:
+        return _fail(f"--size must be at least 16 pixels, got {args.size}")
+    if args.output is not None and Path(args.output).suffix.lower() not in MOVIE_FORMATS:
+        return _fail(f"-o {args.output}: the movie is written as MP4 or GIF; give a file name "
+                     f"ending in {' or '.join(MOVIE_FORMATS)}")
     try:
         _open(args.out).close()
     except _BadInput as e:
         return _fail(str(e))
     try:
         path = render_movie(args.out, args.output, color=args.color, fps=args.fps,
-                            cable=args.cable, resolution=args.resolution, every=args.every,
+                            cable=args.cable, resolution=args.resolution, size=args.size,
+                            every=args.every, legend=not args.no_legend,
                             progress=None if not args.quiet else False)
     except ValueError as e:
         return _fail(str(e))
+    except (OSError, RuntimeError) as e:  # ffmpeg could not write the file
+        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+        return _fail(f"cannot write the movie {args.output or ''}: "
+                     f"{lines[-1] if lines else type(e).__name__}".replace("  ", " "))
     print(path)
     return 0
 
@@ -169,40 +267,70 @@ def _positive_float(s):
     return v
 
 
+def _int(s: str) -> int:
+    try:
+        return int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
+
+
 def add_parsers(subparsers) -> None:
     """Add ``analyze``, ``figures`` and ``movie`` to the subparsers of the top-level CLI."""
-    p = subparsers.add_parser("analyze", help="metrics of every finger at a time",
-                              description="Metrics of every finger at time T (default: the last "
-                              "frame), as a table or JSON.")
+    p = subparsers.add_parser(
+        "analyze", help="metrics of every finger at a time",
+        description="Metrics of every finger at time T (default: the last frame), as a table "
+        "or JSON: length, width, tip, cells, leaders, speed and traction profiles; the front's "
+        "baseline and roughness; detached cells. Lengths in l0, speeds in l0/t0, tractions in "
+        "F0. A finger is a bump of the front rising 3 l0 above the baseline that holds, or "
+        "held, a leader (docs/ANALYSIS.md); the table says why when there is none.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd) or a .gsd file")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="time since release [t0]; the nearest frame is used (default: last)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--json", action="store_true",
+                   help="print JSON instead of a table (floats rounded: lengths to 0.001 l0, "
+                   "the rest to 4 significant digits; null where undefined)")
+    p.add_argument("--any-bump", action="store_true",
+                   help="count every bump rising 3 l0 above the baseline as a finger, with or "
+                   "without a leader (the leaderless search used for the S2 runs, C2)")
     p.set_defaults(func=_cmd_analyze)
 
-    p = subparsers.add_parser("figures", help="the paper's figure panels as PNG, PDF and CSV",
-                              description="Write the figure panels of a run (PNG, PDF and the "
-                              "CSV of what each plots) into OUT/figures/.")
+    p = subparsers.add_parser(
+        "figures", help="the paper's figure panels as PNG, PDF and CSV",
+        description="Write the figure panels of a run at time T (PNG, PDF and the CSV of what "
+        "each plots) into OUT/figures/, named NAME_tT (e.g. front_t610.png), so panels of "
+        "different times do not overwrite each other. Prints which panels were written and "
+        "which were skipped, and why.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="time since release [t0] (default: the last frame)")
     p.add_argument("--t-removal", type=float, default=None, metavar="TR",
-                   help="leader-removal time of an ablation run (default: detected)")
+                   help="leader-removal time [t0] of an ablation run (default: detected)")
     p.set_defaults(func=_cmd_figures)
 
-    p = subparsers.add_parser("movie", help="an MP4 of the Voronoi picture through the run",
-                              description="Render the Voronoi picture of every frame to an MP4 "
-                              "(imageio-ffmpeg), with a time stamp on each frame.")
+    p = subparsers.add_parser(
+        "movie", help="an MP4 (or GIF) of the Voronoi picture through the run",
+        description="Render the Voronoi picture of every frame to an MP4 (H.264, through "
+        "imageio-ffmpeg) or, for -o FILE.gif, a GIF. By default the longer side of the picture "
+        "is 1080 px (at least 8 px per l0), and a band under it holds the time stamp "
+        "(t = 60 t0) and the legend of the cell types or the colour bar of the scalar.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--color", choices=["type", "speed", "traction", "g"], default="type",
-                   help="colour cells by type, speed, traction magnitude or graded value g")
-    p.add_argument("--fps", type=int, default=15, metavar="N", help="frames per second (15)")
+                   help="colour cells by type, speed [l0/t0], traction magnitude [F0] of the "
+                   "nearer element, or graded value g (0..1) (default: type)")
+    p.add_argument("--fps", type=_int, default=15, metavar="N",
+                   help="frames per second, >= 1 (default 15)")
     p.add_argument("--cable", action="store_true", help="draw cable links (GSD bonds) if present")
     p.add_argument("-o", "--output", default=None, metavar="FILE",
-                   help="output file (default: OUT/movie_<color>.mp4)")
+                   help="output file, .mp4 or .gif (default: OUT/movie_<color>.mp4)")
     p.add_argument("--resolution", type=_positive_float, default=None, metavar="DX",
-                   help="pixel size [l0] (default 0.1, coarser for large boxes)")
-    p.add_argument("--every", type=int, default=1, metavar="K", help="use every K-th frame")
+                   help="pixel size [l0] (default: from --size)")
+    p.add_argument("--size", type=_int, default=1080, metavar="PX",
+                   help="pixels on the longer side of the picture when --resolution is not "
+                   "given, but never fewer than 8 per l0 (default 1080)")
+    p.add_argument("--every", type=_int, default=1, metavar="K",
+                   help="use every K-th frame, K >= 1 (default 1: all)")
+    p.add_argument("--no-legend", action="store_true",
+                   help="no band with legend or colour bar (the time stamp goes top-left)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_movie)
 

@@ -18,6 +18,16 @@ from .stability import most_unstable, omega, threshold
 
 __all__ = ["add_parser", "main"]
 
+UNITS = {"mu": "Pa s", "gamma": "Pa um", "a0": "Pa s/um^2", "b": "Pa s^3/um^4",
+         "D_f": "um^2/s", "alpha": "1/s", "L": "um"}
+_SET_HELP = ("override a parameter; repeatable: "
+             + ", ".join(f"{k} [{u}]" for k, u in UNITS.items()))
+
+
+def _g(x: float | None, digits: int = 4) -> str:
+    """A number rounded to ``digits`` significant digits (``-`` for None)."""
+    return "-" if x is None else format(float(x), f".{digits}g")
+
 
 def _num(x):
     if x is None:
@@ -51,15 +61,9 @@ def _variant(args) -> dict:
                 couple_f=args.couple_f)
 
 
-def _emit(obj, args) -> None:
-    if args.json:
-        print(json.dumps(obj))
-    else:
-        if isinstance(obj, list):
-            for o in obj:
-                print("  ".join(f"{k}={v}" for k, v in o.items()))
-        else:
-            print("  ".join(f"{k}={v}" for k, v in obj.items()))
+def _emit(obj, args, text: str) -> None:
+    """JSON (full precision, null where undefined) with --json, else ``text``."""
+    print(json.dumps(obj) if args.json else text)
 
 
 def _guard(fn):
@@ -92,7 +96,11 @@ def cmd_omega(args) -> int:
         w = omega(q, args.a1, p, full=args.full, **_variant(args))
         rows.append({"q": float(q), "a1": float(args.a1), "omega_re": float(w.real),
                      "omega_im": float(w.imag)})
-    _emit(rows[0] if (len(rows) == 1 and args.q_range is None and len(args.q) == 1) else rows, args)
+    lines = [f"growth rate omega(q) at a1 = {_g(args.a1)} Pa s/um (omega > 0: the mode grows)",
+             f"{'q [1/um]':>12} {'Re omega [1/s]':>16} {'Im omega [1/s]':>16}"]
+    lines += [f"{_g(r['q']):>12} {_g(r['omega_re']):>16} {_g(r['omega_im']):>16}" for r in rows]
+    single = len(rows) == 1 and args.q_range is None and len(args.q) == 1
+    _emit(rows[0] if single else rows, args, "\n".join(lines))
     return 0
 
 
@@ -100,7 +108,15 @@ def cmd_omega(args) -> int:
 def cmd_threshold(args) -> int:
     p = _params(args)
     th = threshold(p, **_variant(args))
-    _emit({"a1_critical": _num(th.a1_critical), "q_limit": _num(th.q_limit)}, args)
+    a1c, ql = _num(th.a1_critical), _num(th.q_limit)
+    if a1c is None:
+        text = "stable for every q at every a1: no curvature coupling destabilises this front"
+    else:
+        where = ("as q -> 0 (long waves)" if ql == 0.0 else
+                 f"first at q = {_g(ql)} 1/um (wavelength {_g(2 * math.pi / ql)} um)")
+        text = (f"critical a1 = {_g(a1c)} Pa s/um: for a1 above it the front is unstable, "
+                f"{where}")
+    _emit({"a1_critical": a1c, "q_limit": ql}, args, text)
     return 0
 
 
@@ -109,7 +125,17 @@ def cmd_most_unstable(args) -> int:
     p = _params(args)
     mu = most_unstable(args.a1, p, full=args.full, **_variant(args))
     band = None if mu.band is None else [float(mu.band[0]), float(mu.band[1])]
-    _emit({"q_star": _num(mu.q_star), "omega_star": _num(mu.omega_star), "band": band}, args)
+    qs, ws = _num(mu.q_star), _num(mu.omega_star)
+    if qs is None:
+        text = f"stable for every q at a1 = {_g(args.a1)} Pa s/um: no mode grows"
+    else:
+        lam = f" (wavelength {_g(2 * math.pi / qs)} um)" if qs > 0 else ""
+        text = f"most unstable q* = {_g(qs)} 1/um{lam}, growth rate omega* = {_g(ws)} 1/s"
+        if ws is not None and ws > 0:
+            text += f" (doubling time {_g(math.log(2) / ws)} s)"
+        if band is not None:
+            text += f"; unstable band {_g(band[0])} < q < {_g(band[1])} 1/um"
+    _emit({"q_star": qs, "omega_star": ws, "band": band}, args, text)
     return 0
 
 
@@ -133,7 +159,8 @@ def _common(sp, *, a1: bool, full: bool = True) -> None:
                         help="curvature coupling a1 [Pa s/um]")
     sp.add_argument("--geometry", choices=["semi-infinite", "strip"], default="semi-infinite",
                     help="semi-infinite tissue or strip with a rear wall at distance L")
-    sp.add_argument("--L", type=float, default=None, help="strip width [um] (default 100)")
+    sp.add_argument("--L", type=float, default=None,
+                    help="strip width, front to rear wall [um] (default 100)")
     sp.add_argument("--wall-f", dest="wall_f", choices=["zero", "flux"], default="zero",
                     help="f condition at the rear wall: f = 0 (zero) or df/dx = 0 (flux)")
     sp.add_argument("--compressible", action="store_true",
@@ -145,21 +172,25 @@ def _common(sp, *, a1: bool, full: bool = True) -> None:
     if full:
         sp.add_argument("--full", action="store_true",
                         help="keep omega in the decay rate of f (default: the paper's reduction)")
-    sp.add_argument("--set", action="append", metavar="name=value",
-                    help=f"override a parameter ({', '.join(FrontParams.names())})")
-    sp.add_argument("--json", action="store_true", help="print JSON")
+    sp.add_argument("--set", action="append", metavar="name=value", help=_SET_HELP)
+    sp.add_argument("--json", action="store_true",
+                    help="print JSON (full precision; null where no mode grows)")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``stability``: sub-commands ``omega``, ``threshold``, ``most-unstable``, ``figures``."""
-    st = subparsers.add_parser("stability", help="continuum front stability (active-fluid model)",
-                               description="Linear stability of the active-fluid front.")
+    st = subparsers.add_parser(
+        "stability", help="continuum front stability (active-fluid model)",
+        description="Linear stability of the active-fluid front of the paper's continuum model "
+        "(supplement, \"Stability analysis\"): the growth rate omega(q) of a front "
+        "perturbation of wavenumber q, the critical curvature coupling a1, the most unstable q. "
+        "Units: lengths in um, times in s, q in 1/um, omega in 1/s, a1 in Pa s/um.")
     sub = st.add_subparsers(
         dest="stability_command", metavar="{omega,threshold,most-unstable,figures}"
     )
     sub.required = True
 
-    om = sub.add_parser("omega", help="growth rate omega(q) [1/s]")
+    om = sub.add_parser("omega", help="growth rate omega(q) [1/s] at wavenumbers q [1/um]")
     _common(om, a1=True)
     om.add_argument("--q", type=float, action="extend", nargs="+",
                     help="wavenumber(s) [1/um]: --q 0.01 0.1, or repeated --q 0.01 --q 0.1")
@@ -167,17 +198,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="N wavenumbers from QMIN to QMAX [1/um]")
     om.set_defaults(func=cmd_omega)
 
-    th = sub.add_parser("threshold", help="critical a1 and where in q the instability appears")
+    th = sub.add_parser("threshold",
+                        help="critical a1 [Pa s/um] and where in q [1/um] the instability appears")
     _common(th, a1=False, full=False)
     th.set_defaults(func=cmd_threshold)
 
-    mu = sub.add_parser("most-unstable", help="most unstable q*, its growth rate and the band")
+    mu = sub.add_parser("most-unstable", help="most unstable q* [1/um], its growth rate "
+                        "[1/s] and the unstable band [1/um]")
     _common(mu, a1=True)
     mu.set_defaults(func=cmd_most_unstable)
 
     fg = sub.add_parser("figures", help="Fig. 7 and the SI figures (PNG + PDF + CSV)")
     fg.add_argument("-o", "--output", required=True, help="output directory")
-    fg.add_argument("--set", action="append", metavar="name=value", help="override a parameter")
+    fg.add_argument("--set", action="append", metavar="name=value", help=_SET_HELP)
     fg.add_argument("--json", action="store_true", help="print the written paths as JSON")
     fg.set_defaults(func=cmd_figures)
     return st

@@ -10,7 +10,16 @@ from typing import Any
 
 from ..params import SECTIONS, Config, ConfigError, EventParams, _range_text, check_values
 
-__all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml"]
+__all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml", "base_of",
+           "base_note", "BASE_HELP"]
+
+BASE_HELP = (
+    "A TOML file may start from a preset with a top-level line preset = \"NAME\" (one of "
+    "`epifinger presets`): the keys it sets replace the preset's. A file without that line "
+    "starts from the built-in defaults, which are no preset (a 40 x 60 l0 box with a 15 l0 "
+    "strip, prepared by the fill protocol to a steady cell count, run to t = 100 t0); "
+    "the command then says so on stderr unless the file sets every key (as "
+    "the config.toml of a run folder does).")
 
 
 def presets() -> dict[str, str]:
@@ -74,7 +83,8 @@ def _deep_update(base: dict, new: dict) -> dict:
 def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
     """Resolve a preset name or TOML path plus ``section.key=value`` overrides into a Config.
 
-    A TOML file may name a preset to start from with a top-level ``preset = "NAME"``.
+    A TOML file may name a preset to start from with a top-level ``preset = "NAME"``; without
+    it the file starts from the built-in defaults (:data:`BASE_HELP`, :func:`base_note`).
     """
     src = str(source)
     if src in presets():
@@ -97,6 +107,39 @@ def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Con
             raise ConfigError(f"[{sec}] must be a table")
         d[sec][name] = value
     return Config.from_dict(d)
+
+
+def base_of(source: str | Path) -> str:
+    """What ``load(source)`` starts from: ``preset NAME`` or ``the built-in defaults``."""
+    src = str(source)
+    if src in presets():
+        return f"preset {src}"
+    base = load_toml(src).get("preset")
+    return f"preset {base}" if isinstance(base, str) else "the built-in defaults"
+
+
+def base_note(source: str | Path) -> str | None:
+    """One line for a TOML file that names no preset and leaves keys unset, saying that they
+    take the built-in defaults (and which box and protocol that is); None otherwise."""
+    src = str(source)
+    if src in presets():
+        return None
+    d = load_toml(src)
+    if "preset" in d:
+        return None
+    unset = [f"{name}.{f.name}" for name, cls in SECTIONS.items() if name != "events"
+             for f in dataclasses.fields(cls)
+             if not (isinstance(d.get(name), dict) and f.name in d[name])]
+    if not unset:
+        return None
+    c = Config()
+    notable = [f"{k} = {_toml_value(getattr(getattr(c, k.split('.')[0]), k.split('.')[1]))}"
+               for k in ("box.width", "box.height", "box.strip_height", "prepare.protocol",
+                         "run.until") if k in unset]
+    among = f": {', '.join(notable)}" if notable else ""
+    return (f"{src} names no preset, so the {len(unset)} keys it leaves out take the built-in "
+            f"defaults{among}; add preset = \"paper\" (or another of `epifinger presets`) "
+            "to start from a preset")
 
 
 def _toml_value(v) -> str:

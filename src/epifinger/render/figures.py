@@ -2,13 +2,15 @@
 
 Every plotting function takes ``ax=None`` (a new figure when None) and returns the Axes.
 :func:`make_figures` writes each panel as PNG and PDF in ``OUT/figures/`` with a CSV of what it
-plots.
+plots, named ``NAME_tT`` (the frame's time), so the panels of two times never overwrite each other;
+:func:`render_figures` also says which panels were skipped and why.
 """
 
 from __future__ import annotations
 
 import csv
 import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +34,7 @@ from ..analysis.profiles import (  # noqa: E402
     velocity_field,
 )
 from ..analysis.voronoi import VoronoiImage, voronoi  # noqa: E402
-from .movie import voronoi_rgb  # noqa: E402
+from .movie import time_label, voronoi_rgb  # noqa: E402
 
 __all__ = [
     "plot_voronoi",
@@ -43,7 +45,14 @@ __all__ = [
     "plot_traction_pattern",
     "plot_division_map",
     "make_figures",
+    "render_figures",
+    "FiguresReport",
+    "FINGER_PANELS",
+    "time_tag",
 ]
+
+FINGER_PANELS = ("voronoi_finger", "velocity_field", "speed_profile", "orientation",
+                 "traction_pattern", "traction_longitudinal", "traction_transverse")
 
 
 def _ax(ax, figsize=(5, 4)):
@@ -73,7 +82,7 @@ def plot_voronoi(
     ax.set_aspect("equal")
     ax.set_xlabel("x [l0]")
     ax.set_ylabel("y [l0]")
-    ax.set_title(f"t = {frame.time:.0f}")
+    ax.set_title(time_label(frame.time))
     return ax
 
 
@@ -239,6 +248,25 @@ def division_histogram(traj, bin_size: float = 2.0) -> dict:
             "y": P[:, 1], "t": T}
 
 
+def time_tag(t: float) -> str:
+    """The time part of a panel's file name: ``t610``, ``t60.5``, ``t-5``."""
+    return "t" + time_label(t)[len("t = "):-len(" t0")]
+
+
+@dataclass
+class FiguresReport:
+    """What :func:`render_figures` did: panels written (name -> files), skipped (name -> why)."""
+
+    folder: Path
+    time: float
+    written: dict[str, list[Path]] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def paths(self) -> list[Path]:
+        return [p for ps in self.written.values() for p in ps]
+
+
 def make_figures(
     run: str | os.PathLike,
     time: float | None = None,
@@ -246,28 +274,57 @@ def make_figures(
     out: str | os.PathLike | None = None,
     t_removal: float | None = None,
     n_bins: int = 10,
+    d_max: float | None = None,
 ) -> list[Path]:
     """Write the figure panels of a run at ``time`` (default: the last frame) to ``OUT/figures``.
 
-    Panels (each ``.png``, ``.pdf`` and ``.csv``): ``front`` (Voronoi picture, h(x), y_b,
-    fingers), ``voronoi_finger`` (Fig 2A), ``velocity_field`` (2C), ``speed_profile`` (2D),
-    ``orientation`` (2F), ``traction_pattern`` (3A), ``traction_longitudinal`` (3B / 5A),
-    ``traction_transverse`` (3C / 5B), ``divisions`` (Movie S7), and for ablation runs (leader
-    removed at ``t_removal``, detected from the trajectory when None) ``orientation_ablation``
-    at t_r + 50 and t_r + 100 (Fig 4). Finger panels are skipped when the frame has no finger.
+    Panels (each ``NAME_tT.png``, ``.pdf`` and ``.csv``, T the frame's time): ``front``
+    (Voronoi picture, h(x), y_b, fingers), ``voronoi_finger`` (Fig 2A), ``velocity_field`` (2C),
+    ``speed_profile`` (2D), ``orientation`` (2F), ``traction_pattern`` (3A),
+    ``traction_longitudinal`` (3B / 5A), ``traction_transverse`` (3C / 5B), ``divisions``
+    (Movie S7), and for ablation runs (leader removed at ``t_removal``, detected from the
+    trajectory when None) ``orientation_ablation`` at t_r + 50 and t_r + 100 (Fig 4). Finger
+    panels are skipped when the frame has no finger (:func:`render_figures` says why).
+    Returns the paths written.
     """
+    return render_figures(run, time, out=out, t_removal=t_removal, n_bins=n_bins,
+                          d_max=d_max).paths
+
+
+def render_figures(
+    run: str | os.PathLike,
+    time: float | None = None,
+    *,
+    out: str | os.PathLike | None = None,
+    t_removal: float | None = None,
+    n_bins: int = 10,
+    d_max: float | None = None,
+) -> FiguresReport:
+    """:func:`make_figures`, returning which panels were written and which skipped, and why.
+
+    ``d_max``: D_max of the Voronoi picture (default: ``analysis.D_max`` of the run's
+    config.toml, else 0.75).
+    """
+    from ..analysis.cli import no_finger_reason, run_d_max
+
     with open_trajectory(run) as traj:
         folder = Path(out) if out is not None else traj.path.parent / "figures"
         folder.mkdir(parents=True, exist_ok=True)
         k = traj.index_at(time)
+        if d_max is None:
+            d_max = run_d_max(traj.path)
         hist = claims.leader_history(traj, k)
         fr = traj[k]
-        fa = analyze_front(fr, leader_ids=hist)
+        fa = analyze_front(fr, leader_ids=hist, d_max=d_max)
         vimg = fa.vimg
-        paths: list[Path] = []
+        rep = FiguresReport(folder, fr.time)
+        tag = time_tag(fr.time)
+
+        def save(ax, name: str, columns: dict) -> None:
+            rep.written[name] = _save(ax, folder, f"{name}_{tag}", columns)
 
         ax = plot_front(fa)
-        paths += _save(ax, folder, "front", {
+        save(ax, "front", {
             "x": fa.front.x, "h": fa.front.h, "valid": fa.front.valid.astype(int),
             "baseline": np.full(fa.front.x.size, fa.baseline)})
 
@@ -281,7 +338,7 @@ def make_figures(
             ax = plot_voronoi(fr, vimg, extent=ext)
             cells = np.unique(np.concatenate([f.cells for f in fingers]))
             cc = fr.cell_centre[cells]
-            paths += _save(ax, folder, "voronoi_finger", {
+            save(ax, "voronoi_finger", {
                 "cell": cells, "x": cc[:, 0], "y": cc[:, 1], "type": fr.cell_type[cells]})
 
             el = np.unique(np.concatenate([f.elements for f in fingers]))
@@ -289,7 +346,7 @@ def make_figures(
             ax = plot_velocity_field(field)
             X, Y = np.meshgrid(field["x"], field["y"])
             ok = field["count"] > 0
-            paths += _save(ax, folder, "velocity_field", {
+            save(ax, "velocity_field", {
                 "x": X[ok], "y": Y[ok], "vx": field["vx"][ok], "vy": field["vy"][ok],
                 "count": field["count"][ok]})
 
@@ -299,7 +356,7 @@ def make_figures(
                 ax = plot_profile(p, ax, label=f"finger {i}", xlabel="d (0 tip, 1 base)",
                                   ylabel="speed [l0/t0]")
             ax.legend(fontsize=7)
-            paths += _save(ax, folder, "speed_profile", _profile_rows(profs))
+            save(ax, "speed_profile", _profile_rows(profs))
 
             orients = [orientation(fr, f) for f in fingers]
             ax = plot_orientation(orients[0]) if len(orients) == 1 else None
@@ -311,7 +368,7 @@ def make_figures(
                 allo.f30 = float(np.mean(th <= 30)) if th.size else float("nan")
                 allo.sideways = float(np.mean((th >= 60) & (th <= 120))) if th.size else np.nan
                 ax = plot_orientation(allo)
-            paths += _save(ax, folder, "orientation", _concat([
+            save(ax, "orientation", _concat([
                 {"finger": np.full(o.counts.size, i), "theta_lo": o.edges[:-1],
                  "theta_hi": o.edges[1:], "count": o.counts, "fraction": o.fraction,
                  "f30": np.full(o.counts.size, o.f30)} for i, o in enumerate(orients)]))
@@ -321,7 +378,7 @@ def make_figures(
             ax = plot_traction_pattern(allp)
             ax.set_xlim(ext[0], ext[1])
             ax.set_ylim(ext[2], ext[3])
-            paths += _save(ax, folder, "traction_pattern", _concat([
+            save(ax, "traction_pattern", _concat([
                 dict(finger=np.full(p["x"].size, i), **p) for i, p in enumerate(pats)]))
 
             tls = [traction_longitudinal(fr, f, vimg, n_bins) for f in fingers]
@@ -334,7 +391,7 @@ def make_figures(
                         label="mean")
             ax.axhline(0, color="0.5", lw=0.5)
             ax.legend(fontsize=7)
-            paths += _save(ax, folder, "traction_longitudinal", _profile_rows(tls))
+            save(ax, "traction_longitudinal", _profile_rows(tls))
 
             tts = [traction_transverse(fr, f, vimg, n_bins) for f in fingers]
             ax = None
@@ -346,29 +403,40 @@ def make_figures(
             ax.legend(fontsize=7)
             rows = _profile_rows([pt for pt, _ in tts])
             rows["T_in"] = np.concatenate([pin.mean for _, pin in tts])
-            paths += _save(ax, folder, "traction_transverse", rows)
+            save(ax, "traction_transverse", rows)
 
         dh = division_histogram(traj)
         dh["front_x"], dh["front_h"] = fa.front.x, fa.front.h
         ax = plot_division_map(dh)
         depth = division_depths(np.c_[dh["x"], dh["y"]], fa.front.col_x, fa.front.col_top)
-        paths += _save(ax, folder, "divisions", {"t": dh["t"], "x": dh["x"], "y": dh["y"],
-                                                 "depth_below_last_front": depth})
+        save(ax, "divisions", {"t": dh["t"], "x": dh["x"], "y": dh["y"],
+                               "depth_below_last_front": depth})
+
+        if not fingers:
+            why = no_finger_reason(traj, k, fa, hist)
+            rep.skipped.update({name: why for name in FINGER_PANELS})
 
         t_r = t_removal if t_removal is not None else claims.removal_time(traj)
-        if t_r is not None:
-            res = claims.ablation_orientations(traj, t_r)
-            if res:
+        if t_r is None:
+            rep.skipped["orientation_ablation"] = (
+                "not an ablation run (its leaders are not removed; --t-removal TR names t_r)")
+        else:
+            res = claims.ablation_orientations(traj, t_r, d_max=d_max)
+            if not res:
+                rep.skipped["orientation_ablation"] = (
+                    f"no finger in the last frame before t_r = {t_r:g} t0, or the run ends "
+                    f"before t_r + 50 t0")
+            else:
                 fig, axes = plt.subplots(1, len(res), figsize=(4 * len(res), 3.5),
                                          layout="constrained", squeeze=False)
                 for a, r in zip(axes[0], res):
                     plot_orientation(r["orientation"], a, title=(
-                        f"finger {r['finger']}, t_r + {r['delay']:.0f}: f30 = {r['f30']:.2f}"))
-                paths += _save(axes[0][0], folder, "orientation_ablation", _concat([
+                        f"finger {r['finger']}, t_r + {r['delay']:.0f} t0: f30 = {r['f30']:.2f}"))
+                save(axes[0][0], "orientation_ablation", _concat([
                     {"finger": np.full(r["orientation"].counts.size, r["finger"]),
                      "delay": np.full(r["orientation"].counts.size, r["delay"]),
                      "theta_lo": r["orientation"].edges[:-1],
                      "theta_hi": r["orientation"].edges[1:],
                      "count": r["orientation"].counts,
                      "fraction": r["orientation"].fraction} for r in res]))
-    return paths
+    return rep

@@ -2,8 +2,10 @@
 
 Frames are composed directly as RGB arrays (colour look-up tables on the label image, cable links
 drawn by sampling points along each bond, a time stamp rasterised with matplotlib's FreeType
-wrapper) and piped to ffmpeg by ``imageio-ffmpeg``; no matplotlib figure is drawn per frame, which
-keeps rendering at tens of frames per second.
+wrapper) and piped to ffmpeg by ``imageio-ffmpeg``. The band under the picture (the legend of the
+types, or the colour bar of the scalar) is drawn once per movie with matplotlib and pasted into
+every frame; no matplotlib figure is drawn per frame, which keeps rendering at tens of frames per
+second.
 """
 
 from __future__ import annotations
@@ -17,14 +19,32 @@ import numpy as np
 from ..analysis.frames import TYPE_BOUNDARY, TYPE_LEADER, Frame, open_trajectory
 from ..analysis.voronoi import VoronoiImage, voronoi
 
-__all__ = ["COLOR_MODES", "voronoi_rgb", "render_movie", "movie_frame", "TimeStamp"]
+__all__ = ["COLOR_MODES", "MOVIE_FORMATS", "voronoi_rgb", "render_movie", "movie_frame",
+           "legend_band", "movie_resolution", "time_label", "TimeStamp"]
 
 COLOR_MODES = ("type", "speed", "traction", "g")
+MOVIE_FORMATS = (".mp4", ".gif")
+DEFAULT_SIZE = 1080  # pixels on the long side of the picture
+MIN_PX_PER_L0 = 8  # a cell (about 1 l0) stays visible
+COLOR_LABELS = {"speed": "cell speed [l0/t0]", "traction": "|traction| of the element [F0]",
+                "g": "graded value g"}
 BACKGROUND = np.array([250, 250, 250], np.uint8)
 LEADER_RGB = np.array([214, 39, 40], np.uint8)
 BOUNDARY_RGB = np.array([31, 119, 180], np.uint8)
 CABLE_RGB = np.array([20, 20, 20], np.uint8)
 _CMAPS = {"speed": "viridis", "traction": "magma", "g": "plasma"}
+
+
+def time_label(t: float) -> str:
+    """The one time format of movies, figures and snapshots: ``t = 60 t0`` (at most 2 decimals)."""
+    s = f"{float(t):.2f}".rstrip("0").rstrip(".")
+    return f"t = {'0' if s in ('-0', '') else s} t0"
+
+
+def movie_resolution(Lx: float, height: float, size: int = DEFAULT_SIZE) -> float:
+    """Default pixel size [l0]: ``size`` pixels on the longer side of the picture, but never
+    fewer than 8 pixels per l0 (a large box gives a larger movie rather than invisible cells)."""
+    return min(max(Lx, height) / size, 1.0 / MIN_PX_PER_L0)
 
 
 def _lut(name: str) -> np.ndarray:
@@ -156,28 +176,120 @@ def movie_frame(
     vmax: float | None = None,
     cable: bool = False,
     stamp: TimeStamp | None = None,
+    band: np.ndarray | None = None,
+    d_max: float = 0.75,
     block: int = 16,
 ) -> np.ndarray:
-    """One top-down RGB movie frame, padded to a multiple of ``block`` pixels."""
-    vimg = voronoi(frame, resolution=resolution, y_range=y_range)
+    """One top-down RGB movie frame, padded to a multiple of ``block`` pixels.
+
+    ``band`` (:func:`legend_band`, as wide as the padded picture) goes under the picture, with
+    the time stamp at its left; without a band the stamp is drawn in the top-left corner.
+    """
+    vimg = voronoi(frame, resolution=resolution, y_range=y_range, d_max=d_max)
     img = voronoi_rgb(frame, vimg, color, vmax)
     if cable:
         draw_bonds(img, frame, vimg)
     img = img[::-1]
     ny, nx = img.shape[:2]
-    H, W = -(-ny // block) * block, -(-nx // block) * block
+    hb = 0 if band is None else band.shape[0]
+    W = -(-nx // block) * block
+    if band is not None and band.shape[1] != W:
+        raise ValueError(f"the band is {band.shape[1]} px wide, the frame {W} px")
+    H = -(-(ny + hb) // block) * block
     if (H, W) != (ny, nx):
         pad = np.empty((H, W, 3), np.uint8)
         pad[:] = BACKGROUND
-        pad[H - ny :, :nx] = img
+        pad[H - hb - ny : H - hb, :nx] = img
         img = pad
+    if band is not None:
+        img[H - hb :] = band
     if stamp is not None:
-        stamp.stamp(img, f"t = {frame.time:.1f}")
+        text = time_label(frame.time)
+        if band is None:
+            stamp.stamp(img, text)
+        else:
+            th = stamp.mask(text).shape[0]
+            stamp.stamp(img, text, xy=(max(4, hb // 6), H - hb + max(0, (hb - th) // 2)))
     return np.ascontiguousarray(img)
 
 
+def band_height(width: int) -> int:
+    """Height [px] of the legend band under a picture ``width`` pixels wide."""
+    return int(np.clip(round(width / 16), 40, 96))
+
+
+def legend_band(
+    width: int,
+    color: str = "type",
+    *,
+    vmax: float | None = None,
+    cable: bool = False,
+    height: int | None = None,
+) -> np.ndarray:
+    """The band under the movie's picture (RGB, ``height`` x ``width``), drawn with matplotlib.
+
+    ``type``: a legend of the cell types (and of the cable with ``cable``); ``speed``,
+    ``traction``, ``g``: a colour bar from 0 to ``vmax`` (1 for g) with its quantity and unit.
+    The left quarter is left free for the time stamp.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    if color not in COLOR_MODES:
+        raise ValueError(f"unknown colour mode {color!r}; choose from {', '.join(COLOR_MODES)}")
+    h = height or band_height(width)
+    dpi = 100.0
+    bg = BACKGROUND / 255.0
+    fig = Figure(figsize=(width / dpi, h / dpi), dpi=dpi, facecolor=bg)
+    FigureCanvasAgg(fig)
+    font = max(7.0, 0.26 * h * 72.0 / dpi)  # points
+    cable_handle = Line2D([], [], color=CABLE_RGB / 255.0, lw=1.5, label="cable link")
+    if color == "type":
+        regular = np.clip(_PALE.mean(0), 0, 255) / 255.0
+        handles = [Patch(fc=regular, ec="0.45", label="regular (colour per cell)"),
+                   Patch(fc=BOUNDARY_RGB / 255.0, ec="0.45", label="boundary"),
+                   Patch(fc=LEADER_RGB / 255.0, ec="0.45", label="leader")]
+        if cable:
+            handles.append(cable_handle)
+        ncol = len(handles) if width >= 640 else 2
+        fig.legend(handles=handles, loc="center right", ncol=ncol, frameon=False, fontsize=font,
+                   handlelength=1.2, columnspacing=1.0, borderaxespad=0.2, labelspacing=0.2)
+    else:
+        top = 1.0 if color == "g" else float(vmax) if vmax else 1.0
+        x0 = 0.62 if cable else 0.5
+        cax = fig.add_axes((x0, 0.52, 0.96 - x0, 0.26))
+        sm = ScalarMappable(norm=Normalize(0.0, top), cmap=_CMAPS[color])
+        cb = fig.colorbar(sm, cax=cax, orientation="horizontal")
+        cb.ax.tick_params(labelsize=0.85 * font, length=2, pad=1)
+        cb.outline.set_linewidth(0.5)
+        fig.text(x0 - 0.01, 0.65, COLOR_LABELS[color], ha="right", va="center", fontsize=font)
+        if cable:
+            fig.legend(handles=[cable_handle], loc="center", bbox_to_anchor=(0.33, 0.5),
+                       frameon=False, fontsize=font, handlelength=1.2)
+    fig.canvas.draw()
+    rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    out = np.empty((h, width, 3), np.uint8)
+    out[:] = BACKGROUND
+    hh, ww = min(h, rgb.shape[0]), min(width, rgb.shape[1])
+    out[:hh, :ww] = rgb[:hh, :ww]
+    return out
+
+
+def _in_notebook() -> bool:
+    ip = sys.modules.get("IPython")
+    try:
+        shell = ip.get_ipython() if ip is not None else None
+    except Exception:  # noqa: BLE001
+        return False
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
+
+
 def _progress(total, enabled):
-    from tqdm import tqdm
+    from tqdm.auto import tqdm  # a widget in Jupyter, text on a terminal
 
     return tqdm(total=total, unit="frame", disable=not enabled, file=sys.stderr)
 
@@ -190,36 +302,53 @@ def render_movie(
     fps: int = 15,
     cable: bool = False,
     resolution: float | None = None,
-    max_pixels: int = 1280,
+    size: int = DEFAULT_SIZE,
     every: int = 1,
+    legend: bool = True,
+    d_max: float | None = None,
     progress: bool | None = None,
     quality: int = 6,
 ) -> Path:
-    """Write an MP4 of the Voronoi picture of every ``every``-th frame of a run.
+    """Write a movie (MP4, or GIF for a ``.gif`` path) of every ``every``-th frame of a run.
 
     The picture covers the full box width and, in height, the bottom wall up to 3 l0 above the
     highest element seen in the run (the empty top of the box is cropped). The pixel size is
-    ``resolution`` [l0] (default: 0.1 l0, coarser if needed so the longer side is at most
-    ``max_pixels``). Colour scales of ``speed`` and ``traction`` are fixed over the movie (99th
-    percentile over up to 20 sampled frames). Returns the path of the MP4 (default
+    ``resolution`` [l0] (default: ``size`` pixels on the longer side, at least 8 pixels per l0).
+    With ``legend`` a band under the picture holds the time stamp (``t = 60 t0``) and the
+    legend of the types (``type``) or the colour bar (``speed``, ``traction``, ``g``). Colour
+    scales of ``speed`` and ``traction`` are fixed over the movie (99th percentile over up to 20
+    sampled frames). ``d_max``: D_max of the Voronoi picture (default: ``analysis.D_max`` of the
+    run's config.toml, else 0.75). Returns the path of the movie (default
     ``run/movie_<color>.mp4``).
     """
     import imageio_ffmpeg
 
+    from ..analysis.cli import run_d_max
+
     if color not in COLOR_MODES:
         raise ValueError(f"unknown colour mode {color!r}; choose from {', '.join(COLOR_MODES)}")
     if fps < 1:
-        raise ValueError("fps must be at least 1")
+        raise ValueError(f"fps must be an integer >= 1, got {fps}")
+    if every < 1:
+        raise ValueError(f"every must be an integer >= 1 (every K-th frame), got {every}")
+    if size < 16:
+        raise ValueError(f"size must be at least 16 pixels, got {size}")
+    if path is not None and Path(path).suffix.lower() not in MOVIE_FORMATS:
+        raise ValueError(f"{path}: a movie file must end in {' or '.join(MOVIE_FORMATS)} "
+                         "(MP4 or GIF)")
     with open_trajectory(run) as traj:
         n = len(traj)
         if n == 0:
             raise ValueError(f"{traj.path} holds no frames")
-        idx = list(range(0, n, max(1, every)))
+        if d_max is None:
+            d_max = run_d_max(traj.path)
+        idx = list(range(0, n, every))
         run_dir = traj.path.parent
         out = Path(path) if path is not None else run_dir / f"movie_{color}.mp4"
+        gif = out.suffix.lower() == ".gif"
         first = traj[idx[0]]
         ymax = 0.0
-        sample = idx[:: max(1, len(idx) // 20)]
+        sample = set(idx[:: max(1, len(idx) // 20)])
         vals = []
         for k in idx:
             fr = traj[k]
@@ -227,28 +356,36 @@ def render_movie(
                 ymax = max(ymax, float(fr.pos[:, 1].max()))
             if k in sample and color in ("speed", "traction") and fr.n_elements:
                 vals.append(np.percentile(cell_values(fr, color), 99))
-        vmax = float(np.max(vals)) if vals and np.max(vals) > 0 else None
+        # one scale for the whole movie (the colour bar's), 1 when nothing moves
+        vmax = float(np.max(vals)) if vals and np.max(vals) > 0 else 1.0
         ytop = min(first.Ly, ymax + 3.0) if ymax > 0 else first.Ly
         if resolution is None:
-            resolution = max(0.1, max(first.Lx, ytop) / max_pixels)
-        stamp = TimeStamp(size_px=max(12, int(round(min(first.Lx, ytop) / resolution / 30))))
-        img0 = movie_frame(first, color=color, resolution=resolution, y_range=(0.0, ytop),
-                           vmax=vmax, cable=cable, stamp=stamp)
+            resolution = movie_resolution(first.Lx, ytop, size)
+        nx_pad = -(-max(1, int(round(first.Lx / resolution))) // 16) * 16
+        band = legend_band(nx_pad, color, vmax=vmax, cable=cable) if legend else None
+        if band is not None:
+            stamp = TimeStamp(size_px=max(10, int(round(0.4 * band.shape[0]))))
+        else:
+            stamp = TimeStamp(size_px=max(12, int(round(min(first.Lx, ytop) / resolution / 30))))
+        kw = dict(color=color, resolution=resolution, y_range=(0.0, ytop), vmax=vmax,
+                  cable=cable, stamp=stamp, band=band, d_max=d_max)
+        img0 = movie_frame(first, **kw)
         H, W = img0.shape[:2]
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(out.stem + ".part" + out.suffix)
+        if gif:  # one palette for the whole movie
+            enc = dict(codec="gif", pix_fmt_out="rgb8", quality=None, output_params=[
+                "-filter_complex", "split[a][b];[a]palettegen=stats_mode=full[p];[b][p]paletteuse"])
+        else:
+            enc = dict(quality=quality)
         writer = imageio_ffmpeg.write_frames(
-            str(tmp), (W, H), fps=fps, macro_block_size=1, quality=quality,
-            ffmpeg_log_level="error",
-        )
+            str(tmp), (W, H), fps=fps, macro_block_size=1, ffmpeg_log_level="error", **enc)
         writer.send(None)
-        enabled = sys.stderr.isatty() if progress is None else progress
+        enabled = (sys.stderr.isatty() or _in_notebook()) if progress is None else progress
         try:
             with _progress(len(idx), enabled) as bar:
                 for m, k in enumerate(idx):
-                    img = img0 if m == 0 else movie_frame(
-                        traj[k], color=color, resolution=resolution, y_range=(0.0, ytop),
-                        vmax=vmax, cable=cable, stamp=stamp)
+                    img = img0 if m == 0 else movie_frame(traj[k], **kw)
                     if img.shape[:2] != (H, W):  # box changed size: keep the first frame's
                         fixed = np.empty((H, W, 3), np.uint8)
                         fixed[:] = BACKGROUND
@@ -257,7 +394,12 @@ def render_movie(
                         img = fixed
                     writer.send(img)
                     bar.update(1)
-        finally:
-            writer.close()
+        except BaseException:
+            try:
+                writer.close()
+            finally:
+                tmp.unlink(missing_ok=True)
+            raise
+        writer.close()
         os.replace(tmp, out)
     return out
