@@ -20,8 +20,8 @@ from ..params import ConfigError
 from .spec import SweepSpec, Task, spec_to_dict
 from .worker import read_rows, run_task
 
-__all__ = ["run_sweep", "SweepResult", "results_frame", "write_results", "local_cluster",
-           "slurm_cluster", "RESULT_FILES"]
+__all__ = ["run_sweep", "run_sweeps", "SweepResult", "results_frame", "write_results",
+           "local_cluster", "slurm_cluster", "RESULT_FILES"]
 
 RESULT_FILES = ("results.csv", "results.parquet", "results.nc")
 _WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
@@ -195,20 +195,45 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None, scheduler
     quiet : bool
         No progress bar.
 
+    Returns
+    -------
+    SweepResult
+        The results table (a pandas DataFrame) and the counts of tasks run, skipped, failed.
+
     A rerun skips finished tasks and takes unfinished ones up from their last checkpoint.
     """
-    out = Path(out)
-    tasks = spec.tasks(out)  # checks every value of every point before anything is written
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "spec.json").write_text(json.dumps(spec_to_dict(spec), indent=2) + "\n")
-    todo = [t for t in tasks if read_rows(t.folder) is None]
-    ran = 0
+    return run_sweeps([(spec, out)], client=client, scheduler=scheduler, slurm=slurm,
+                      quiet=quiet)[0]
+
+
+def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool = False,
+               quiet: bool = False) -> list[SweepResult]:
+    """Several sweeps ``[(spec, out), ...]`` on one cluster, their tasks sent together.
+
+    The cluster is that of the first spec (``workers``, ``[slurm]``) unless ``client`` or
+    ``scheduler`` is given.
+    """
+    prepared = []
+    for spec, out in jobs:  # every value of every point is checked before anything is written
+        out = Path(out)
+        prepared.append((spec, out, spec.tasks(out)))
+    todo = []
+    for spec, out, tasks in prepared:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "spec.json").write_text(json.dumps(spec_to_dict(spec), indent=2) + "\n")
+        todo += [t for t in tasks if read_rows(t.folder) is None]
+    total = sum(len(t) for _, _, t in prepared)
     if todo:
-        ran = _compute(spec, todo, len(tasks), client, scheduler, slurm, quiet)
-    df, files = write_results(spec, tasks, out)
-    failed = int(df.groupby("key")["error"].apply(lambda e: (e != "").any()).sum()) \
-        if not df.empty else 0
-    return SweepResult(out, df, len(tasks), ran, len(tasks) - len(todo), failed, files)
+        _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet)
+    results = []
+    todo_keys = {t.key for t in todo}
+    for spec, out, tasks in prepared:
+        df, files = write_results(spec, tasks, out)
+        failed = int(df.groupby("key")["error"].apply(lambda e: (e != "").any()).sum()) \
+            if not df.empty else 0
+        ran = sum(t.key in todo_keys for t in tasks)
+        results.append(SweepResult(out, df, len(tasks), ran, len(tasks) - ran, failed, files))
+    return results
 
 
 def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> int:
@@ -231,15 +256,15 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> int:
     bar = _progress(total, total - len(todo), quiet)
     done = 0
     try:
-        futures = [client.submit(run_task, t, key=f"epifinger-run-{t.key}", pure=False)
-                   for t in todo]
-        for fut in as_completed(futures):
+        futures = {client.submit(run_task, t, key=f"epifinger-run-{t.key}-{i}", pure=False): t
+                   for i, t in enumerate(todo)}
+        for fut in as_completed(list(futures)):
             exc = fut.exception()
             if exc is not None:
                 if isinstance(exc, InterruptedError):
                     raise KeyboardInterrupt(str(exc))
                 # the task never returned (e.g. its workers died again and again): a failed row
-                t = next(t for t in todo if f"epifinger-run-{t.key}" == fut.key)
+                t = futures[fut]
                 from .worker import ROWS_FILE, _error_rows, _write_json
                 _write_json(Path(t.folder) / ROWS_FILE,
                             _error_rows(t, f"{type(exc).__name__}: {exc}"))

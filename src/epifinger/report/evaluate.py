@@ -1,0 +1,328 @@
+"""The claims C1-C12 (docs/CLAIMS.md) evaluated on the runs of a claims report.
+
+:func:`run_quantities` measures what one run contributes (cached next to the run as
+``claims.json``, so a rerun of the report does not measure again); :func:`evaluate` turns the
+quantities of every run into one record per claim: ``id``, ``criterion``, ``values`` (per seed),
+``pass_fraction`` and ``verdict``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .plan import C12_VARIANTS, Scale
+
+__all__ = ["CLAIMS", "run_quantities", "evaluate"]
+
+#: id -> (what the paper finds, in this project's words; the criterion checked)
+CLAIMS = {
+    "C1": ("With a leader, graded followers and the cable, a stable finger grows and stays "
+           "attached to the sheet.",
+           "at t_main, in >= 80 % of seeds: a finger with L_f >= 10 l0, L_f/W_f >= 1.5, its tip "
+           "at >= 1.5x the baseline front speed over the tip window, <= 2 leader demotions per "
+           "finger, no detachment"),
+    "C2": ("Without leaders the front stays flat.",
+           "at t_main: no bump of the front meets C1's size criterion (leaders or not) and "
+           "std(h) <= 3 l0"),
+    "C3": ("Without the graded behaviour of followers no finger forms.",
+           "L_f <= 0.3 x the median L_f of S1; leader demotions >= 3x those of S1"),
+    "C4": ("Without the cable a finger still forms with a similar longitudinal traction, but "
+           "the inward transverse traction is lost and the boundary is rougher.",
+           "at t_c4, against S1: (a) L_f >= 0.5 L_f(S1); (b) Pearson >= 0.7 between the 10-bin "
+           "T_l(d) profiles; (c) mean T_in over |s| >= 0.4 drops by >= 50 %; (d) std(h) >= 1.5x "
+           "and one-cell protrusions >= 2x per 100 l0"),
+    "C5": ("Cells move fastest at the tip; speed falls toward the base.",
+           "Spearman rho(speed, d) <= -0.7 and tip-bin speed >= 2x base-bin speed"),
+    "C6": ("Velocities inside the finger point along it.",
+           "f30 >= 0.5 in the finger at t_main (isotropic: 1/6)"),
+    "C7": ("Longitudinal traction is large and positive at the tip, slightly negative further "
+           "back with a minimum mid-finger.",
+           "the d in [0, 0.1] bin is the maximum, > 0 and >= 3x max |T_l| over d >= 0.2; mean "
+           "T_l < 0 over d in [0.3, 0.8]; 0.3 <= d_min <= 0.7"),
+    "C8": ("Transverse traction is largest at the sides and points inward.",
+           "T_in > 0 for |s| >= 0.4 and its edge mean >= 2x the mean over |s| <= 0.1"),
+    "C9": ("Removing the leader but keeping the cable keeps the shape in part and loses the "
+           "polarity.",
+           "L_f(t_r + 100) >= 0.7 L_f(t_r) and f30(t_r + 100) <= 0.6 f30(t_r)"),
+    "C10": ("Removing the leader and the cable dissolves the finger, its cells move sideways.",
+            "L_f(t_r + 200) <= 0.5 L_f(t_r); at t_r + 100 f30 <= 0.25 and the 60-120 deg "
+            "fraction >= 0.4; f30 at t_r + 50 and t_r + 100 below S4's"),
+    "C11": ("Cells divide mostly away from the front.",
+            ">= 70 % of divisions lie more than 5 l0 below h(x) (soft)"),
+    "C12": ("The results do not hinge on the exact parameters.",
+            "C1 still passes (>= 80 % of seeds) with m_max, R_LC, D, the cable contraction and "
+            "the leader adhesion each varied by -30 % and +30 %"),
+}
+
+
+def _f(v) -> float:
+    v = float(v)
+    return v if math.isfinite(v) else math.nan
+
+
+def _profile(p) -> list:
+    return [_f(x) for x in p.mean]
+
+
+def _main_quantities(run: Path, traj, scale: Scale) -> dict:
+    from ..analysis import claims as C
+    from ..analysis.front import analyze_front
+
+    q: dict = {}
+    for label, t in (("main", scale.t_main), ("c4", scale.t_c4)):
+        k = traj.index_at(t)
+        fr = traj[k]
+        fa = analyze_front(fr, leader_ids=C.leader_history(traj, k))
+        bumps = analyze_front(fr, require_leader=False)
+        rec = {"time": _f(fr.time), "front_std": _f(fa.front_std),
+               "protrusions_per_100": _f(fa.protrusions_per_100()),
+               "fingers": [{"L": _f(f.length), "W": _f(f.width), "aspect": _f(f.aspect)}
+                           for f in fa.fingers],
+               "big_bumps": sum(1 for f in bumps.fingers
+                                if f.length >= 10.0 and f.aspect >= 1.5),
+               "longest_bump": _f(max((f.length for f in bumps.fingers), default=0.0))}
+        if fa.fingers:
+            f = max(fa.fingers, key=lambda g: g.length)
+            m = C.finger_metrics(fr, f, fa.vimg)
+            tl = C.T_l_profile(fr, f, fa.vimg)
+            from ..analysis.profiles import speed_profile
+            sp = speed_profile(fr, f, fa.vimg, 10)
+            rec["longest"] = {
+                "L": _f(f.length), "f30": _f(m["f30"]),
+                "speed_spearman": _f(m["speed_spearman"]),
+                "tip_base_speed_ratio": _f(m["tip_base_speed_ratio"]),
+                "T_l": _profile(tl), "T_in_edge": _f(m["T_in_edge"]),
+                "T_in_centre": _f(m["T_in_centre"]),
+                "c5": C.passes_c5(sp), "c7": C.passes_c7(tl),
+                "c8": C.passes_c8(fr, f, fa.vimg)}
+        q[label] = rec
+    tips = C.tip_speed_ratio(traj, *scale.tip_window)
+    for i, f in enumerate(q["main"]["fingers"]):
+        f["tip_speed_ratio"] = _f(tips[i]["ratio"]) if i < len(tips) else math.nan
+    q["demotions"] = C.leader_demotions(traj, (0.0, scale.t_main))
+    return q
+
+
+def _ablation_quantities(traj, scale: Scale) -> dict:
+    from ..analysis import claims as C
+
+    t_r = C.removal_time(traj)
+    q: dict = {"t_r": t_r, "fingers": {}}
+    if t_r is None:
+        return q
+    for r in C.ablation_orientations(traj, t_r, delays=(0.0, *scale.delays)):
+        q["fingers"].setdefault(str(r["finger"]), {})[f"{r['delay']:g}"] = {
+            "f30": _f(r["f30"]), "sideways": _f(r["sideways"]), "length": _f(r["length"]),
+            "length_at_removal": _f(r["length_at_removal"])}
+    return q
+
+
+def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
+    """What one run contributes to the claims (cached in ``RUN/../claims.json``)."""
+    from ..analysis import claims as C
+    from ..analysis.frames import open_trajectory
+
+    run = Path(run)
+    cache = run.parent / "claims.json"
+    if cache.is_file():
+        d = json.loads(cache.read_text())
+        if d.get("scale") == scale.name and d.get("experiment") == experiment:
+            return d["quantities"]
+    summary = json.loads((run / "summary.json").read_text())
+    q: dict = {"exit_reason": summary.get("exit_reason"),
+               "detachments": int(summary.get("detachments", 0)),
+               "leaders_selected": int(summary.get("leaders_selected", 0))}
+    if q["exit_reason"] == "completed":
+        with open_trajectory(run) as traj:
+            if experiment in ("s4", "s5"):
+                q.update(_ablation_quantities(traj, scale))
+            else:
+                q.update(_main_quantities(run, traj, scale))
+            if experiment == "s7":
+                dd = C.division_depth_fraction(traj)
+                q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
+    cache.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
+                                 "quantities": q}, indent=1) + "\n")
+    return q
+
+
+# ---------------------------------------------------------------------------- the claims
+def _ok(q) -> bool:
+    return q is not None and q.get("exit_reason") == "completed" and "main" in q
+
+
+def _longest(q, when="main"):
+    fs = q[when]["fingers"]
+    return max((f["L"] for f in fs), default=0.0)
+
+
+def _c1_seed(q) -> dict:
+    if not _ok(q):
+        return {"pass": False, "failed_run": True}
+    fs = q["main"]["fingers"]
+    good = [f for f in fs if f["L"] >= 10.0 and f["aspect"] >= 1.5
+            and f.get("tip_speed_ratio", math.nan) >= 1.5]
+    ok = bool(good) and q["demotions"] <= 2 * max(1, len(fs)) and q["detachments"] == 0
+    return {"pass": ok, "fingers": fs, "demotions": q["demotions"],
+            "detachments": q["detachments"]}
+
+
+def _median(xs) -> float:
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.median(xs)) if xs else math.nan
+
+
+def _frac(values: dict) -> float:
+    return float(np.mean([bool(v.get("pass")) for v in values.values()])) if values else 0.0
+
+
+def _mean_profile(qs, when):
+    ps = [q[when]["longest"]["T_l"] for q in qs if _ok(q) and "longest" in q[when]]
+    return np.nanmean(np.array(ps, float), axis=0) if ps else None
+
+
+def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
+    """One record per claim from ``q[experiment][seed]`` (and ``q['c12'][variant][seed]``)."""
+    out = []
+
+    def claim(cid, values, pass_fraction=None, **extra):
+        pf = _frac(values) if pass_fraction is None else pass_fraction
+        rec = {"id": cid, "claim": CLAIMS[cid][0], "criterion": CLAIMS[cid][1],
+               "values": {str(s): v for s, v in values.items()}, "pass_fraction": pf,
+               "verdict": "pass" if pf >= 0.8 else "fail"}
+        rec.update(extra)
+        out.append(rec)
+
+    s1 = q["s1"]
+    claim("C1", {s: _c1_seed(s1.get(s)) for s in seeds})
+
+    v = {}
+    for s in seeds:
+        r = q["s2"].get(s)
+        v[s] = ({"pass": r["main"]["big_bumps"] == 0 and r["main"]["front_std"] <= 3.0,
+                 "front_std": r["main"]["front_std"], "longest_bump": r["main"]["longest_bump"]}
+                if _ok(r) else {"pass": False, "failed_run": True})
+    claim("C2", v)
+
+    L_full = _median([_longest(s1[s]) for s in seeds if _ok(s1.get(s))])
+    dem_full = float(np.mean([s1[s]["demotions"] for s in seeds if _ok(s1.get(s))] or [np.nan]))
+    v = {}
+    for s in seeds:
+        r = q["s6"].get(s)
+        # without an S1 finger to compare with, "no finger" says nothing: the seed fails
+        v[s] = ({"pass": L_full > 0 and _longest(r) <= 0.3 * L_full, "L_f": _longest(r),
+                 "demotions": r["demotions"]} if _ok(r) else {"pass": False, "failed_run": True})
+    dem6 = float(np.mean([x["demotions"] for x in v.values() if "demotions" in x] or [np.nan]))
+    ratio = dem6 / dem_full if dem_full > 0 else (math.inf if dem6 > 0 else math.nan)
+    claim("C3", v, L_f_s1_median=L_full, demotions_s1_mean=dem_full, demotions_s6_mean=dem6,
+          demotion_ratio=ratio)
+    if not ratio >= 3.0:  # the second half of C3 is a ratio of rates over all seeds
+        out[-1]["verdict"] = "fail"
+
+    full_c4 = [s1[s]["c4"] for s in seeds if _ok(s1.get(s))]
+    L4 = _median([max((f["L"] for f in c["fingers"]), default=0.0) for c in full_c4])
+    tin4 = _median([c["longest"]["T_in_edge"] for c in full_c4 if "longest" in c])
+    std4 = _median([c["front_std"] for c in full_c4])
+    pro4 = _median([c["protrusions_per_100"] for c in full_c4])
+    prof = _mean_profile([s1[s] for s in seeds if s in s1], "c4")
+    v = {}
+    for s in seeds:
+        r = q["s3"].get(s)
+        if not _ok(r):
+            v[s] = {"pass": False, "failed_run": True}
+            continue
+        c = r["c4"]
+        L = max((f["L"] for f in c["fingers"]), default=0.0)
+        lg = c.get("longest")
+        corr = math.nan
+        if lg is not None and prof is not None:
+            a, b = np.array(lg["T_l"], float), prof
+            ok = np.isfinite(a) & np.isfinite(b)
+            if ok.sum() >= 3:
+                corr = float(np.corrcoef(a[ok], b[ok])[0, 1])
+        tin = lg["T_in_edge"] if lg else math.nan
+        parts = {"a": L >= 0.5 * L4, "b": corr >= 0.7,
+                 "c": tin <= 0.5 * tin4 if math.isfinite(tin4) else False,
+                 "d": c["front_std"] >= 1.5 * std4
+                 and c["protrusions_per_100"] >= 2.0 * pro4}
+        v[s] = {"pass": all(parts.values()), "parts": parts, "L_f": L, "T_l_correlation": corr,
+                "T_in_edge": tin, "front_std": c["front_std"],
+                "protrusions_per_100": c["protrusions_per_100"]}
+    claim("C4", v, s1_reference={"L_f": L4, "T_in_edge": tin4, "front_std": std4,
+                                 "protrusions_per_100": pro4})
+
+    for cid, key, extra in (("C5", "c5", ("speed_spearman", "tip_base_speed_ratio")),
+                            ("C6", None, ("f30",)), ("C7", "c7", ("T_l",)),
+                            ("C8", "c8", ("T_in_edge", "T_in_centre"))):
+        v = {}
+        for s in seeds:
+            r = s1.get(s)
+            lg = r["main"].get("longest") if _ok(r) else None
+            if lg is None:
+                v[s] = {"pass": False, "no_finger": True}
+                continue
+            ok = lg["f30"] >= 0.5 if key is None else bool(lg[key])
+            v[s] = {"pass": ok, **{k: lg[k] for k in extra}}
+        claim(cid, v)
+
+    def abl(exp, s):
+        r = q[exp].get(s)
+        if r is None or r.get("exit_reason") != "completed" or not r.get("fingers"):
+            return None
+        return max(r["fingers"].values(), key=lambda f: f.get("0", {}).get("length_at_removal",
+                                                                           0.0))
+
+    d50, d100, d200 = (f"{d:g}" for d in sorted(scale.delays))
+    v = {}
+    for s in seeds:
+        f = abl("s4", s)
+        if f is None or "0" not in f or d100 not in f:
+            v[s] = {"pass": False, "no_finger_at_removal": True}
+            continue
+        L0, f0 = f["0"]["length_at_removal"], f["0"]["f30"]
+        L1, f1 = f[d100]["length"], f[d100]["f30"]
+        v[s] = {"pass": bool(L1 >= 0.7 * L0 and f1 <= 0.6 * f0), "L_at_removal": L0,
+                "L_after": L1, "f30_at_removal": f0, "f30_after": f1}
+    claim("C9", v)
+
+    v = {}
+    for s in seeds:
+        f, g = abl("s5", s), abl("s4", s)
+        if f is None or "0" not in f or d200 not in f or d100 not in f:
+            v[s] = {"pass": False, "no_finger_at_removal": True}
+            continue
+        L0, L2 = f["0"]["length_at_removal"], f[d200]["length"]
+        L2 = 0.0 if not math.isfinite(L2) else L2  # no finger left near the old one: dissolved
+        below = (g is not None and all(d in g and f[d]["f30"] < g[d]["f30"]
+                                       for d in (d50, d100)))
+        parts = {"dissolved": L2 <= 0.5 * L0, "f30": f[d100]["f30"] <= 0.25,
+                 "sideways": f[d100]["sideways"] >= 0.4, "below_C9": below}
+        v[s] = {"pass": all(parts.values()), "parts": parts, "L_at_removal": L0,
+                "L_after": L2, "f30_after": f[d100]["f30"], "sideways_after": f[d100]["sideways"]}
+    claim("C10", v)
+
+    v = {}
+    for s in seeds:
+        r = q["s7"].get(s)
+        dv = r.get("divisions") if r else None
+        v[s] = ({"pass": dv["fraction"] >= 0.7, "fraction": dv["fraction"], "n": dv["n"]}
+                if dv and dv["n"] > 0 else {"pass": False, "no_divisions": True})
+    claim("C11", v)
+
+    per_var = {}
+    v = {s: {} for s in seeds}
+    for name, by_seed in q["c12"].items():
+        res = {s: _c1_seed(by_seed.get(s)) for s in seeds}
+        per_var[name] = _frac(res)
+        for s in seeds:
+            v[s][name] = res[s]["pass"]
+    for s in seeds:
+        v[s]["pass"] = all(x for k, x in v[s].items() if k != "pass")
+    pf = min(per_var.values()) if per_var else 0.0
+    claim("C12", v, pass_fraction=pf, variants=per_var,
+          varied=list(C12_VARIANTS))
+    return out

@@ -1,0 +1,180 @@
+"""Which runs the claims report needs, at which scale, as sweeps.
+
+Every experiment is a config file written into ``REPORT/configs/`` (the experiment's preset plus
+the scale's box, times and events) and a sweep of it into ``REPORT/sweeps/NAME/``; all start
+from one strip, ``REPORT/strip/``.  The replicate seeds are those of :data:`ROOT_SEED`, the
+same for every experiment, so seed k of S4 and seed k of S5 share their history up to t_r.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from ..params import ConfigError
+from ..sweep.spec import parse_spec
+
+__all__ = ["Scale", "SCALES", "EXPERIMENTS", "C12_VARIANTS", "ROOT_SEED", "experiment_config",
+           "write_configs", "sweep_specs"]
+
+ROOT_SEED = 20010211  # the replicate seeds of every claims report (arXiv:2001.11663)
+METRICS = ["finger_length", "finger_width", "f30", "front_std", "n_fingers", "leader_demotions"]
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Box and times of a claims report.
+
+    ``t_main``: C1, C2, C3, C5-C8 (610 in the paper); ``t_c4``: C4 (550); ``t_r``: the leader
+    removal of S4/S5 (610), measured at ``t_r + delays`` (50, 100, 200); ``tip_window``: the
+    interval of C1's tip speed.
+    """
+
+    name: str
+    description: str
+    base_sets: tuple  # overrides of every experiment at this scale
+    t_main: float
+    t_c4: float
+    t_r: float
+    delays: tuple
+    tip_window: tuple
+    forbid_radius: float
+
+    @property
+    def t_ablation_end(self) -> float:
+        return self.t_r + max(self.delays)
+
+
+def _demo_sets() -> tuple:
+    """The keys the demo preset sets on top of s1 (its small box, preparation and output)."""
+    d = tomllib.loads(resources.files("epifinger.presets").joinpath("demo.toml").read_text())
+    d.pop("preset", None)
+    sets = []
+    for sec, kv in d.items():
+        for k, v in kv.items():
+            if sec == "run" and k in ("until", "seed"):
+                continue
+            sets.append(f"{sec}.{k}={_value(v)}")
+    return tuple(sets)
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    return repr(v)
+
+
+SCALES = {
+    "paper": Scale("paper", "the paper's strip (120 x 30 l0, ~3300 cells), its times",
+                   (), 610.0, 550.0, 610.0, (50.0, 100.0, 200.0), (300.0, 610.0), 20.0),
+    "demo": Scale("demo", "the demo's small strip (60 x 20 l0, one leader), times scaled",
+                  _demo_sets(), 300.0, 270.0, 250.0, (25.0, 50.0, 100.0), (150.0, 300.0), 10.0),
+    "tiny": Scale("tiny", "a plumbing check of the report (seconds per run; verdicts meaningless)",
+                  _demo_sets() + ("box.width=24.0", "box.height=34.0", "box.strip_height=10.0",
+                                  "prepare.relax_time=2.0", "output.interval=1.0",
+                                  "output.checkpoint_interval=5.0", "run.dt=0.01",
+                                  "prepare.dt=0.0", "leader.side_margin=4.0",
+                                  "leader.exclusion_radius=10.0"),
+                  16.0, 12.0, 10.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0),
+}
+
+#: experiment -> (preset, what it is)
+EXPERIMENTS = {
+    "s1": ("s1", "leader + graded followers + cable"),
+    "s2": ("s2", "no leader"),
+    "s3": ("s3", "no cable"),
+    "s4": ("s4", "leader removed at t_r, cable kept"),
+    "s5": ("s5", "leader and cable removed at t_r"),
+    "s6": ("s6", "leader without graded followers"),
+    "s7": ("s7", "s1 with divisions recorded every t0"),
+}
+
+#: C12: each parameter varied by -30 % and +30 % around the s1 value
+C12_VARIANTS = ("leader.m_max", "graded.R_LC", "graded.D", "cable.f_contr",
+                "adhesion.f_adh_leader")
+
+
+def _toml(d: dict) -> str:
+    lines = []
+    for k, v in d.items():
+        if not isinstance(v, (dict, list)):
+            lines.append(f"{k} = {_value(v)}")
+    for k, v in d.items():
+        if isinstance(v, dict):
+            lines.append(f"\n[{k}]")
+            lines += [f"{kk} = {_value(vv)}" for kk, vv in v.items()]
+    for k, v in d.items():
+        if isinstance(v, list):
+            for item in v:
+                lines.append(f"\n[[{k}]]")
+                lines += [f"{kk} = {_value(vv)}" for kk, vv in item.items()]
+    return "\n".join(lines) + "\n"
+
+
+def experiment_config(name: str, scale: Scale) -> str:
+    """The TOML of one experiment at one scale (a preset name plus the scale's keys)."""
+    from ..io.config import parse_override, preset_dict
+
+    preset = EXPERIMENTS[name][0]
+    d: dict = {"preset": preset}
+    for s in scale.base_sets:
+        sec, k, v = parse_override(s)
+        d.setdefault(sec, {})[k] = v
+    until = scale.t_ablation_end if name in ("s4", "s5") else scale.t_main
+    d.setdefault("run", {})["until"] = until
+    events = preset_dict(preset).get("events", [])
+    if events:  # the removals move to this scale's t_r
+        d["events"] = [dict(e, at=scale.t_r) for e in events]
+        for e in d["events"]:
+            if "forbid_radius" in e:
+                e["forbid_radius"] = scale.forbid_radius
+    return _toml(d)
+
+
+def write_configs(folder: Path, scale: Scale) -> dict[str, Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for name in EXPERIMENTS:
+        p = folder / f"{name}.toml"
+        text = experiment_config(name, scale)
+        if not p.is_file() or p.read_text() != text:
+            p.write_text(text)
+        out[name] = p
+    return out
+
+
+def sweep_specs(report: Path, scale: Scale, seeds: int, configs: dict[str, Path],
+                workers: int | None = None) -> dict:
+    """name -> (SweepSpec, sweep folder) for every experiment and for C12's variants."""
+    from ..io.config import load
+
+    if seeds < 1:
+        raise ConfigError(f"--seeds {seeds}: must be >= 1")
+    strip = str(report / "strip")
+    specs = {}
+    for name, cfg in configs.items():
+        until = scale.t_ablation_end if name in ("s4", "s5") else scale.t_main
+        times = sorted({scale.t_main, scale.t_c4} if name not in ("s4", "s5")
+                       else {scale.t_r, *(scale.t_r + d for d in scale.delays)})
+        d = {"base": str(cfg), "from": strip, "until": until, "replicates": seeds,
+             "root_seed": ROOT_SEED, "metrics": METRICS, "times": times, "name": name}
+        if workers:
+            d["workers"] = workers
+        specs[name] = (parse_spec(d, source=f"claims:{name}"), report / "sweeps" / name)
+    base = load(configs["s1"])
+    points = []
+    for key in C12_VARIANTS:
+        sec, k = key.split(".")
+        v0 = getattr(getattr(base, sec), k)
+        points += [{key: round(v0 * 0.7, 12)}, {key: round(v0 * 1.3, 12)}]
+    d = {"base": str(configs["s1"]), "from": strip, "until": scale.t_main, "replicates": seeds,
+         "root_seed": ROOT_SEED, "metrics": METRICS, "times": [scale.t_main],
+         "points": points, "name": "c12"}
+    if workers:
+        d["workers"] = workers
+    specs["c12"] = (parse_spec(d, source="claims:c12"), report / "sweeps" / "c12")
+    return specs

@@ -1,0 +1,258 @@
+"""``epifinger claims``: run the experiments of C1-C12 as sweeps, evaluate, write the report.
+
+``REPORT/`` holds ``configs/`` (one TOML per experiment at the chosen scale), ``strip/`` (the
+prepared strip every run starts from), ``sweeps/NAME/`` (ordinary sweep folders: a rerun skips
+what is done), ``figures/`` (panels of the first seed's runs), ``claims.json`` and
+``index.html``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+from ..params import ConfigError
+from .evaluate import evaluate, run_quantities
+from .plan import ROOT_SEED, SCALES, sweep_specs, write_configs
+
+__all__ = ["claims_report"]
+
+#: claim -> (experiment, time key, panels) shown in its section
+FIGURES = {
+    "C1": ("s1", "t_main", ["front", "voronoi_finger"]),
+    "C2": ("s2", "t_main", ["front"]),
+    "C3": ("s6", "t_main", ["front"]),
+    "C4": ("s3", "t_c4", ["front", "traction_transverse"]),
+    "C5": ("s1", "t_main", ["speed_profile", "velocity_field"]),
+    "C6": ("s1", "t_main", ["orientation"]),
+    "C7": ("s1", "t_main", ["traction_longitudinal", "traction_pattern"]),
+    "C8": ("s1", "t_main", ["traction_transverse"]),
+    "C9": ("s4", "end", ["orientation_ablation", "front"]),
+    "C10": ("s5", "end", ["orientation_ablation", "front"]),
+    "C11": ("s7", "t_main", ["divisions"]),
+    "C12": (None, None, ["c12_variants"]),
+}
+
+
+def _prepare_strip(report: Path, s1_config: Path, quiet: bool) -> Path:
+    from ..io.config import load
+    from ..runner import prepare, resume
+
+    strip = report / "strip"
+    if (strip / "strip.npz").is_file():
+        return strip
+    cfg = load(s1_config)
+    if (strip / "config.toml").is_file():
+        res = resume(strip, quiet=quiet)
+    else:
+        res = prepare(cfg, strip, force=True, quiet=quiet)
+    if res.exit_reason != "completed":
+        raise KeyboardInterrupt("the preparation of the strip was interrupted")
+    return strip
+
+
+def _figures(report: Path, scale, runs: dict, per_variant: dict) -> dict:
+    """Panels of the first seed of each experiment; name -> relative paths, per claim."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ..render import figures as F
+
+    make = getattr(F, "render_figures", None) or F.make_figures
+    folder = report / "figures"
+    done: dict = {}
+    out: dict = {}
+    for cid, (exp, when, panels) in FIGURES.items():
+        if exp is None:
+            continue
+        run = runs.get(exp)
+        if run is None:
+            out[cid] = []
+            continue
+        t = {"t_main": scale.t_main, "t_c4": scale.t_c4, "end": None}[when]
+        sub = folder / f"{exp}_{when}"
+        if (exp, when) not in done:
+            sub.mkdir(parents=True, exist_ok=True)
+            try:
+                make(run, t, out=sub)
+            except Exception as e:  # a missing panel is shown as missing, not a lost report
+                (sub / "error.txt").write_text(f"{type(e).__name__}: {e}\n")
+            done[(exp, when)] = sub
+        files = []
+        for p in panels:
+            files += sorted(str(f.relative_to(report)) for f in sub.glob(f"{p}*.png"))
+        out[cid] = files
+    # C12: pass fraction of C1 per variant
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
+    names = list(per_variant)
+    ax.bar(range(len(names)), [per_variant[n] for n in names], color="tab:blue")
+    ax.axhline(0.8, color="k", lw=0.8, ls="--", label="C1 threshold (80 %)")
+    ax.set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("C1 pass fraction")
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=7)
+    folder.mkdir(parents=True, exist_ok=True)
+    fig.savefig(folder / "c12_variants.png", dpi=120)
+    plt.close(fig)
+    out["C12"] = ["figures/c12_variants.png"]
+    return out
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "nan" if not math.isfinite(v) else f"{v:.3g}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}: {_fmt(x)}" for k, x in v.items())
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def _html(records: list[dict], figs: dict, meta: dict) -> str:
+    rows = []
+    for r in records:
+        seeds = "".join(
+            f"<tr><td>{html.escape(s)}</td><td class='{'ok' if v.get('pass') else 'no'}'>"
+            f"{'pass' if v.get('pass') else 'fail'}</td><td>"
+            f"{html.escape(_fmt({k: x for k, x in v.items() if k != 'pass'}))}</td></tr>"
+            for s, v in r["values"].items())
+        extra = {k: v for k, v in r.items() if k not in ("id", "claim", "criterion", "values",
+                                                         "pass_fraction", "verdict")}
+        imgs = "".join(f"<figure><img src='{html.escape(f)}' alt='{html.escape(f)}'>"
+                       f"<figcaption>{html.escape(Path(f).name)}</figcaption></figure>"
+                       for f in figs.get(r["id"], [])) or "<p><i>no figure (no run or no "\
+            "finger to draw)</i></p>"
+        rows.append(f"""
+<section id="{r['id']}">
+<h2>{r['id']}: <span class="{'ok' if r['verdict'] == 'pass' else 'no'}">{r['verdict']}</span>
+ ({r['pass_fraction']:.0%} of seeds)</h2>
+<p class="claim">{html.escape(r['claim'])}</p>
+<p><b>Criterion:</b> {html.escape(r['criterion'])}</p>
+{'<p><b>Also:</b> ' + html.escape(_fmt(extra)) + '</p>' if extra else ''}
+<table><tr><th>seed</th><th>verdict</th><th>values</th></tr>{seeds}</table>
+<div class="figs">{imgs}</div>
+</section>""")
+    summary = "".join(f"<li><a href='#{r['id']}'>{r['id']}</a>: {r['verdict']} "
+                      f"({r['pass_fraction']:.0%})</li>" for r in records)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>epifinger claims report</title>
+<style>
+body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; line-height: 1.4; }}
+.ok {{ color: #1a7f37; font-weight: bold; }} .no {{ color: #b42318; font-weight: bold; }}
+table {{ border-collapse: collapse; font-size: 0.85em; }}
+td, th {{ border: 1px solid #ccc; padding: 2px 6px; vertical-align: top; }}
+.figs {{ display: flex; flex-wrap: wrap; gap: 1em; }} img {{ max-width: 480px; }}
+.claim {{ font-style: italic; }}
+</style></head><body>
+<h1>epifinger claims report</h1>
+<p>Scale <b>{html.escape(meta['scale'])}</b> ({html.escape(meta['scale_description'])}),
+{meta['seeds']} seeds (SeedSequence root {meta['root_seed']}), epifinger {meta['version']},
+{meta['runs']} runs, written {html.escape(meta['written'])}.
+Criteria: docs/CLAIMS.md. A claim passes when at least 80 % of seeds pass.</p>
+<ul>{summary}</ul>
+{''.join(rows)}
+</body></html>
+"""
+
+
+def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", *,
+                  workers: int | None = None, scheduler: str | None = None,
+                  quiet: bool = False) -> list[dict]:
+    """Run (or take up) every experiment of the claims at ``scale`` and write the report.
+
+    Parameters
+    ----------
+    out : path
+        The report folder (``claims.json``, ``index.html``, the runs under ``sweeps/``).
+    seeds : int
+        Replicate seeds per experiment and per C12 variant.
+    scale : {"paper", "demo", "tiny"}
+        The paper's strip and times, the demo's small strip, or a seconds-long plumbing check.
+
+    Returns
+    -------
+    list of dict
+        The records of ``claims.json``, one per claim C1-C12.
+    """
+    from .. import __version__
+    from ..sweep.driver import run_sweeps
+
+    if scale not in SCALES:
+        raise ConfigError(f"--scale {scale!r}: one of {', '.join(SCALES)}")
+    if seeds < 1:
+        raise ConfigError(f"--seeds {seeds}: must be >= 1")
+    sc = SCALES[scale]
+    report = Path(out)
+    report.mkdir(parents=True, exist_ok=True)
+    marker = report / "report.json"
+    if marker.is_file():
+        old = json.loads(marker.read_text())
+        if old.get("scale") != scale:
+            raise ConfigError(f"{report} holds a report at scale {old.get('scale')!r}; give "
+                              "another folder for scale " + repr(scale))
+    marker.write_text(json.dumps({"scale": scale, "seeds": seeds}) + "\n")
+    configs = write_configs(report / "configs", sc)
+    _prepare_strip(report, configs["s1"], quiet)
+    specs = sweep_specs(report, sc, seeds, configs, workers)
+    results = dict(zip(specs, run_sweeps(list(specs.values()), scheduler=scheduler,
+                                         quiet=quiet)))
+    seed_list = specs["s1"][0].seeds()
+    q: dict = {}
+    first_runs: dict = {}
+    for name, (spec, sw) in specs.items():
+        tasks = spec.tasks(sw)
+        if name == "c12":
+            q["c12"] = {}
+            for t in tasks:
+                (key, val), = t.overrides.items()
+                label = f"{key} = {val:g}"
+                q["c12"].setdefault(label, {})[t.seed] = _quantities(t, "s1", sc)
+            continue
+        q[name] = {t.seed: _quantities(t, name, sc) for t in tasks}
+        ok = [t for t in tasks if (Path(t.folder) / "run" / "trajectory.gsd").is_file()]
+        if ok:
+            first_runs[name] = Path(ok[0].folder) / "run"
+    records = evaluate(q, seed_list, sc)
+    per_variant = next(r for r in records if r["id"] == "C12")["variants"]
+    figs = _figures(report, sc, first_runs, per_variant)
+    for r in records:
+        r["figures"] = figs.get(r["id"], [])
+    tmp = report / "claims.json.tmp"
+    tmp.write_text(json.dumps(records, indent=1, default=_json_default) + "\n")
+    os.replace(tmp, report / "claims.json")
+    meta = {"scale": scale, "scale_description": sc.description, "seeds": seeds,
+            "root_seed": ROOT_SEED, "version": __version__,
+            "runs": sum(r.tasks for r in results.values()),
+            "written": time.strftime("%Y-%m-%d %H:%M")}
+    (report / "index.html").write_text(_html(records, figs, meta))
+    return records
+
+
+def _json_default(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def _quantities(task, experiment: str, sc) -> dict | None:
+    run = Path(task.folder) / "run"
+    rows = Path(task.folder) / "rows.json"
+    if not rows.is_file():
+        return None
+    errs = [r.get("error") for r in json.loads(rows.read_text())]
+    if any(errs):
+        return {"exit_reason": "failed", "error": errs[0]}
+    try:
+        return run_quantities(run, experiment, sc)
+    except Exception as e:  # a run the analysis cannot read is a failed seed, with its error
+        return {"exit_reason": "failed", "error": f"{type(e).__name__}: {e}"}
+

@@ -1,0 +1,131 @@
+"""The claims report: the verdict logic on hand-made quantities, and the whole report at the
+``tiny`` scale (its verdicts mean nothing there; the plumbing is what is checked)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from epifinger.cli import main
+from epifinger.report import CLAIMS
+from epifinger.report.evaluate import evaluate
+from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
+
+IDS = [f"C{i}" for i in range(1, 13)]
+SEEDS = [11, 22]
+
+
+def main_q(L=20.0, W=8.0, tip=2.0, demotions=1, detach=0, f30=0.7, c5=True, c7=True, c8=True,
+           front_std=1.0, prot=1.0, tin=0.5, T_l=None):
+    T_l = T_l or [3.0, 0.2, -0.1, -0.3, -0.4, -0.3, -0.2, -0.1, 0.0, 0.1]
+    fr = {"time": 610.0, "front_std": front_std, "protrusions_per_100": prot,
+          "fingers": [{"L": L, "W": W, "aspect": L / W, "tip_speed_ratio": tip}] if L else [],
+          "big_bumps": 0, "longest_bump": L}
+    if L:
+        fr["longest"] = {"L": L, "f30": f30, "speed_spearman": -0.9, "tip_base_speed_ratio": 3,
+                         "T_l": T_l, "T_in_edge": tin, "T_in_centre": 0.1, "c5": c5, "c7": c7,
+                         "c8": c8}
+    return {"exit_reason": "completed", "detachments": detach, "leaders_selected": 1,
+            "main": fr, "c4": json.loads(json.dumps(fr)), "demotions": demotions}
+
+
+def abl_q(L0=20.0, L100=18.0, L200=17.0, f0=0.7, f50=0.5, f100=0.3, side=0.2):
+    return {"exit_reason": "completed", "detachments": 0, "leaders_selected": 1, "t_r": 610.0,
+            "fingers": {"0": {"0": {"f30": f0, "sideways": 0.1, "length": L0,
+                                    "length_at_removal": L0},
+                              "50": {"f30": f50, "sideways": side, "length": L100,
+                                     "length_at_removal": L0},
+                              "100": {"f30": f100, "sideways": side, "length": L100,
+                                      "length_at_removal": L0},
+                              "200": {"f30": f100, "sideways": side, "length": L200,
+                                      "length_at_removal": L0}}}}
+
+
+def quantities(**over):
+    q = {"s1": {s: main_q() for s in SEEDS},
+         "s2": {s: main_q(L=0.0) for s in SEEDS},
+         "s3": {s: main_q(L=15.0, front_std=2.0, prot=3.0, tin=0.1) for s in SEEDS},
+         "s4": {s: abl_q() for s in SEEDS},
+         "s5": {s: abl_q(L200=5.0, f50=0.2, f100=0.1, side=0.5) for s in SEEDS},
+         "s6": {s: main_q(L=4.0, demotions=5) for s in SEEDS},
+         "s7": {s: dict(main_q(), divisions={"fraction": 0.8, "n": 40}) for s in SEEDS},
+         "c12": {f"{k} = x": {s: main_q() for s in SEEDS} for k in C12_VARIANTS}}
+    q.update(over)
+    return q
+
+
+def verdicts(q):
+    return {r["id"]: r["verdict"] for r in evaluate(q, SEEDS, SCALES["paper"])}
+
+
+def test_a_model_that_does_what_the_paper_says_passes_every_claim():
+    assert verdicts(quantities()) == {c: "pass" for c in IDS}
+
+
+@pytest.mark.parametrize("change, failing", [
+    ({"s1": {s: main_q(detach=1) for s in SEEDS}}, "C1"),       # detached finger
+    ({"s1": {s: main_q(W=15.0) for s in SEEDS}}, "C1"),         # too wide
+    ({"s1": {s: main_q(tip=1.2) for s in SEEDS}}, "C1"),        # tip not faster than the front
+    ({"s2": {s: main_q(L=0.0, front_std=4.0) for s in SEEDS}}, "C2"),
+    ({"s6": {s: main_q(L=12.0, demotions=5) for s in SEEDS}}, "C3"),
+    ({"s6": {s: main_q(L=4.0, demotions=1) for s in SEEDS}}, "C3"),  # demotion ratio < 3
+    ({"s3": {s: main_q(L=15.0, front_std=2.0, prot=3.0, tin=0.4) for s in SEEDS}}, "C4"),
+    ({"s1": {s: main_q(f30=0.4) for s in SEEDS}}, "C6"),
+    ({"s4": {s: abl_q(L100=10.0) for s in SEEDS}}, "C9"),
+    ({"s5": {s: abl_q(L200=15.0, f50=0.2, f100=0.1, side=0.5) for s in SEEDS}}, "C10"),
+    ({"s7": {s: dict(main_q(), divisions={"fraction": 0.5, "n": 40}) for s in SEEDS}}, "C11"),
+])
+def test_each_criterion_fails_when_its_measure_breaks_it(change, failing):
+    v = verdicts(quantities(**change))
+    assert v[failing] == "fail"
+    assert v["C5"] == "pass"  # the others are left alone
+    if failing != "C1":
+        assert v["C1"] == "pass"
+
+
+def test_c12_fails_when_one_variant_loses_the_finger():
+    q = quantities()
+    q["c12"]["graded.D = x"] = {s: main_q(L=5.0) for s in SEEDS}
+    rec = next(r for r in evaluate(q, SEEDS, SCALES["paper"]) if r["id"] == "C12")
+    assert rec["verdict"] == "fail" and rec["variants"]["graded.D = x"] == 0.0
+
+
+def test_ablation_configs_move_the_events_to_the_scale():
+    text = experiment_config("s5", SCALES["demo"])
+    assert 'preset = "s5"' in text and text.count("[[events]]") == 3
+    assert "at = 250.0" in text and "until = 350.0" in text
+    assert "forbid_radius = 10.0" in text
+    paper = experiment_config("s4", SCALES["paper"])
+    assert "at = 610.0" in paper and "until = 810.0" in paper
+
+
+def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
+    records = json.loads((out / "claims.json").read_text())
+    assert [r["id"] for r in records] == IDS
+    for r in records:
+        assert r["criterion"] == CLAIMS[r["id"]][1]
+        assert len(r["values"]) == 2 and 0.0 <= r["pass_fraction"] <= 1.0
+        assert r["verdict"] in ("pass", "fail")
+    page = (out / "index.html").read_text()
+    for c in IDS:
+        assert f'<section id="{c}">' in page
+    assert "figures/c12_variants.png" in page
+    seeds = set(records[0]["values"])
+    assert all(set(r["values"]) == seeds for r in records)
+    runs = list(out.glob("sweeps/*/runs/*/rows.json"))
+    assert len(runs) == 2 * (7 + 2 * len(C12_VARIANTS))
+    stamps = {p: p.stat().st_mtime_ns for p in runs}
+    capsys.readouterr()
+    assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
+    assert {p: p.stat().st_mtime_ns for p in runs} == stamps
+    assert "C12" in capsys.readouterr().out
+    assert not math.isnan(records[0]["pass_fraction"])
+
+
+def test_claims_refuses_bad_input(tmp_path, capsys):
+    assert main(["claims", "--seeds", "0", "-o", str(tmp_path / "r")]) == 2
+    assert "--seeds 0" in capsys.readouterr().err
