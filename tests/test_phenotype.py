@@ -223,6 +223,36 @@ def test_boundary_cells_on_a_strip_are_its_edges_only():
     assert b[edge < 0.6].mean() > 0.6
 
 
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_early_exit_scan_agrees_with_the_full_quadrant_count(periodic):
+    """quadrants_exceed (nearest bins first, stops early) is exactly min(q) > md of the full
+    count, for every element of a sheet with holes and edges, walled or periodic."""
+    from epifinger import kernels as K
+    from epifinger.rules.boundary import quadrant_counts, quadrants_exceed
+
+    rng = np.random.default_rng(5)
+    f, r = fill_region(0.0, 0.0, 30.0, 20.0, 1.0, 0.63, rng)
+    c = 0.5 * (f + r)
+    keep = (np.hypot(c[:, 0] - 12, c[:, 1] - 10) > 3.0) & (rng.random(len(c)) > 0.05)
+    cfg = config(box={"width": 30.0, "height": 30.0, "strip_height": 29.0,
+                      "periodic_x": periodic}, boundary={"enabled": True})
+    sim = make_sim(cfg, f[keep] + [0.0, 2.0], r[keep] + [0.0, 2.0], wall_top=False)
+    sim.advance(3)
+    nbx, nby = K.grid_shape(sim.P)
+    x = sim.state.x
+    m = 400
+    sj, sx, sy = np.zeros(m, np.int64), np.zeros(m), np.zeros(m)
+    seen = {True: 0, False: 0}
+    for i in range(2 * sim.n_cells):
+        q = quadrant_counts(i, x, sim.P, 2.0, sim.bin_start, sim.bin_elems, nbx, nby, sj, sx, sy)
+        for md in (0, 1, 3):
+            want = min(q) > md
+            got = quadrants_exceed(i, x, sim.P, 2.0, md, sim.bin_start, sim.bin_elems, nbx, nby)
+            assert got == want, (i, q, md)
+            seen[want] += 1
+    assert seen[True] > 100 and seen[False] > 100
+
+
 @pytest.mark.parametrize("walls_open", [False, True])
 def test_cells_along_a_wall_are_boundary_cells_only_if_walls_count_as_open(walls_open):
     rng = np.random.default_rng(2)

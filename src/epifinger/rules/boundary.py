@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from ..kernels import P_LX, P_PERIODIC, P_YTOP, _chunks
+from ..kernels import P_LX, P_LY, P_PERIODIC, P_YTOP, _chunks
 from ..state import BOUNDARY, LEADER, REGULAR
-from .grid import disk, min_image
+from .grid import disk, min_image, window
 from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B,
                      Q_WALLS_OPEN)
 
@@ -64,18 +64,76 @@ def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
 
 
 @njit(cache=True)
+def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
+    """True if every quadrant of element i holds more than ``md`` other cells' elements within
+    ``radius``: then i cannot enter (the guard allows at most md in a deficient quadrant).
+
+    The same disk as :func:`quadrant_counts`, scanned nearest bins first (the 3 x 3 bins around
+    i, then the rest of the window), stopping as soon as every quadrant is over ``md``: in the
+    bulk of the sheet that is after a third of the disk's candidates.
+    """
+    y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], radius, P, nbx, nby)
+    lx = P[P_LX]
+    bx = min(max(int(x[i, 0] / (lx / nbx)), 0), nbx - 1)
+    by = min(max(int(x[i, 1] / (P[P_LY] / nby)), 0), nby - 1)
+    own = i >> 1
+    xi = x[i, 0]
+    yi = x[i, 1]
+    r2 = radius * radius
+    c0 = c1 = c2 = c3 = 0
+    for p in range(2):
+        for row in range(y0, y1 + 1):
+            central = abs(row - by) <= 1
+            if p == 0 and not central:
+                continue
+            for seg in range(2):
+                if p == 0:
+                    if seg == 1:
+                        break
+                    lo, hi = max(bx - 1, x0), min(bx + 1, x1)
+                elif central:
+                    lo, hi = (x0, bx - 2) if seg == 0 else (bx + 2, x1)
+                else:
+                    if seg == 1:
+                        break
+                    lo, hi = x0, x1
+                for col in range(lo, hi + 1):
+                    cc = col % nbx if wrap else col
+                    b = row * nbx + cc
+                    for k in range(bin_start[b], bin_start[b + 1]):
+                        j = bin_elems[k]
+                        if (j >> 1) == own:
+                            continue
+                        dx = min_image(x[j, 0] - xi, lx, wrap)
+                        dy = x[j, 1] - yi
+                        if dx * dx + dy * dy < r2:
+                            if dx >= 0.0:
+                                if dy >= 0.0:
+                                    c0 += 1
+                                else:
+                                    c1 += 1
+                            elif dy < 0.0:
+                                c2 += 1
+                            else:
+                                c3 += 1
+                    if min(min(c0, c1), min(c2, c3)) > md:
+                        return True
+    return False
+
+
+@njit(cache=True)
 def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, flags, sj, sx,
                 sy):
     """ENTER / BALANCED flags of elements lo..hi-1.
 
     Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
-    (``max_deficient >= 0``), an element whose Verlet neighbours within R_nei already put more
-    than max_deficient elements in every quadrant cannot enter (the full count only adds
-    elements): it skips the full count.  That is most of the sheet, and the same flags.
+    (``max_deficient >= 0``), an element with more than max_deficient elements in every
+    quadrant cannot enter: :func:`quadrants_exceed` finds that out from the nearest bins and
+    stops, and only the others get the full count.  That is most of the sheet, and the same
+    flags.
     """
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     R = Q[Q_RNEI_B]
-    R2 = R * R
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
     sides = not periodic
@@ -86,25 +144,9 @@ def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn,
         if ctype[i >> 1] == LEADER:
             flags[i] = 0
             continue
-        if quick:
-            c0 = c1 = c2 = c3 = 0
-            for k in range(nn[i]):
-                j = nbr[i, k]
-                dx = min_image(x[j, 0] - x[i, 0], lx, periodic)
-                dy = x[j, 1] - x[i, 1]
-                if dx * dx + dy * dy < R2:
-                    if dx >= 0.0:
-                        if dy >= 0.0:
-                            c0 += 1
-                        else:
-                            c1 += 1
-                    elif dy < 0.0:
-                        c2 += 1
-                    else:
-                        c3 += 1
-            if min(min(c0, c1), min(c2, c3)) > md:
-                flags[i] = 0
-                continue
+        if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby):
+            flags[i] = 0
+            continue
         q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx, sy)
         f = classify(q0, q1, q2, q3, e1, e2, ex, md)
         xi = x[i, 0]
