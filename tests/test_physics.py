@@ -24,7 +24,7 @@ def test_isolated_motile_cell_steady_length_and_speed():
     s = sim.state
     c = cfg.cell
     l_theory = steady_length(c.f_contr, c.R_contr, c.f_exp, 0.5 * (c.m_front_motile + c.m_rear))
-    assert l_theory == pytest.approx(1.53, abs=0.01)  # the MODEL_NOTES figure
+    assert l_theory == pytest.approx(1.53, abs=0.01)  # the invariant of docs/CLAIMS.md
     assert s.clen[0] == pytest.approx(l_theory, rel=1e-6)
     speed_theory = (c.m_front_motile - c.m_rear) / (2 * c.xi)
     v = 0.5 * (s.v[0] + s.v[1])

@@ -1,6 +1,6 @@
 """Both ways of preparing a strip give the same density and cell-length distribution.
 
-The paper preset on the 40 x 15 strip of MODEL_NOTES at the paper's division rate, with
+The paper preset on the 40 x 15 test strip of docs/MODEL.md at the paper's division rate, with
 dt = 0.01 (docs/TIMESTEP.md: within the errors of 0.005) so that proliferation takes about half
 a minute.  `make validate` repeats the comparison over seeds at dt = 0.005.
 """

@@ -7,6 +7,7 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ from epifinger.sweep import METRICS, load_spec, parse_spec, replicate_seeds, run
 
 SMALL = ["box.width=20.0", "box.height=30.0", "box.strip_height=8.0", "prepare.relax_time=2.0",
          "output.interval=1.0", "output.checkpoint_interval=2.0", "run.dt=0.01",
-         "prepare.dt=0.0"]
+         "prepare.dt=0.0", "boundary.enabled=false", "cable.enabled=false"]  # stable at dt 0.01
 METRIC_NAMES = ["front_std", "finger_length", "mean_speed", "cells"]
 
 
@@ -89,40 +90,105 @@ def test_tiny_sweep_gives_one_row_per_point_and_seed_and_reruns_nothing(strip, c
     assert again.table.equals(df)
 
 
-def test_a_killed_worker_changes_nothing(strip, cluster, tmp_path):
+def _kill_when(out: Path, ready, killed: dict, timeout=90.0):
+    """Kill -9 the worker of the first task folder for which ``ready(folder)`` holds."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and not killed:
+        for task in out.glob("runs/*/task.json"):
+            folder = task.parent
+            if ready(folder) and not (folder / "rows.json").exists():
+                try:
+                    pid = json.loads(task.read_text())["pid"]
+                except (ValueError, KeyError):
+                    continue
+                os.kill(pid, signal.SIGKILL)
+                killed.update(pid=pid, folder=folder)
+                return
+        time.sleep(0.01)
+
+
+def _checkpointed(folder):
+    return (folder / "run" / "checkpoint" / "state.npz").is_file()
+
+
+def _strip_copied_no_checkpoint(folder):
+    return (folder / "run" / "strip" / "strip.npz").is_file() and not _checkpointed(folder)
+
+
+@pytest.fixture(scope="module")
+def reference(strip, cluster, tmp_path_factory):
     d = spec_dict(strip, until=60.0, times=[30.0, 60.0])
-    ref = run_sweep(parse_spec(d), tmp_path / "ref", client=cluster, quiet=True)
-    assert len(ref.table) == 8
+    out = tmp_path_factory.mktemp("ref") / "ref"
+    res = run_sweep(parse_spec(d), out, client=cluster, quiet=True)
+    assert len(res.table) == 8 and res.failed == 0
+    return d, out
+
+
+@pytest.mark.parametrize("ready", [_checkpointed, _strip_copied_no_checkpoint],
+                         ids=["after-a-checkpoint", "before-the-first-checkpoint"])
+def test_a_killed_worker_changes_nothing(reference, cluster, tmp_path, ready):
+    d, ref = reference
     out = tmp_path / "killed"
     killed = {}
-
-    def killer():
-        deadline = time.time() + 60
-        while time.time() < deadline and not killed:
-            for task in out.glob("runs/*/task.json"):
-                folder = task.parent
-                ck = folder / "run" / "checkpoint" / "state.npz"
-                if ck.is_file() and not (folder / "rows.json").exists():
-                    pid = json.loads(task.read_text())["pid"]
-                    os.kill(pid, signal.SIGKILL)
-                    killed.update(pid=pid, folder=folder)
-                    return
-            time.sleep(0.05)
-
-    th = threading.Thread(target=killer)
+    th = threading.Thread(target=_kill_when, args=(out, ready, killed))
     th.start()
     res = run_sweep(parse_spec(d), out, client=cluster, quiet=True)
     th.join()
     assert killed, "no worker was killed mid-run"
     timing = json.loads((killed["folder"] / "timing.json").read_text())
     assert timing["pid"] != killed["pid"]  # the task was done again, by another process
-    assert len(res.table) == 8
-    assert (out / "results.csv").read_bytes() == (tmp_path / "ref" / "results.csv").read_bytes()
+    assert len(res.table) == 8 and res.unfinished == 0
+    assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
+    # the strip of the killed run is still the given one (not prepared anew)
+    strip = Path(d["from"])
+    assert ((killed["folder"] / "run" / "strip" / "strip.npz").read_bytes()
+            == (strip / "strip.npz").read_bytes())
+
+
+def test_a_killed_client_then_a_rerun_gives_the_same_table(reference, tmp_path):
+    import subprocess
+    import sys
+
+    d, ref = reference
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_toml(dict(d, workers=2)))
+    out = tmp_path / "sw"
+    cmd = [sys.executable, "-m", "epifinger.cli", "sweep", str(spec), "-o", str(out), "--quiet"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(
+            _checkpointed(f.parent) for f in out.glob("runs/*/task.json")):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)  # the client and its workers, as a killed terminal would
+    p.wait()
+    assert not (out / "results.csv").exists()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
+
+
+def test_a_rerun_with_another_metric_measures_again_without_running(reference, cluster,
+                                                                    tmp_path):
+    import shutil
+
+    d, ref = reference
+    out = tmp_path / "sw"
+    shutil.copytree(ref, out)
+    runs = sorted(out.glob("runs/*/run/trajectory.gsd"))
+    stamps = {p: p.stat().st_mtime_ns for p in runs}
+    res = run_sweep(parse_spec(dict(d, metrics=METRIC_NAMES + ["leaders"])), out,
+                    client=cluster, quiet=True)
+    assert "leaders" in res.table and res.table["leaders"].notna().all()
+    assert {p: p.stat().st_mtime_ns for p in runs} == stamps  # measured, not run again
+    res = run_sweep(parse_spec(dict(d, times=[30.0])), out, client=cluster, quiet=True)
+    assert sorted(set(res.table["time"])) == [30.0] and res.ran == 0
 
 
 def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
     d = spec_dict(strip, until=2.0, times=[2.0], replicates=1)
-    d["grid"] = {"run.dt": [0.01, 0.1]}  # 0.1 blows up within a few steps
+    del d["grid"]  # with boundary cells, dt = 0.1 blows up within a few steps
+    d["points"] = [{"run.dt": 0.01}, {"run.dt": 0.1, "boundary.enabled": True}]
     res = run_sweep(parse_spec(d), tmp_path / "sw", client=cluster, quiet=True)
     df = res.table
     assert len(df) == 2 and res.failed == 1
@@ -130,6 +196,15 @@ def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
     assert bad["error"].startswith("blow-up") and np.isnan(bad["cells"])
     good = df[df["run.dt"] == 0.01].iloc[0]
     assert good["error"] == "" and good["cells"] > 50
+
+
+def _toml(d: dict) -> str:
+    """A spec dict as TOML: scalars and lists (JSON's syntax is TOML's), then the tables."""
+    lines = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict)]
+    for k, v in d.items():
+        if isinstance(v, dict):
+            lines += [f"[{k}]"] + [f"{json.dumps(kk)} = {json.dumps(vv)}" for kk, vv in v.items()]
+    return "\n".join(lines) + "\n"
 
 
 @pytest.mark.parametrize("change, words", [
@@ -141,10 +216,18 @@ def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
     ({"grid": {"leader.nonsense": [1.0]}}, "leader.nonsense"),
     ({"replicates": 0}, "replicates = 0"),
     ({"times": [100.0]}, "after until"),
+    ({"grid": None, "points": [{"leader.m_max": 2.5}, {"leader.m_max": -2.0}]},
+     "point 1 .*leader.m_max"),
+    ({"grid": None, "points": [{"leader.m_max": 2.5}, {"leader.m_max": 2.5}]},
+     "points 0 and 1 are the same run"),
+    ({"set": SMALL + ["cell.xi=-1.0"]}, "cell.xi"),
+    ({"grid": {"run.until": [5.0, 6.0]}}, "sets run.until"),
+    ({"slurm": {"jobs": 0}}, "slurm.jobs"),
 ])
 def test_bad_spec_names_the_key_before_anything_runs(strip, tmp_path, change, words):
     d = spec_dict(strip)
     d.update(change)
+    d = {k: v for k, v in d.items() if v is not None}
     with pytest.raises(ConfigError, match=words.replace("(", r"\(")):
         spec = parse_spec(d)
         run_sweep(spec, tmp_path / "sw", quiet=True)
@@ -165,6 +248,21 @@ def test_cli_lists_metrics_and_refuses_a_bad_spec(tmp_path, capsys):
     assert not (tmp_path / "sw").exists()
 
 
+def test_a_bad_slurm_option_fails_before_any_folder(strip, tmp_path):
+    d = spec_dict(strip, slurm={"walltime": "soon"})
+    with pytest.raises(ConfigError, match="walltime"):
+        run_sweep(parse_spec(d), tmp_path / "sw", slurm=True, quiet=True)
+    assert not (tmp_path / "sw").exists()
+
+
+def test_an_event_after_until_is_refused(strip, tmp_path):
+    cfg = tmp_path / "s4.toml"
+    cfg.write_text('preset = "demo"\n[[events]]\nat = 8.0\naction = "remove_leaders"\n')
+    d = spec_dict(strip, base=str(cfg))
+    with pytest.raises(ConfigError, match="remove_leaders at t = 8 is after run.until = 6"):
+        parse_spec(d).tasks(tmp_path / "sw")
+
+
 def test_slurm_dry_run_prints_the_job_script(tmp_path, capsys):
     spec = tmp_path / "s.toml"
     spec.write_text('base = "s1"\nroot_seed = 1\nreplicates = 3\nmetrics = ["front_std"]\n'
@@ -174,6 +272,7 @@ def test_slurm_dry_run_prints_the_job_script(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "#SBATCH" in out and "-p short" in out and "01:00:00" in out
     assert "export NUMBA_NUM_THREADS=1" in out and "6 runs" in out
+    assert "--lifetime 3300s" in out  # workers retire 5 min before the walltime
 
 
 def test_spec_file_round_trip(strip, tmp_path):
@@ -187,3 +286,13 @@ def test_spec_file_round_trip(strip, tmp_path):
     assert [t.overrides for t in tasks[2:]] == [{"leader.m_max": 3.5, "graded.R_LC": 8.0}] * 2
     assert spec.tasks(tmp_path / "sw") == tasks  # keys are stable
     assert load(spec.base).run.seed not in {t.seed for t in tasks}
+
+
+@pytest.mark.parametrize("name", ["dt_convergence", "phase_diagram", "phase_diagram_demo"])
+def test_the_study_specs_are_valid(name):
+    root = Path(__file__).resolve().parents[1]
+    spec = load_spec(root / "studies" / f"{name}.toml")
+    assert spec.is_grid and spec.replicates >= 2
+    for p in spec.points:  # every point resolves to a valid config
+        sets = list(spec.sets) + [f"{k}={v!r}" for k, v in p.items()]
+        load(spec.base, sets)

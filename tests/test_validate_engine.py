@@ -17,7 +17,7 @@ pytestmark = pytest.mark.validate
 
 
 def test_protocols_agree_at_the_papers_rates(tmp_path):
-    """40 x 15 strip (MODEL_NOTES), Table S1 rates, dt = 0.005, three seeds of each protocol:
+    """40 x 15 strip (docs/MODEL.md), Table S1 rates, dt = 0.005, three seeds of each protocol:
     the same density and cell-length distribution within the paper protocol's own spread."""
     base = ["box.width=40.0", "box.height=20.0", "box.strip_height=15.0",
             "prepare.output_interval=100.0", "output.checkpoint_interval=1000.0"]

@@ -12,16 +12,19 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from pathlib import Path
+
+_USES_NUMBA = re.compile(rb"^\s*(from numba\b|import numba\b)", re.MULTILINE)
 
 
 def sources_hash() -> str:
-    """Hash of every module of the package that uses numba (their text, in path order)."""
+    """Hash of every module of the package that imports numba (their text, in path order)."""
     root = Path(__file__).parent
     h = hashlib.sha256()
     for p in sorted(root.rglob("*.py")):
         text = p.read_bytes()
-        if b"numba" in text:
+        if _USES_NUMBA.search(text):
             h.update(p.relative_to(root).as_posix().encode())
             h.update(text)
     return h.hexdigest()[:16]

@@ -1,4 +1,4 @@
-"""Every quantity of ``CLAIMS.md`` as a named function, with the definitions there.
+"""Every quantity of ``docs/CLAIMS.md`` as a named function, with the definitions there.
 
 Each function computes one number (or a small dict) for one run or one frame; the thresholds of
 the claims are quoted in the docstrings but not applied here, except by the ``passes_*`` helpers

@@ -136,6 +136,29 @@ class Frame:
         """Row indices (cell index c) of leader cells."""
         return np.flatnonzero(self.cell_type == TYPE_LEADER)
 
+    @property
+    def cell_tag(self) -> np.ndarray:
+        """(C,) tag of each cell (``log/particles/cell``), constant across frames."""
+        return self.cell_id[0::2]
+
+    def to_dataframe(self, per: str = "element"):
+        """This frame as a pandas DataFrame, one row per element or per cell.
+
+        Parameters
+        ----------
+        per : {"element", "cell"}
+            One row per element (``tag, type, x, y, vx, vy, Tx, Ty, g, front, motile``, ...)
+            or per cell (centre, mean velocity, summed traction, mean g, length).
+
+        Returns
+        -------
+        pandas.DataFrame
+            See :func:`epifinger.analysis.series.frame_dataframe` for every column and unit.
+        """
+        from .series import frame_dataframe
+
+        return frame_dataframe(self, per)
+
 
 def _log(snap, key, default):
     v = snap.log.get(key)
@@ -265,7 +288,83 @@ class Trajectory:
         return int(np.argmin(np.abs(t - time)))
 
     def at(self, time: float | None) -> Frame:
+        """The frame nearest to ``time`` [t0 since release] (the last when None)."""
         return self[self.index_at(time)]
+
+    def to_dataframe(self, per: str = "cell", *, every: int = 1, frames=None):
+        """Frames stacked in one pandas DataFrame, with a ``frame`` column.
+
+        Parameters
+        ----------
+        per : {"cell", "element"}
+            Rows per cell (default) or per element, as :meth:`Frame.to_dataframe`.
+        every : int
+            Use every ``every``-th frame (ignored when ``frames`` is given).
+        frames : iterable of int, optional
+            Frame indices to use.
+
+        Returns
+        -------
+        pandas.DataFrame
+            See :func:`epifinger.analysis.series.trajectory_dataframe`.
+        """
+        from .series import trajectory_dataframe
+
+        return trajectory_dataframe(self, per, every=every, frames=frames)
+
+    def series(self, *, every: int = 1, frames=None, **front_kw):
+        """Time series of the front and fingers: one row per frame.
+
+        Parameters
+        ----------
+        every : int
+            Use every ``every``-th frame (ignored when ``frames`` is given).
+        frames : iterable of int, optional
+            Frame indices to use.
+        **front_kw
+            Passed to :func:`epifinger.analysis.front.analyze_front`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``frame``: ``time``, ``step``, ``n_cells``, ``leaders``,
+            ``sheet_cells``, ``baseline``, ``front_std``, ``n_fingers``, ``finger_length``,
+            ``finger_width``, ``detached_cells``, ``detached_small``, ``detached_clusters``,
+            ``clusters_with_leader``, ``protrusions_per_100``
+            (:func:`epifinger.analysis.series.front_series`).
+        """
+        from .series import front_series
+
+        return front_series(self, every=every, frames=frames, **front_kw)
+
+    def follow(self, tag: int, per: str = "cell", *, every: int = 1, frames=None):
+        """One cell, found by its tag, through the frames.
+
+        Parameters
+        ----------
+        tag : int
+            The cell's tag (``Frame.cell_tag``, the ``tag`` column of the tables).
+        per : {"cell", "element"}
+            One row per frame, or one per element and frame.
+        every : int
+            Use every ``every``-th frame (ignored when ``frames`` is given).
+        frames : iterable of int, optional
+            Frame indices to use.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The cell's rows in every frame where it exists
+            (:func:`epifinger.analysis.series.follow_cell`).
+
+        Raises
+        ------
+        KeyError
+            No cell has this tag.
+        """
+        from .series import follow_cell
+
+        return follow_cell(self, tag, per, every=every, frames=frames)
 
     def close(self) -> None:
         self._f.close()

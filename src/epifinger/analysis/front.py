@@ -671,7 +671,7 @@ def analyze_front(
     protrusion_min_length: float = 3.0,
     protrusion_max_width: float = 1.5,
 ) -> FrontAnalysis:
-    """Run the whole front pipeline on one frame (defaults: the CLAIMS.md definitions)."""
+    """Run the whole front pipeline on one frame (defaults: the docs/CLAIMS.md definitions)."""
     if vimg is None:
         vimg = voronoi(frame, resolution=resolution, d_max=d_max)
     parts = tissue_parts(frame, vimg, cluster_min=cluster_min)

@@ -1,6 +1,6 @@
 """Profiles of a finger: speed vs d, orientation, traction T_l(d) and T_t(s), fields, divisions.
 
-Coordinates of an element in a finger (CLAIMS.md):
+Coordinates of an element in a finger (docs/CLAIMS.md):
 
 - ``d`` in [0, 1], from the tip (0) to the base (1), along the axis e_f:
   ``d = 1 - (x - base) . e_f / |tip - base|`` (clipped).

@@ -218,10 +218,12 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
                  "demotions": r["demotions"]} if _ok(r) else {"pass": False, "failed_run": True})
     dem6 = float(np.mean([x["demotions"] for x in v.values() if "demotions" in x] or [np.nan]))
     ratio = dem6 / dem_full if dem_full > 0 else (math.inf if dem6 > 0 else math.nan)
-    claim("C3", v, L_f_s1_median=L_full, demotions_s1_mean=dem_full, demotions_s6_mean=dem6,
-          demotion_ratio=ratio)
-    if not ratio >= 3.0:  # the second half of C3 is a ratio of rates over all seeds
-        out[-1]["verdict"] = "fail"
+    # the second half of C3 is one ratio of demotion rates over all seeds: when it fails, the
+    # claim fails for every seed
+    ratio_ok = bool(ratio >= 3.0)
+    claim("C3", v, pass_fraction=_frac(v) if ratio_ok else 0.0, L_f_s1_median=L_full,
+          demotions_s1_mean=dem_full, demotions_s6_mean=dem6, demotion_ratio=ratio,
+          demotion_ratio_ok=ratio_ok)
 
     full_c4 = [s1[s]["c4"] for s in seeds if _ok(s1.get(s))]
     L4 = _median([max((f["L"] for f in c["fingers"]), default=0.0) for c in full_c4])
@@ -273,8 +275,10 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
         r = q[exp].get(s)
         if r is None or r.get("exit_reason") != "completed" or not r.get("fingers"):
             return None
-        return max(r["fingers"].values(), key=lambda f: f.get("0", {}).get("length_at_removal",
-                                                                           0.0))
+        def at_removal(f):  # the longest finger at t_r; NaN lengths never win
+            L = f.get("0", {}).get("length_at_removal", math.nan)
+            return L if math.isfinite(L) else -math.inf
+        return max(r["fingers"].values(), key=at_removal)
 
     d50, d100, d200 = (f"{d:g}" for d in sorted(scale.delays))
     v = {}

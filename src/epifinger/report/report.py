@@ -226,7 +226,8 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     for r in records:
         r["figures"] = figs.get(r["id"], [])
     tmp = report / "claims.json.tmp"
-    tmp.write_text(json.dumps(records, indent=1, default=_json_default) + "\n")
+    tmp.write_text(json.dumps(_finite(records), indent=1, allow_nan=False,
+                              default=_json_default) + "\n")
     os.replace(tmp, report / "claims.json")
     meta = {"scale": scale, "scale_description": sc.description, "seeds": seeds,
             "root_seed": ROOT_SEED, "version": __version__,
@@ -234,6 +235,19 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
             "written": time.strftime("%Y-%m-%d %H:%M")}
     (report / "index.html").write_text(_html(records, figs, meta))
     return records
+
+
+def _finite(v):
+    """NaN and infinities as null: claims.json is strict JSON."""
+    if isinstance(v, dict):
+        return {str(k): _finite(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):  # numpy scalars
+        return _finite(v.item())
+    return v
 
 
 def _json_default(v):
@@ -244,11 +258,13 @@ def _json_default(v):
 
 
 def _quantities(task, experiment: str, sc) -> dict | None:
+    from ..sweep.worker import read_rows
+
     run = Path(task.folder) / "run"
-    rows = Path(task.folder) / "rows.json"
-    if not rows.is_file():
+    stored = read_rows(task.folder)
+    if stored is None:
         return None
-    errs = [r.get("error") for r in json.loads(rows.read_text())]
+    errs = [r.get("error") for r in stored["rows"]]
     if any(errs):
         return {"exit_reason": "failed", "error": errs[0]}
     try:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..params import ConfigError
 
-EXIT_OK, EXIT_INTERRUPTED = 0, 130
+EXIT_OK, EXIT_UNFINISHED, EXIT_INTERRUPTED = 0, 1, 130
 
 
 def _cmd_sweep(args) -> int:
@@ -53,8 +54,12 @@ def _cmd_sweep(args) -> int:
               f"checkpoints in {args.output}/runs")
         return EXIT_INTERRUPTED
     print(f"{res.path}: {res.tasks} runs ({res.ran} run now, {res.skipped} already done, "
-          f"{res.failed} failed); {len(res.table)} rows in "
+          f"{res.failed} failed, {res.unfinished} unfinished); {len(res.table)} rows in "
           + ", ".join(str(p) for p in res.files))
+    if res.unfinished:
+        print(f"epifinger: {res.unfinished} runs did not finish (their rows say why); rerun the "
+              "same command to try them again", file=sys.stderr)
+        return EXIT_UNFINISHED
     return EXIT_OK
 
 

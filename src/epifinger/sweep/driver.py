@@ -18,10 +18,10 @@ from pathlib import Path
 
 from ..params import ConfigError
 from .spec import SweepSpec, Task, spec_to_dict
-from .worker import read_rows, run_task
+from .worker import _error_rows, read_rows, rows_cover, run_task, select_rows
 
 __all__ = ["run_sweep", "run_sweeps", "SweepResult", "results_frame", "write_results",
-           "local_cluster", "slurm_cluster", "RESULT_FILES"]
+           "local_cluster", "slurm_cluster", "slurm_options", "cores", "RESULT_FILES"]
 
 RESULT_FILES = ("results.csv", "results.parquet", "results.nc")
 _WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
@@ -30,7 +30,12 @@ _WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREAD
 
 @dataclass
 class SweepResult:
-    """What :func:`run_sweep` did: the results table and how many tasks ran."""
+    """What :func:`run_sweep` did: the results table and how many tasks ran.
+
+    ``failed``: runs whose rows hold an error (a blow-up, a bad parameter; a rerun gives the
+    same); ``unfinished``: runs that did not end (a worker lost again and again, a cancelled
+    task, out of memory); their rows say why, and a rerun of the sweep tries them again.
+    """
 
     path: Path
     table: object  # pandas.DataFrame
@@ -39,34 +44,65 @@ class SweepResult:
     skipped: int
     failed: int
     files: list
+    unfinished: int = 0
+
+
+def cores() -> int:
+    """The cores this process may use (its CPU affinity: a SLURM allocation, a container)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def local_cluster(workers: int | None = None):
     """A ``LocalCluster`` of single-thread worker processes, one numba thread each."""
     from dask.distributed import LocalCluster
 
-    n = workers or os.cpu_count() or 1
-    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+    return LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
                         dashboard_address=":0", silence_logs=logging.ERROR,
                         env=dict(_WORKER_ENV))
 
 
-def slurm_cluster(spec: SweepSpec):
-    """A ``dask_jobqueue.SLURMCluster`` from the spec's ``[slurm]`` table (jobs not started).
+def _seconds(walltime: str) -> int:
+    parts = [int(p) for p in str(walltime).replace("-", ":").split(":")]
+    if len(parts) == 4:  # D-HH:MM:SS
+        d, h, m, sec = parts
+    else:
+        d, (h, m, sec) = 0, ([0] * (3 - len(parts)) + parts)
+    return ((d * 24 + h) * 60 + m) * 60 + sec
 
-    Defaults: one core and one worker process per job, 4 GB, 4 hours, and a prologue that sets
-    one numba thread; every key of ``[slurm]`` but ``jobs`` is passed to SLURMCluster as is.
+
+def slurm_options(spec: SweepSpec) -> dict:
+    """The SLURMCluster keywords of the spec's ``[slurm]`` table, with this project's defaults.
+
+    Defaults: one core and one worker process per job, 4 GB, 4 hours, a prologue that sets one
+    numba thread, and workers that retire themselves 5 minutes before the walltime
+    (``--lifetime``), so a job's end is a graceful hand-over, not a lost worker; every key but
+    ``jobs`` is passed to SLURMCluster as is.
     """
-    from dask_jobqueue import SLURMCluster
-
     opts = {"cores": 1, "processes": 1, "memory": "4GB", "walltime": "04:00:00",
             "scheduler_options": {"dashboard_address": ":0"}}
     opts.update({k: v for k, v in spec.slurm.items() if k != "jobs"})
     prologue = [f"export {k}={v}" for k, v in _WORKER_ENV.items()]
     opts["job_script_prologue"] = prologue + list(opts.get("job_script_prologue", []))
+    if "worker_extra_args" not in opts:
+        try:
+            life = max(60, _seconds(opts["walltime"]) - 300)
+        except ValueError:
+            raise ConfigError(f"{spec.source}: [slurm] walltime = {opts['walltime']!r}: expected "
+                              "HH:MM:SS or D-HH:MM:SS") from None
+        opts["worker_extra_args"] = ["--lifetime", f"{life}s", "--lifetime-stagger", "60s"]
+    return opts
+
+
+def slurm_cluster(spec: SweepSpec):
+    """A ``dask_jobqueue.SLURMCluster`` from the spec's ``[slurm]`` table (no job started)."""
+    from dask_jobqueue import SLURMCluster
+
     try:
-        return SLURMCluster(**opts)
-    except TypeError as e:
+        return SLURMCluster(**slurm_options(spec))
+    except (TypeError, ValueError) as e:
         raise ConfigError(f"{spec.source}: [slurm]: {e}") from None
 
 
@@ -91,11 +127,13 @@ def results_frame(spec: SweepSpec, tasks: list[Task], rows_of: dict):
         for r in rows:
             rec = {"key": t.key, "point": t.point}
             rec.update({k: t.overrides.get(k, np.nan) for k in keys})
-            rec.update(replicate=t.replicate, seed=t.seed, time=float(r["time"]))
+            rec.update(replicate=t.replicate, seed=t.seed, time=float(r["time"]),
+                       frame_time=float(r.get("frame_time", math.nan)))
             rec.update({m: float(r.get(m, math.nan)) for m in spec.metrics})
             rec["error"] = r.get("error", "")
             records.append(rec)
-    cols = ["key", "point", *keys, "replicate", "seed", "time", *spec.metrics, "error"]
+    cols = ["key", "point", *keys, "replicate", "seed", "time", "frame_time", *spec.metrics,
+            "error"]
     df = pd.DataFrame.from_records(records, columns=cols)
     if not df.empty:
         df = df.sort_values(["point", "replicate", "time"], kind="stable").reset_index(drop=True)
@@ -150,13 +188,17 @@ def _replace(tmp: Path, final: Path) -> Path:
     return final
 
 
-def write_results(spec: SweepSpec, tasks: list[Task], out: Path) -> tuple[object, list[Path]]:
-    """Collect the rows of every finished task folder and write the three result files."""
+def write_results(spec: SweepSpec, tasks: list[Task], out: Path,
+                  unfinished: dict | None = None) -> tuple[object, list[Path]]:
+    """Collect the rows of every finished task folder (and, for tasks that did not finish in
+    this session, a row saying why) and write the three result files."""
     rows_of = {}
     for t in tasks:
-        r = read_rows(t.folder)
-        if r is not None:
-            rows_of[t.key] = r
+        stored = read_rows(t.folder)
+        if rows_cover(stored, t):
+            rows_of[t.key] = select_rows(stored, t)
+        elif unfinished and t.key in unfinished:
+            rows_of[t.key] = _error_rows(t, f"unfinished: {unfinished[t.key]}")
     df = results_frame(spec, tasks, rows_of)
     files = []
     tmp = out / "results.csv.tmp"
@@ -179,8 +221,9 @@ def _progress(total: int, initial: int, quiet: bool):
                 file=sys.stderr)
 
 
-def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None, scheduler: str | None = None,
-              slurm: bool = False, quiet: bool = False) -> SweepResult:
+def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None,
+              scheduler: str | None = None, slurm: bool = False,
+              quiet: bool = False) -> SweepResult:
     """Run every unfinished task of ``spec`` and write the results into folder ``out``.
 
     Parameters
@@ -190,8 +233,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None, scheduler
     out : path
         The sweep folder: ``spec.json``, ``runs/KEY/`` per task, and the result files.
     client : distributed.Client, optional
-        Use this client; else ``scheduler`` (an address), ``slurm`` (a SLURMCluster scaled to
-        ``[slurm] jobs``) or a LocalCluster of ``spec.workers`` single-thread processes.
+        Use this client; else ``scheduler`` (an address), ``slurm`` (a SLURMCluster of
+        ``[slurm] jobs`` jobs) or a LocalCluster of ``spec.workers`` single-thread processes.
     quiet : bool
         No progress bar.
 
@@ -211,32 +254,41 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
     """Several sweeps ``[(spec, out), ...]`` on one cluster, their tasks sent together.
 
     The cluster is that of the first spec (``workers``, ``[slurm]``) unless ``client`` or
-    ``scheduler`` is given.
+    ``scheduler`` is given.  Every spec, every point and the cluster's options are checked
+    before anything is written.
     """
     prepared = []
-    for spec, out in jobs:  # every value of every point is checked before anything is written
+    for spec, out in jobs:
         out = Path(out)
         prepared.append((spec, out, spec.tasks(out)))
+    if slurm and client is None and scheduler is None:
+        slurm_options(prepared[0][0])  # a bad [slurm] table fails here, before any folder
     todo = []
     for spec, out, tasks in prepared:
         out.mkdir(parents=True, exist_ok=True)
         (out / "spec.json").write_text(json.dumps(spec_to_dict(spec), indent=2) + "\n")
-        todo += [t for t in tasks if read_rows(t.folder) is None]
+        todo += [t for t in tasks if not rows_cover(read_rows(t.folder), t)]
     total = sum(len(t) for _, _, t in prepared)
+    unfinished: dict = {}
     if todo:
-        _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet)
+        unfinished = _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet)
     results = []
     todo_keys = {t.key for t in todo}
     for spec, out, tasks in prepared:
-        df, files = write_results(spec, tasks, out)
-        failed = int(df.groupby("key")["error"].apply(lambda e: (e != "").any()).sum()) \
-            if not df.empty else 0
-        ran = sum(t.key in todo_keys for t in tasks)
-        results.append(SweepResult(out, df, len(tasks), ran, len(tasks) - ran, failed, files))
+        df, files = write_results(spec, tasks, out, unfinished)
+        err = df["error"].fillna("")
+        bad = set(df.loc[err != "", "key"])
+        left = {t.key for t in tasks} & set(unfinished)
+        ran = sum(t.key in todo_keys and t.key not in left for t in tasks)
+        skipped = sum(t.key not in todo_keys for t in tasks)
+        results.append(SweepResult(out, df, len(tasks), ran, skipped, len(bad - left), files,
+                                   len(left)))
     return results
 
 
-def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> int:
+def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> dict:
+    """Send the tasks to the cluster; returns key -> why, for the tasks that did not finish."""
+    import dask
     from dask.distributed import Client, as_completed
 
     own = []
@@ -244,31 +296,32 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> int:
         if scheduler:
             client = Client(scheduler)
         elif slurm:
-            cluster = slurm_cluster(spec)
-            cluster.scale(jobs=int(spec.slurm.get("jobs", 1)))
+            with dask.config.set({"distributed.scheduler.allowed-failures": 10}):
+                cluster = slurm_cluster(spec)
+            jobs = int(spec.slurm.get("jobs", 1))
+            cluster.adapt(minimum_jobs=jobs, maximum_jobs=jobs)  # jobs that end are replaced
             own.append(cluster)
             client = Client(cluster)
         else:
-            cluster = local_cluster(min(spec.workers or os.cpu_count() or 1, len(todo)))
+            cluster = local_cluster(min(spec.workers or cores(), len(todo)))
             own.append(cluster)
             client = Client(cluster)
         own.insert(0, client)
     bar = _progress(total, total - len(todo), quiet)
-    done = 0
+    unfinished: dict = {}
     try:
         futures = {client.submit(run_task, t, key=f"epifinger-run-{t.key}-{i}", pure=False): t
                    for i, t in enumerate(todo)}
         for fut in as_completed(list(futures)):
-            exc = fut.exception()
-            if exc is not None:
+            t = futures[fut]
+            if fut.status == "cancelled":
+                unfinished[t.key] = "the task was cancelled (scheduler restarted or lost)"
+            elif fut.status == "error":
+                exc = fut.exception()
                 if isinstance(exc, InterruptedError):
                     raise KeyboardInterrupt(str(exc))
-                # the task never returned (e.g. its workers died again and again): a failed row
-                t = futures[fut]
-                from .worker import ROWS_FILE, _error_rows, _write_json
-                _write_json(Path(t.folder) / ROWS_FILE,
-                            _error_rows(t, f"{type(exc).__name__}: {exc}"))
-            done += 1
+                # not stored: a rerun tries again (a worker lost again and again, no memory...)
+                unfinished[t.key] = f"{type(exc).__name__}: {exc}"
             if bar is not None:
                 bar.update(1)
     finally:
@@ -276,4 +329,4 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> int:
             bar.close()
         for c in own:
             c.close()
-    return done
+    return unfinished

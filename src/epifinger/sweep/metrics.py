@@ -193,7 +193,8 @@ METRICS: dict = {
 
 
 def measure(run: str | Path, metrics, times) -> list[dict]:
-    """One dict per time: ``time`` plus one value per metric, for the run folder ``run``."""
+    """One dict per time: ``time``, ``frame_time`` (of the frame nearest to it, within half an
+    output interval) and one value per metric, for the run folder ``run``."""
     from ..analysis.frames import open_trajectory
 
     run = Path(run)
@@ -201,7 +202,7 @@ def measure(run: str | Path, metrics, times) -> list[dict]:
     with open_trajectory(run) as traj:
         for t in times:
             c = MetricContext(run, traj, float(t))
-            row = {"time": float(t)}
+            row = {"time": float(t), "frame_time": float(c.frame.time)}
             for m in metrics:
                 row[m] = float(METRICS[m][1](c))
             rows.append(row)

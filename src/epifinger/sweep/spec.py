@@ -111,9 +111,11 @@ class SweepSpec:
     def tasks(self, out: str | os.PathLike) -> list[Task]:
         """Every (point, replicate) with its resolved config; checks every value first."""
         out = Path(out).resolve()
-        strip_id = _strip_identity(self.from_dir) if self.from_dir else ""
+        strip = strip_folder(self.from_dir) if self.from_dir else None
+        strip_id = _strip_identity(strip) if strip else ""
         seeds = self.seeds()
         tasks = []
+        keys: dict = {}
         for p, ov in enumerate(self.points):
             sets = list(self.sets) + [f"{k}={_toml_value(v)}" for k, v in ov.items()]
             if self.until is not None:
@@ -126,14 +128,25 @@ class SweepSpec:
             if self.times and max(self.times) > cfg.run.until + 1e-9:
                 raise ConfigError(f"{self.source}: times: {max(self.times):g} is after "
                                   f"run.until = {cfg.run.until:g} of point {p}")
+            late = [e for e in cfg.events if e.at > cfg.run.until + 1e-9]
+            if late:
+                raise ConfigError(f"{self.source}: point {p}: the event {late[0].action} at "
+                                  f"t = {late[0].at:g} is after run.until = {cfg.run.until:g}, "
+                                  "so it would never happen (raise until)")
+            if self.until is not None and "run.until" in ov:
+                raise ConfigError(f"{self.source}: point {p} sets run.until, which the spec's "
+                                  "until replaces; give one of them")
             for r, seed in enumerate(seeds):
                 c = cfg.replace(run={"seed": seed})
                 text = to_toml(c, comments=False)
                 key = point_key(text, strip_id)
+                if key in keys:
+                    raise ConfigError(f"{self.source}: points {keys[key]} and {p} are the same "
+                                      "run (the same resolved config and seed)")
+                keys[key] = p
                 tasks.append(Task(key=key, point=p, replicate=r, seed=seed, overrides=dict(ov),
                                   config_toml=text, folder=str(out / "runs" / key),
-                                  from_dir=str(Path(self.from_dir).resolve())
-                                  if self.from_dir else None,
+                                  from_dir=str(strip.resolve()) if strip else None,
                                   metrics=self.metrics,
                                   times=self.times or (float(c.run.until),)))
         return tasks
@@ -156,11 +169,19 @@ def point_key(config_toml: str, strip_id: str = "") -> str:
     return h.hexdigest()[:16]
 
 
-def _strip_identity(from_dir: str) -> str:
-    f = Path(from_dir) / "strip.npz"
-    if not f.is_file():
-        raise ConfigError(f"from = {from_dir!r}: no prepared strip there (expected {f}; make one "
-                          "with `epifinger prepare`)")
+def strip_folder(from_dir: str) -> Path:
+    """The prepared strip named by ``from``: a prepare folder, or a run folder's ``strip/``."""
+    p = Path(from_dir)
+    if (p / "strip.npz").is_file():
+        return p
+    if (p / "strip" / "strip.npz").is_file():
+        return p / "strip"
+    raise ConfigError(f"from = {from_dir!r}: no prepared strip there (expected "
+                      f"{p / 'strip.npz'}; make one with `epifinger prepare`)")
+
+
+def _strip_identity(strip: Path) -> str:
+    f = strip / "strip.npz"
     h = hashlib.sha256()
     with open(f, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):

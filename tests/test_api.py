@@ -1,0 +1,296 @@
+"""The public Python API (``epifinger.prepare/run/resume/open/analyze``), the pandas tables of
+frames and trajectories, and the release metadata (version, CHANGELOG, CITATION, LICENSE).
+
+The tables are checked on synthetic trajectories with known values (``write_trajectory``);
+the API on a short real engine run (a 20 x 30 box, about two seconds).
+"""
+
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import epifinger
+from epifinger.analysis import cli as analysis_cli
+from epifinger.analysis.front import analyze_front
+from epifinger.analysis.frames import Trajectory, frame_from_arrays, write_trajectory
+from epifinger.analysis.series import SERIES_COLUMNS
+from epifinger.analysis.synthetic import gaussian_front, lattice_sheet
+from epifinger.io.checkpoint import checkpoint_path, load_state
+from epifinger.io.config import load
+from epifinger.params import ConfigError
+from epifinger.runner import run as runner_run
+
+from helpers import REGULAR_ONLY
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["box.width=20.0", "box.height=30.0", "box.strip_height=8.0", "prepare.relax_time=2.0",
+         "output.interval=1.0", "output.checkpoint_interval=1.0", *REGULAR_ONLY]
+
+
+# ---------------------------------------------------------------------------- import
+def test_import_is_light_and_exports_the_api():
+    code = ("import sys, epifinger; "
+            "print(sorted(m for m in ('epifinger.runner', 'epifinger.engine', "
+            "'epifinger.kernels', 'epifinger.analysis', 'pandas', 'gsd') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+    for name in ("prepare", "run", "resume", "open", "analyze"):
+        f = getattr(epifinger, name)
+        assert callable(f) and name in epifinger.__all__
+        doc = f.__doc__ or ""
+        assert "Parameters\n    ----------" in doc and "Returns\n    -------" in doc, name
+
+
+# ---------------------------------------------------------------------------- the engine
+@pytest.fixture(scope="module")
+def api_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("api")
+    prep = epifinger.prepare("demo", base / "strip", overrides=SMALL, quiet=True, threads=1)
+    assert prep.exit_reason == "completed"
+    half = epifinger.run("demo", base / "run", from_dir=base / "strip", until=3.0,
+                         overrides=SMALL, quiet=True, threads=1)
+    assert half.exit_reason == "completed"
+    full = epifinger.resume(base / "run", until=6.0, quiet=True, threads=1)
+    assert full.exit_reason == "completed" and full.steps == 6.0 / 0.0025
+    # the same run in one go through the runner, as the CLI does it
+    ref = runner_run(load("demo", SMALL + ["run.until=6.0"]), base / "ref",
+                     from_dir=base / "strip", quiet=True, threads=1)
+    assert ref.exit_reason == "completed"
+    return base
+
+
+def test_prepare_run_resume_equal_the_runner(api_runs):
+    a, _ = load_state(checkpoint_path(api_runs / "run"))
+    b, _ = load_state(checkpoint_path(api_runs / "ref"))
+    for k, v in a.to_arrays().items():
+        np.testing.assert_array_equal(v, b.to_arrays()[k], err_msg=k)
+    cfg = load(api_runs / "run" / "config.toml")
+    assert cfg.run.until == 6.0 and cfg.box.width == 20.0 and not cfg.leader.enabled
+
+
+def test_open_and_analyze(api_runs):
+    with epifinger.open(api_runs / "run") as traj:
+        assert isinstance(traj, Trajectory)
+        assert list(traj.times) == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+        last = traj[-1]
+    res = epifinger.analyze(api_runs / "run")
+    assert res == analysis_cli.analyze_run(str(api_runs / "run"))
+    assert res["time"] == 6.0 and res["n_cells"] == last.n_cells
+    assert epifinger.analyze(api_runs / "run", time=2.0)["time"] == 2.0
+    with pytest.raises(ValueError, match="outside the run"):
+        epifinger.analyze(api_runs / "run", time=50.0)
+    with pytest.raises(FileNotFoundError):
+        epifinger.analyze(api_runs / "nothing")
+    with pytest.raises(FileNotFoundError):
+        epifinger.open(api_runs / "nothing")
+
+
+def test_series_of_a_real_run_matches_analyze(api_runs):
+    with epifinger.open(api_runs / "run") as traj:
+        s = traj.series(frames=[0, -1])
+    assert list(s.index) == [0, 6]
+    for k, t in zip(s.index, s.time):
+        a = epifinger.analyze(api_runs / "run", time=t)
+        assert s.loc[k, "front_std"] == pytest.approx(a["front_std"], abs=0.005)
+        assert s.loc[k, "baseline"] == pytest.approx(a["baseline"], abs=0.005)
+        assert s.loc[k, "detached_cells"] == a["detached"]["cells"]
+        assert s.loc[k, "n_fingers"] == len(a["fingers"]) == 0
+
+
+def test_bad_input_is_a_config_error(tmp_path, api_runs):
+    with pytest.raises(ConfigError, match="run.nokey"):
+        epifinger.run("demo", tmp_path / "x", overrides=["run.nokey=1"])
+    with pytest.raises(ConfigError, match="exists"):
+        epifinger.prepare("demo", api_runs / "strip", overrides=SMALL)
+    with pytest.raises(ConfigError, match="complete"):
+        epifinger.resume(api_runs / "run")
+    assert not (tmp_path / "x").exists()
+
+
+def test_load_config_accepts_presets_files_and_configs(tmp_path):
+    cfg = epifinger.load_config("demo", "run.seed=3", until=12.0, protocol="proliferate")
+    assert (cfg.run.seed, cfg.run.until, cfg.prepare.protocol) == (3, 12.0, "proliferate")
+    again = epifinger.load_config(cfg, ["run.seed=4"])
+    assert (again.run.seed, again.run.until) == (4, 12.0)
+    p = tmp_path / "c.toml"
+    p.write_text('preset = "demo"\n[run]\nseed = 9\n')
+    assert epifinger.load_config(p).run.seed == 9
+    with pytest.raises(ConfigError, match="allowed keys"):
+        epifinger.load_config(cfg, ["run.nokey=1"])
+    with pytest.raises(ConfigError, match="nosuch"):
+        epifinger.load_config(cfg, ["nosuch.key=1"])
+
+
+# ---------------------------------------------------------------------------- tables
+def _frame(time, step, order=None):
+    """Three cells with distinct values; ``order`` permutes their rows (tags stay)."""
+    p1 = np.array([[1.0, 1.0], [5.0, 2.0], [9.0, 3.0]]) + 0.1 * time
+    p2 = p1 + np.array([[0.6, 0.0], [0.0, 0.8], [0.3, 0.4]])
+    n = 6
+    vel = np.arange(2 * n, dtype=float).reshape(n, 2) / 10 + time
+    tra = -np.arange(2 * n, dtype=float).reshape(n, 2) / 5
+    g = np.array([0.0, 0.0, 0.2, 0.4, 1.0, 0.5])
+    ctype = np.array([0, 1, 2])
+    tags = np.array([10, 11, 12])
+    if order is not None:
+        o = np.asarray(order)
+        el = np.ravel(np.c_[2 * o, 2 * o + 1])
+        p1, p2, ctype, tags = p1[o], p2[o], ctype[o], tags[o]
+        vel, tra, g = vel[el], tra[el], g[el]
+    fr = frame_from_arrays(p1, p2, 12.0, 8.0, time=time, step=step, vel=vel, traction=tra,
+                           cell_type=ctype, g=g, cell_id=tags)
+    fr.motile[:] = np.repeat(ctype == 2, 2)
+    fr.front[:] = fr.motile & np.tile([True, False], 3)
+    return fr
+
+
+def test_frame_to_dataframe_per_element():
+    fr = _frame(2.0, 40)
+    df = fr.to_dataframe()
+    assert list(df.columns) == ["time", "step", "element", "cell", "tag", "type", "typeid", "x",
+                                "y", "vx", "vy", "Tx", "Ty", "g", "front", "motile"]
+    assert len(df) == 6
+    np.testing.assert_array_equal(df[["x", "y"]].to_numpy(), fr.pos)
+    np.testing.assert_array_equal(df[["vx", "vy"]].to_numpy(), fr.vel)
+    np.testing.assert_array_equal(df[["Tx", "Ty"]].to_numpy(), fr.traction)
+    np.testing.assert_array_equal(df.g.to_numpy(), fr.g)
+    assert df.tag.tolist() == [10, 10, 11, 11, 12, 12]
+    assert df.cell.tolist() == [0, 0, 1, 1, 2, 2]
+    assert df.type.tolist() == ["regular"] * 2 + ["boundary"] * 2 + ["leader"] * 2
+    assert df.motile.tolist() == [False] * 4 + [True] * 2
+    assert df.front.tolist() == [False] * 4 + [True, False]
+    assert (df.time == 2.0).all() and (df.step == 40).all()
+
+
+def test_frame_to_dataframe_per_cell():
+    fr = _frame(0.0, 0)
+    df = fr.to_dataframe("cell")
+    assert list(df.columns) == ["time", "step", "cell", "tag", "type", "typeid", "x", "y", "vx",
+                                "vy", "Tx", "Ty", "g", "motile", "length"]
+    assert df.tag.tolist() == [10, 11, 12]
+    assert df.type.tolist() == ["regular", "boundary", "leader"]
+    np.testing.assert_allclose(df[["x", "y"]].to_numpy(), 0.5 * (fr.pos[0::2] + fr.pos[1::2]))
+    np.testing.assert_allclose(df[["vx", "vy"]].to_numpy(), 0.5 * (fr.vel[0::2] + fr.vel[1::2]))
+    np.testing.assert_allclose(df[["Tx", "Ty"]].to_numpy(), fr.traction[0::2] + fr.traction[1::2])
+    np.testing.assert_allclose(df.g.to_numpy(), [0.0, 0.3, 0.75])
+    np.testing.assert_allclose(df.length.to_numpy(), [0.6, 0.8, 0.5])
+    with pytest.raises(ValueError, match="per="):
+        fr.to_dataframe("particle")
+
+
+def test_trajectory_table_and_follow_by_tag(tmp_path):
+    frames = [_frame(0.0, 0), _frame(1.0, 10, order=[2, 0, 1]), _frame(2.0, 20, order=[1, 2, 0])]
+    frames[2].typeid[:] = 0  # the leader (tag 12) is regular again in the last frame
+    path = write_trajectory(tmp_path / "t.gsd", frames)
+    with epifinger.open(path) as traj:
+        df = traj.to_dataframe()
+        assert df.shape[0] == 9 and df.columns[0] == "frame"
+        assert df.frame.tolist() == [0] * 3 + [1] * 3 + [2] * 3
+        assert df[df.frame == 1].tag.tolist() == [12, 10, 11]
+        assert len(traj.to_dataframe("element", every=2)) == 12
+        tr = traj.follow(12)
+        assert tr.frame.tolist() == [0, 1, 2] and tr.cell.tolist() == [2, 0, 1]
+        # the cell's own values in every frame, whatever its row
+        ref = [frames[0].to_dataframe("cell").iloc[2], frames[1].to_dataframe("cell").iloc[0],
+               frames[2].to_dataframe("cell").iloc[1]]
+        for (_, row), r in zip(tr.iterrows(), ref):
+            assert (row.x, row.y, row.vx, row.Ty, row.g) == pytest.approx(
+                (r.x, r.y, r.vx, r.Ty, r.g), abs=1e-5)
+        assert tr.type.tolist() == ["leader", "leader", "regular"]
+        assert tr.x.diff().iloc[1:].to_numpy() == pytest.approx([0.1, 0.1], abs=1e-5)
+        el = traj.follow(11, "element", frames=[1, 2])
+        assert el.element.tolist() == [4, 5, 0, 1] and (el.tag == 11).all()
+        with pytest.raises(KeyError, match="99"):
+            traj.follow(99)
+
+
+def _sheet_frames():
+    """A flat sheet, then a finger led by a leader, then the same finger without its leader
+    and with loose cells above the sheet: the finger is still one (it had a leader)."""
+    Lx, Ly = 60.0, 45.0
+    flat = lattice_sheet(Lx, Ly, gaussian_front(15.0, []), time=0.0, step=0)
+    bump = gaussian_front(15.0, [(30.0, 12.0, 3.0)])
+    def vel(p):  # faster toward the tip, so the finger's speed profile is defined
+        return np.c_[np.zeros(len(p)), 0.002 * p[:, 1]]
+
+    led = lattice_sheet(Lx, Ly, bump, leaders_at=[(30.5, 26.0)], time=1.0, step=10,
+                        velocity=vel)
+    loose = lattice_sheet(Lx, Ly, bump, time=2.0, step=20, velocity=vel,
+                          extra_cells=np.array([[10.5, 35.5], [50.5, 38.5]]))
+    for i, fr in enumerate((flat, led, loose)):
+        fr.cell_id[:] = np.repeat(np.arange(fr.n_cells), 2)  # the leader keeps its tag
+    return [flat, led, loose]
+
+
+def test_series_over_frames(tmp_path):
+    frames = _sheet_frames()
+    path = write_trajectory(tmp_path / "s.gsd", frames)
+    with epifinger.open(path) as traj:
+        s = traj.series()
+        assert list(traj.series(every=2).index) == [0, 2]
+    assert list(s.columns) == ["time", "step", *SERIES_COLUMNS] and s.index.name == "frame"
+    assert s.time.tolist() == [0.0, 1.0, 2.0] and s.step.tolist() == [0, 10, 20]
+    assert s.n_fingers.tolist() == [0, 1, 1] and s.leaders.tolist() == [0, 1, 0]
+    assert np.isnan(s.finger_length[0])
+    assert s.finger_length[1] == pytest.approx(12.0, abs=1.0)
+    assert s.finger_length[2] == pytest.approx(s.finger_length[1], abs=0.01)
+    assert s.baseline.to_numpy() == pytest.approx([15.0] * 3, abs=0.6)
+    assert s.front_std.to_numpy() == pytest.approx([0.0] * 3, abs=0.05)
+    assert s.detached_cells.tolist() == [0, 0, 2] and s.detached_small.tolist() == [0, 0, 2]
+    assert s.n_cells.tolist() == [fr.n_cells for fr in frames]
+    # the last frame with the leader history: as analyze, not as the frame alone
+    assert analyze_front(frames[2]).fingers == []
+    a = epifinger.analyze(path, time=2.0)
+    assert s.finger_length[2] == pytest.approx(max(f["length"] for f in a["fingers"]), abs=0.005)
+    assert s.front_std[2] == pytest.approx(a["front_std"], abs=0.005)  # analyze rounds
+
+
+# ---------------------------------------------------------------------------- metadata
+def _latest_release(changelog: str) -> str:
+    for line in changelog.splitlines():
+        m = re.match(r"^## \[?v?(\d+\.\d+\.\d+[^\]\s]*)", line)
+        if m:
+            return m.group(1)
+    raise AssertionError("CHANGELOG.md has no release header '## X.Y.Z'")
+
+
+def test_version_changelog_citation_license_agree():
+    v = epifinger.__version__
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert pyproject["version"] == v
+    assert _latest_release((ROOT / "CHANGELOG.md").read_text()) == v
+    cff = (ROOT / "CITATION.cff").read_text()
+    assert re.search(rf"^version: \"?{re.escape(v)}\"?$", cff, re.M)
+    assert "2001.11663" in cff and "cff-version:" in cff
+    assert pyproject["license"] == "MIT"
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+    assert pyproject["authors"] and "Paper" in pyproject["urls"]
+
+
+def _project_files():
+    out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    return [ROOT / p for p in out.split()]
+
+
+def test_project_docs_stand_alone():
+    """No reference to notes outside the repository; docs/CLAIMS.md lists C1-C12."""
+    outside = ("../" + "shared", "MODEL" + "_NOTES")
+    claims_ref = re.compile(r"(?<!docs/)\bCLAIMS\.md")
+    for p in _project_files():
+        if p.suffix in (".md", ".py", ".toml", ".cff") and p.is_file():
+            text = p.read_text()
+            if p.name == "CHANGELOG.md":
+                continue  # history may name what was
+            assert not any(o in text for o in outside), p
+            if p.parent.name != "docs":
+                assert not claims_ref.search(text), p
+    claims = (ROOT / "docs/CLAIMS.md").read_text()
+    for k in range(1, 13):
+        assert re.search(rf"^\| C{k} \|", claims, re.M), f"C{k}"
