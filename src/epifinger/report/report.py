@@ -202,24 +202,43 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     configs = write_configs(report / "configs", sc)
     _prepare_strip(report, configs["s1"], quiet)
     specs = sweep_specs(report, sc, seeds, configs, workers)
-    results = dict(zip(specs, run_sweeps(list(specs.values()), scheduler=scheduler,
-                                         quiet=quiet)))
+    from dask.distributed import Client
+
+    from ..sweep.driver import cores, local_cluster
+
+    own = []
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        own.append(local_cluster(workers or cores()))
+        client = Client(own[0])
+    own.insert(0, client)
+    try:
+        results = dict(zip(specs, run_sweeps(list(specs.values()), client=client,
+                                             quiet=quiet)))
+        # what each run contributes, measured on the workers (cached next to each run)
+        jobs = []
+        for name, (spec, sw) in specs.items():
+            for t in spec.tasks(sw):
+                jobs.append((name, t))
+        futures = client.map(_quantities, [t for _, t in jobs],
+                             [("s1" if n == "c12" else n) for n, _ in jobs],
+                             [sc] * len(jobs), pure=False)
+        measured = client.gather(futures)
+    finally:
+        for c in own:
+            c.close()
     seed_list = specs["s1"][0].seeds()
-    q: dict = {}
+    q: dict = {name: {} for name in specs}
     first_runs: dict = {}
-    for name, (spec, sw) in specs.items():
-        tasks = spec.tasks(sw)
+    for (name, t), qt in zip(jobs, measured):
         if name == "c12":
-            q["c12"] = {}
-            for t in tasks:
-                (key, val), = t.overrides.items()
-                label = f"{key} = {val:g}"
-                q["c12"].setdefault(label, {})[t.seed] = _quantities(t, "s1", sc)
+            (key, val), = t.overrides.items()
+            q["c12"].setdefault(f"{key} = {val:g}", {})[t.seed] = qt
             continue
-        q[name] = {t.seed: _quantities(t, name, sc) for t in tasks}
-        ok = [t for t in tasks if (Path(t.folder) / "run" / "trajectory.gsd").is_file()]
-        if ok:
-            first_runs[name] = Path(ok[0].folder) / "run"
+        q[name][t.seed] = qt
+        if name not in first_runs and (Path(t.folder) / "run" / "trajectory.gsd").is_file():
+            first_runs[name] = Path(t.folder) / "run"
     records = evaluate(q, seed_list, sc)
     per_variant = next(r for r in records if r["id"] == "C12")["variants"]
     figs = _figures(report, sc, first_runs, per_variant)
