@@ -2,6 +2,7 @@
 cells and the cable all active), against the same sheet with every phenotype rule off.
 
     python benchmarks/bench_phenotypes.py [--n 50000] [--threads 1 2] [--steps 400] [--rounds 3]
+                                          [--dt 0.0025]
 
 A walled strip of N elements at 2 elements per l0^2 (width 2.5 x its height), released, with
 three leaders promoted at its front and its boundary cells and cable built; both variants step
@@ -20,7 +21,7 @@ import time
 import numpy as np
 
 
-def sheet(n: int, threads: int, rules: bool):
+def sheet(n: int, threads: int, rules: bool, dt: float = 0.0025):
     from epifinger.engine import Simulation
     from epifinger.params import Config
     from epifinger.protocols import fill_region
@@ -30,7 +31,8 @@ def sheet(n: int, threads: int, rules: bool):
     h = math.sqrt(n / 2.0 / 2.5)
     w = 2.5 * h
     on = {"enabled": rules}
-    cfg = Config().replace(box={"width": w, "height": h + 40.0, "strip_height": h},
+    cfg = Config().replace(run={"dt": dt},
+                           box={"width": w, "height": h + 40.0, "strip_height": h},
                            leader={**on, "selection_rate": 0.0, "side_margin": 5.0},
                            graded=on, boundary=on, cable=on)
     rng = np.random.default_rng(1)
@@ -65,9 +67,12 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--dt", type=float, default=0.0025,
+                    help="time step (default: the sN presets' 0.0025; boundary detection runs "
+                         "every boundary.interval = 0.1 t0, so its share grows with dt)")
     args = ap.parse_args(argv)
     for threads in args.threads:
-        base = {k: sheet(args.n, threads, k) for k in (False, True)}
+        base = {k: sheet(args.n, threads, k, args.dt) for k in (False, True)}
         s = base[True].state
         n = s.n_cells
         print(f"N = {2 * n} elements, {threads} thread(s): {np.sum(s.ctype[:n] == LEADER)} "

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._notebook import in_notebook as _in_notebook
 from . import __version__
 from . import kernels as K
 from .engine import Simulation, SimulationError, division_probability
@@ -137,14 +138,6 @@ class _Interrupt:
 
 
 # ---------------------------------------------------------------------------- progress
-def _in_notebook() -> bool:
-    """Running in a Jupyter kernel (where stderr is not a terminal but a bar is wanted)."""
-    ip = sys.modules.get("IPython")
-    try:
-        shell = ip.get_ipython() if ip is not None else None
-    except Exception:  # noqa: BLE001
-        return False
-    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
 
 
 class _Progress:

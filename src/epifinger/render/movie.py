@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._notebook import in_notebook as _in_notebook
 from ..analysis.frames import TYPE_BOUNDARY, TYPE_LEADER, Frame, open_trajectory
 from ..analysis.voronoi import VoronoiImage, voronoi
 
@@ -279,13 +280,6 @@ def legend_band(
     return out
 
 
-def _in_notebook() -> bool:
-    ip = sys.modules.get("IPython")
-    try:
-        shell = ip.get_ipython() if ip is not None else None
-    except Exception:  # noqa: BLE001
-        return False
-    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
 
 
 def _progress(total, enabled):

@@ -144,15 +144,17 @@ def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn,
         if ctype[i >> 1] == LEADER:
             flags[i] = 0
             continue
-        if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby):
-            flags[i] = 0
+        xi = x[i, 0]
+        yi = x[i, 1]
+        at_wall = walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
+                                  or (ytop > 0.0 and yi > ytop - R))
+        if quick and (at_wall
+                      or quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby)):
+            flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
             continue
         q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx, sy)
         f = classify(q0, q1, q2, q3, e1, e2, ex, md)
-        xi = x[i, 0]
-        yi = x[i, 1]
-        if walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
-                           or (ytop > 0.0 and yi > ytop - R)):
+        if at_wall:
             f &= ~ENTER
         flags[i] = f
 

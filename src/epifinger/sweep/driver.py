@@ -24,8 +24,10 @@ __all__ = ["run_sweep", "run_sweeps", "SweepResult", "results_frame", "write_res
            "local_cluster", "slurm_cluster", "slurm_options", "cores", "RESULT_FILES"]
 
 RESULT_FILES = ("results.csv", "results.parquet", "results.nc")
+# one thread of everything per worker; no statistical profiler (it samples the task's thread
+# every 10 ms, which only slows a task that spends its time in one compiled call)
 _WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-               "OPENBLAS_NUM_THREADS": "1"}
+               "OPENBLAS_NUM_THREADS": "1", "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
 
 
 @dataclass
