@@ -444,8 +444,8 @@ class Simulation:
         nbx, nby = K.grid_shape(self.P)
         if boundary and self.Q[RQ.Q_BOUNDARY] > 0.5:
             self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
-                                       self.bin_elems, nbx, nby, s.nbr, s.nn, self.bflags,
-                                       self.cj, self.cx, self.cy)
+                                       self.bin_elems, nbx, nby, self.bflags, self.cj, self.cx,
+                                       self.cy)
         if cable:
             cells = self.leader_cells()
             lead = np.zeros((max(1, len(cells)), 3))

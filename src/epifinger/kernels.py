@@ -664,7 +664,7 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
             ints[I_CURSOR] += 2
             if (Q[Q_BOUNDARY] > 0.5 and ints[I_BOUNDARY_OFF] == 0
                     and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0):
-                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, bflags,
+                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags,
                               cj, cx, cy)
                 if Q[Q_CABLE] > 0.5 and ints[I_CABLE_OFF] == 0:
                     ints[I_NLINKS] = link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx,

@@ -527,8 +527,7 @@ class EventParams(_Section):
     leaders within that distance of where each one was); ``remove_cable`` deletes the cable's
     links and builds none after; ``remove_boundary`` makes every boundary cell regular and
     detects none after (the cable goes with them); ``forbid_leaders`` forbids new leaders
-    within ``radius`` of
-    (``x``, ``y``); ``stop_leaders`` stops the selection of new leaders.
+    within ``radius`` of (``x``, ``y``); ``stop_leaders`` stops the selection of new leaders.
     """
 
     at: float = param(610.0, "time of the event, counted from the release", "t0", lo=0.0)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ..io.config import _toml_value
 from ..params import ConfigError
 from ..sweep.spec import parse_spec
 
@@ -56,16 +57,8 @@ def _demo_sets() -> tuple:
         for k, v in kv.items():
             if sec == "run" and k in ("until", "seed"):
                 continue
-            sets.append(f"{sec}.{k}={_value(v)}")
+            sets.append(f"{sec}.{k}={_toml_value(v)}")
     return tuple(sets)
-
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    return repr(v)
 
 
 SCALES = {
@@ -102,16 +95,16 @@ def _toml(d: dict) -> str:
     lines = []
     for k, v in d.items():
         if not isinstance(v, (dict, list)):
-            lines.append(f"{k} = {_value(v)}")
+            lines.append(f"{k} = {_toml_value(v)}")
     for k, v in d.items():
         if isinstance(v, dict):
             lines.append(f"\n[{k}]")
-            lines += [f"{kk} = {_value(vv)}" for kk, vv in v.items()]
+            lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in v.items()]
     for k, v in d.items():
         if isinstance(v, list):
             for item in v:
                 lines.append(f"\n[[{k}]]")
-                lines += [f"{kk} = {_value(vv)}" for kk, vv in item.items()]
+                lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in item.items()]
     return "\n".join(lines) + "\n"
 
 

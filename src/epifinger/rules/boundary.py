@@ -122,8 +122,7 @@ def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
 
 
 @njit(cache=True)
-def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, flags, sj, sx,
-                sy):
+def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
     """ENTER / BALANCED flags of elements lo..hi-1.
 
     Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
@@ -172,15 +171,14 @@ def types_range(lo, hi, ctype, flags, need_balance):
             ctype[c] = REGULAR
 
 
-def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, nbr, nn, flags, cj, cx,
-                   cy):
+def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
     """Boundary detection over all elements, then all cells (chunks; prange in the parallel
     variant; each element and cell writes only its own entry; chunk ch uses scratch row ch)."""
     ne = 2 * n
     nch = _chunks(ne)
     for ch in prange(nch):
         flags_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
-                    nbx, nby, nbr, nn, flags, cj[ch], cx[ch], cy[ch])
+                    nbx, nby, flags, cj[ch], cx[ch], cy[ch])
     nch = _chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io.config import load, parse_override, to_toml
+from ..io.config import _toml_value, load, parse_override, to_toml
 from ..params import Config, ConfigError
 
 __all__ = ["SweepSpec", "Task", "load_spec", "parse_spec", "replicate_seeds", "point_key",
@@ -117,7 +117,11 @@ class SweepSpec:
         tasks = []
         keys: dict = {}
         for p, ov in enumerate(self.points):
-            sets = list(self.sets) + [f"{k}={_toml_value(v)}" for k, v in ov.items()]
+            try:
+                sets = list(self.sets) + [f"{k}={_toml_value(v)}" for k, v in ov.items()]
+            except TypeError as e:
+                raise ConfigError(f"{self.source}: point {p}: {e} (a value must be a number, "
+                                  "a boolean or a string)") from None
             if self.until is not None:
                 sets.append(f"run.until={self.until!r}")
             try:
@@ -187,14 +191,6 @@ def _strip_identity(strip: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return repr(v)
 
 
 def _is_number(v) -> bool:
