@@ -253,6 +253,50 @@ def test_the_early_exit_scan_agrees_with_the_full_quadrant_count(periodic):
     assert seen[True] > 100 and seen[False] > 100
 
 
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("exit_rule", ["entry_lost", "balanced"])
+def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_rule):
+    """The boundary pass (blocks of 3 x 3 bins, then the undecided alone) gives every element
+    the ENTER bit of the full quadrant count, and the BALANCED bit where the exit rule reads
+    it, on a sheet with holes and edges, walled or periodic, on 1 and 2 threads."""
+    from epifinger import kernels as K
+    from epifinger.rules.boundary import BALANCED, ENTER, classify, quadrant_counts
+
+    rng = np.random.default_rng(5)
+    f, r = fill_region(0.0, 0.0, 30.0, 20.0, 1.0, 0.63, rng)
+    c = 0.5 * (f + r)
+    keep = ((np.hypot(c[:, 0] - 12, c[:, 1] - 10) > 3.0)
+            & (np.hypot(c[:, 0] - 24, c[:, 1] - 14) > 1.5) & (rng.random(len(c)) > 0.05))
+    cfg = config(box={"width": 30.0, "height": 30.0, "strip_height": 29.0,
+                      "periodic_x": periodic},
+                 boundary={"enabled": True, "exit_rule": exit_rule})
+    for threads in (1, 2):
+        sim = make_sim(cfg, f[keep] + [0.0, 2.0], r[keep] + [0.0, 2.0], wall_top=False,
+                       threads=threads)
+        sim.advance(3)
+        s, n = sim.state, sim.n_cells
+        sim.state.ctype[: n] = REGULAR
+        sim.update_phenotypes(cable=False)
+        got = sim.bflags[: 2 * n].copy()
+        nbx, nby = K.grid_shape(sim.P)
+        m = 400
+        sj, sx, sy = np.zeros(m, np.int64), np.zeros(m), np.zeros(m)
+        bc = cfg.boundary
+        entering = 0
+        for i in range(2 * n):
+            q = quadrant_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx,
+                                nby, sj, sx, sy)
+            want = classify(*q, bc.entry_one, bc.entry_two, bc.exit_balance, bc.max_deficient)
+            xi, yi = s.x[i]
+            if (yi < bc.R_nei or (not periodic and (xi < bc.R_nei or xi > 30.0 - bc.R_nei))):
+                want &= ~ENTER  # walls are not open space (walls_open = false)
+            assert (got[i] & ENTER) == (want & ENTER), (threads, i, q)
+            if exit_rule == "balanced":
+                assert (got[i] & BALANCED) == (want & BALANCED), (threads, i, q)
+            entering += bool(want & ENTER)
+        assert entering > 30
+
+
 @pytest.mark.parametrize("walls_open", [False, True])
 def test_cells_along_a_wall_are_boundary_cells_only_if_walls_count_as_open(walls_open):
     rng = np.random.default_rng(2)

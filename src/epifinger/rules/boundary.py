@@ -15,6 +15,7 @@ pressed along a wall (f_adh 4.8 between them, friction 3) made steps of dt = 0.0
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import P_LX, P_LY, P_PERIODIC, P_YTOP, _chunks
@@ -122,40 +123,107 @@ def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
 
 
 @njit(cache=True)
-def flags_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
-    """ENTER / BALANCED flags of elements lo..hi-1.
+def block_exceeds(i, xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
+    """True if every quadrant of element i holds more than ``md`` of the ``nb`` gathered
+    elements (positions ``bxs``, ``bys``, cells ``bcs``) within sqrt(r2), other cells only.
+
+    A branch-free count over a contiguous block (the 3 x 3 bins around i's bin, gathered once
+    per bin): the quadrant of a neighbour is as random as a coin, so branches on it are
+    mispredicted half the time.  The gathered elements are a subset of the disk's candidates,
+    so the counts are lower bounds and True is exact.
+    """
+    c0 = c1 = c2 = c3 = 0
+    for k in range(nb):
+        dx = min_image(bxs[k] - xi, lx, wrap)
+        dy = bys[k] - yi
+        w = (dx * dx + dy * dy < r2) & (bcs[k] != own)
+        e = dx >= 0.0
+        up = dy >= 0.0
+        c0 += w & e & up
+        c1 += w & e & (not up)
+        c2 += w & (not e) & (not up)
+        c3 += w & (not e) & up
+    return min(min(c0, c1), min(c2, c3)) > md
+
+
+@njit(cache=True)
+def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
+    """ENTER / BALANCED flags of the elements in bins b_lo..b_hi-1.
 
     Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
     (``max_deficient >= 0``), an element with more than max_deficient elements in every
-    quadrant cannot enter: :func:`quadrants_exceed` finds that out from the nearest bins and
-    stops, and only the others get the full count.  That is most of the sheet, and the same
-    flags.
+    quadrant cannot enter.  That is most of the sheet, and it is decided cheaply, exactly:
+
+    1. per bin, the elements of its 3 x 3 bins are gathered into the scratch once, and each of
+       the bin's elements counts its quadrants over them branch-free (:func:`block_exceeds`);
+    2. only the elements that this leaves undecided are looked at alone:
+       :func:`quadrants_exceed` over the whole disk (nearest bins first, early exit), then the
+       full count and :func:`classify`.
+
+    Scratch: ``sj``, ``sx``, ``sy`` (the gathered block in step 1, disk queries in step 2).
     """
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     R = Q[Q_RNEI_B]
+    r2 = R * R
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
     sides = not periodic
     ytop = P[P_YTOP]  # > 0 while the upper wall is in place
     walls_shut = Q[Q_WALLS_OPEN] < 0.5
     quick = md >= 0 and Q[Q_EXIT_RULE] != EXIT_BALANCED
-    for i in range(lo, hi):
-        if ctype[i >> 1] == LEADER:
-            flags[i] = 0
+    cap = len(sj)
+    for b in range(b_lo, b_hi):
+        k0, k1 = bin_start[b], bin_start[b + 1]
+        if k0 == k1:
             continue
-        xi = x[i, 0]
-        yi = x[i, 1]
-        at_wall = walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
-                                  or (ytop > 0.0 and yi > ytop - R))
-        if quick and (at_wall
-                      or quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby)):
-            flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
-            continue
-        q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx, sy)
-        f = classify(q0, q1, q2, q3, e1, e2, ex, md)
-        if at_wall:
-            f &= ~ENTER
-        flags[i] = f
+        bx = b % nbx
+        by = b // nbx
+        nb = 0
+        if quick:  # 1. gather the 3 x 3 bins (a row's bins are consecutive in bin_elems)
+            for row in range(max(by - 1, 0), min(by + 1, nby - 1) + 1):
+                for c in range(bx - 1, bx + 2):
+                    col = (c + nbx) % nbx if periodic else c
+                    if col < 0 or col >= nbx:
+                        continue
+                    bb = row * nbx + col
+                    for k in range(bin_start[bb], bin_start[bb + 1]):
+                        if nb < cap:
+                            j = bin_elems[k]
+                            sx[nb] = x[j, 0]
+                            sy[nb] = x[j, 1]
+                            sj[nb] = j >> 1
+                        nb += 1
+            if nb > cap:
+                nb = -1  # a block too dense for the scratch: every element alone
+        for k in range(k0, k1):
+            i = bin_elems[k]
+            flags[i] = -1  # undecided
+            if ctype[i >> 1] == LEADER:
+                flags[i] = 0
+                continue
+            xi = x[i, 0]
+            yi = x[i, 1]
+            at_wall = walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
+                                      or (ytop > 0.0 and yi > ytop - R))
+            if quick and (at_wall or (nb >= 0 and block_exceeds(
+                    i, xi, yi, i >> 1, sx, sy, sj, nb, r2, md, periodic, lx))):
+                flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
+        for k in range(k0, k1):  # 2. the undecided, alone (the scratch now serves the disks)
+            i = bin_elems[k]
+            if flags[i] != -1:
+                continue
+            if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby):
+                flags[i] = 0
+                continue
+            q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx,
+                                             sy)
+            f = classify(q0, q1, q2, q3, e1, e2, ex, md)
+            xi = x[i, 0]
+            yi = x[i, 1]
+            if walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
+                               or (ytop > 0.0 and yi > ytop - R)):
+                f &= ~ENTER
+            flags[i] = f
 
 
 @njit(cache=True)
@@ -173,12 +241,19 @@ def types_range(lo, hi, ctype, flags, need_balance):
 
 def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
     """Boundary detection over all elements, then all cells (chunks; prange in the parallel
-    variant; each element and cell writes only its own entry; chunk ch uses scratch row ch)."""
+    variant; each element and cell writes only its own entry; chunk ch uses scratch row ch).
+
+    The elements are handled bin by bin (the bins of the last neighbour build, which hold
+    every element); chunk ch takes the bins whose first element falls in its equal share of
+    ``bin_elems``."""
     ne = 2 * n
+    nbins = nbx * nby
     nch = _chunks(ne)
     for ch in prange(nch):
-        flags_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
-                    nbx, nby, flags, cj[ch], cx[ch], cy[ch])
+        b_lo = np.searchsorted(bin_start[:nbins], ch * ne // nch)
+        b_hi = np.searchsorted(bin_start[:nbins], (ch + 1) * ne // nch)
+        flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj[ch],
+                   cx[ch], cy[ch])
     nch = _chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,
