@@ -136,6 +136,45 @@ def test_graded_profile_is_one_at_the_leader_and_zero_at_R_LC():
     assert np.all(np.diff(vals) < 0)
 
 
+def test_graded_field_is_the_same_when_its_scratch_cannot_keep_every_disk():
+    """Each leader's disk is queried once and kept in the scratch; a scratch too short for all
+    of them falls back to querying each disk again, with exactly the same g and pull."""
+    from epifinger import kernels as K
+    from epifinger.rules.grid import disk
+    from epifinger.rules.leaders import graded_field
+
+    rng = np.random.default_rng(3)
+    f, r = fill_region(0.0, 0.0, 40.0, 20.0, 1.0, 0.63, rng)
+    cfg = config(box={"width": 40.0, "height": 30.0, "strip_height": 29.0},
+                 leader={"enabled": True, **QUIET})
+    sim = make_sim(cfg, f, r, wall_top=False)
+    sim.update_phenotypes(boundary=False, cable=False)  # the bins
+    s, n = sim.state, sim.n_cells
+    c = 0.5 * (s.x[0:2 * n:2] + s.x[1:2 * n:2])
+    lead = np.zeros((2, 3))
+    for k, x0 in enumerate((15.0, 25.0)):  # two leaders whose disks of R_LC = 20 overlap
+        cell = int(np.argmin(np.hypot(c[:, 0] - x0, c[:, 1] - 19.0)))
+        s.ctype[cell] = LEADER
+        lead[k] = (*c[cell], cell)
+    nbx, nby = K.grid_shape(sim.P)
+    big = np.zeros(4 * n, np.int64), np.zeros(4 * n), np.zeros(4 * n)
+    m = [disk(lead[k, 0], lead[k, 1], 20.0, -1, s.x, sim.P, sim.bin_start, sim.bin_elems, nbx,
+              nby, *big) for k in range(2)]
+    out = []
+    for width in (4 * n, m[0] + m[1] // 2):  # every disk kept; the second one does not fit
+        g = np.full(2 * n, 0.3)
+        mext = np.zeros((2 * n, 2))
+        gt, gl = np.zeros(2 * n), np.zeros(2 * n, np.int64)
+        sj, sx, sy = np.zeros(width, np.int64), np.zeros(width), np.zeros(width)
+        graded_field(sim.P, sim.Q, n, s.x, s.ctype, g, mext, sim.bin_start, sim.bin_elems,
+                     nbx, nby, lead, 2, gt, gl, sj, sx, sy, np.zeros(8, np.int64))
+        assert not gt.any()  # the targets' scratch is left zero
+        out.append((g, mext))
+    assert m[0] + m[1] > 2 * n > m[0]  # the disks overlap
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
+
+
 def test_follower_at_g_one_has_the_leaders_friction_contraction_and_division_threshold():
     cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0})
     P, t = build_parameters(cfg)

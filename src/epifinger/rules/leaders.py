@@ -188,7 +188,7 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
             nlead += 1
     # 3. the graded field of the followers (also relaxes what is left after the leaders)
     graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead,
-                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl, sj, sx, sy)
+                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl, sj, sx, sy, cand)
     return nlead
 
 
@@ -203,11 +203,14 @@ def graded_value(d, D, R_LC):
 
 @njit(cache=True)
 def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead, gt,
-                 gl, sj, sx, sy):
+                 gl, sj, sx, sy, seg):
     """g of every element relaxed toward its target, and the pull (see the module docstring).
 
     ``gt`` and ``gl`` are scratch (target, index of its leader); ``gt`` is zero on entry and
-    on return, so it needs no state.
+    on return, so it needs no state.  Each leader's disk of R_LC is queried once and kept in
+    the scratch ``sj``, ``sx``, ``sy`` (its start and length in ``seg``) for the second loop;
+    only if the scratch cannot hold every disk is each disk queried again (the same elements,
+    in the same order).
     """
     a = Q[Q_G_RELAX]
     keep = 1.0 - a
@@ -219,19 +222,42 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
             mext[i, 1] = 0.0
     D = Q[Q_D]
     R = Q[Q_RLC]
+    cap = len(sj)
+    kept = 2 * nlead <= len(seg)
+    off = 0
     for k in range(nlead):  # the largest target over the leaders
-        m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
-        for q in range(m):
+        if kept and off < cap:
+            m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby,
+                     sj[off:], sx[off:], sy[off:])
+            kept = off + m < cap  # a full scratch may have cut the disk short
+        else:
+            kept = False
+        if not kept:
+            off = 0
+            m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby,
+                     sj, sx, sy)
+        else:
+            seg[2 * k] = off
+            seg[2 * k + 1] = m
+        for q in range(off, off + m):
             j = sj[q]
             if ctype[j >> 1] != LEADER:
                 gv = graded_value(math.sqrt(sx[q] * sx[q] + sy[q] * sy[q]), D, R)
                 if gv > gt[j]:
                     gt[j] = gv
                     gl[j] = k
+        if kept:
+            off += m
     pull = Q[Q_PULL]
     for k in range(nlead):  # apply each target once, with the pull toward its leader
-        m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
-        for q in range(m):
+        if kept:
+            off = seg[2 * k]
+            m = seg[2 * k + 1]
+        else:
+            off = 0
+            m = disk(lead[k, 0], lead[k, 1], R, -1, x, P, bin_start, bin_elems, nbx, nby,
+                     sj, sx, sy)
+        for q in range(off, off + m):
             j = sj[q]
             if gt[j] > 0.0 and gl[j] == k:
                 g[j] += a * gt[j]
