@@ -60,7 +60,7 @@ def timed(sim, steps: int) -> float:
 
 
 def main(argv=None):
-    from epifinger.state import BOUNDARY, I_NLINKS, I_REBUILD, LEADER
+    from epifinger.state import BOUNDARY, I_NBUILDS, I_NLINKS, I_REBUILD, LEADER
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=50000)
@@ -80,17 +80,21 @@ def main(argv=None):
               f"{s.ints[I_NLINKS]} cable links, {np.sum(s.g[:2 * n] > 0)} graded elements")
         start = {k: (copy.deepcopy(sim.state), copy.deepcopy(sim.rng)) for k, sim in base.items()}
         t = {False: [], True: []}
+        builds = {False: 0, True: 0}
         for _ in range(args.rounds):
             for k in (False, True):
                 sim = base[k]
                 sim.state, sim.rng = copy.deepcopy(start[k][0]), copy.deepcopy(start[k][1])
                 sim.state.ints[I_REBUILD] = 1  # the bins of the simulation are stale
+                b0 = int(sim.state.ints[I_NBUILDS])
                 t[k].append(timed(sim, args.steps))
+                builds[k] = int(sim.state.ints[I_NBUILDS]) - b0  # the same every round
         off, on = np.median(t[False]), np.median(t[True])
         per_round = np.median([b / a - 1 for a, b in zip(t[False], t[True])])
         print(f"  step: off {off * 1e3:.3f} ms, on {on * 1e3:.3f} ms; rules cost "
               f"{100 * (on / off - 1):.1f} % (median of per-round ratios {100 * per_round:.1f} %)"
-              f"; {2 * n / on:.3g} particle-steps/s with the rules")
+              f"; {2 * n / on:.3g} particle-steps/s with the rules; neighbour-list builds per "
+              f"{args.steps} steps: off {builds[False]}, on {builds[True]}")
 
 
 if __name__ == "__main__":

@@ -478,11 +478,11 @@ class Simulation:
         return int(self.state.ints[I_NCELLS])
 
 
-# prange iterations (the passes' fixed chunks) handed out this many at a time, dynamically
-# (0: numba's static split into one share per thread).  Dynamic shares were meant to keep the
-# faster vCPU from waiting for the slower one; measured at 200k elements they gave no gain
-# (2-thread speed-up 1.15 and 1.18 with chunks of 4 against 1.18 and 1.30 static, alternating
-# rounds, docs/PERFORMANCE.md), so the static split stays.  Results never depend on it.
+# prange iterations (the passes' fixed chunks) grouped into pieces of this many
+# (numba.set_parallel_chunksize; 0: one piece per thread).  Only numba's TBB layer hands pieces
+# out dynamically; the OpenMP layer (the one a pip install gets) shares them out statically,
+# and neither gave a gain measured at 200k elements (docs/PERFORMANCE.md), so the default
+# stays.  Results never depend on it.
 PARALLEL_CHUNKSIZE = 0
 
 
