@@ -24,6 +24,11 @@ validate: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_step.py
 
+# style checks (ruff, the rules of pyproject.toml's [tool.ruff])
+lint: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,lint]'
+	$(PY) -m ruff check src tests benchmarks studies
+
 # API reference from the docstrings (pdoc), HTML in build/api/ (not committed): open
 # build/api/index.html. The prose docs are docs/*.md (docs/TUTORIAL.md first).
 DOCS_STAMP := $(VENV)/.docs-installed
