@@ -122,6 +122,12 @@ def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
     return False
 
 
+@njit(cache=True, inline="always")
+def near_wall(xi, yi, R, lx, sides, ytop):
+    """Within R of the bottom wall, a side wall (``sides``) or the upper wall (``ytop`` > 0)."""
+    return yi < R or (sides and (xi < R or xi > lx - R)) or (ytop > 0.0 and yi > ytop - R)
+
+
 @njit(cache=True)
 def block_exceeds(i, xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
     """True if every quadrant of element i holds more than ``md`` of the ``nb`` gathered
@@ -203,8 +209,7 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
                 continue
             xi = x[i, 0]
             yi = x[i, 1]
-            at_wall = walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
-                                      or (ytop > 0.0 and yi > ytop - R))
+            at_wall = walls_shut and near_wall(xi, yi, R, lx, sides, ytop)
             if quick and (at_wall or (nb >= 0 and block_exceeds(
                     i, xi, yi, i >> 1, sx, sy, sj, nb, r2, md, periodic, lx))):
                 flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
@@ -218,10 +223,7 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
             q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx,
                                              sy)
             f = classify(q0, q1, q2, q3, e1, e2, ex, md)
-            xi = x[i, 0]
-            yi = x[i, 1]
-            if walls_shut and (yi < R or (sides and (xi < R or xi > lx - R))
-                               or (ytop > 0.0 and yi > ytop - R)):
+            if walls_shut and near_wall(x[i, 0], x[i, 1], R, lx, sides, ytop):
                 f &= ~ENTER
             flags[i] = f
 
