@@ -79,19 +79,28 @@ def _blew_up(folder: Path) -> str | None:
     return s.get("message") if s.get("exit_reason") == "blowup" else None
 
 
+def _stale(folder: Path, cfg) -> bool:
+    """A run folder made with another configuration (a default changed since): not reused."""
+    return (folder / "config.toml").is_file() and load(folder / "config.toml") != cfg
+
+
 def experiment(vdir, strip, name, seed):
-    """The run folder of preset ``name`` with ``run.seed = seed`` (run, resumed or reused);
-    None if the run blew up (a failed seed, reported with its message)."""
+    """The run folder of preset ``name`` with ``run.seed = seed`` (run, resumed or reused, if
+    its configuration is today's preset); None if the run blew up (a failed seed, reported with
+    its message)."""
     out = vdir / f"{name}_seed{seed}"
-    if _blew_up(out):
+    cfg = load(name, [f"run.seed={seed}"])
+    stale = _stale(out, cfg)
+    if stale:
+        print(f"\n{name} seed {seed}: {out} was made with another configuration; run again")
+    elif _blew_up(out):
         return None
-    if not _done(out):
+    if stale or not _done(out):
         try:
-            if (out / "checkpoint" / "state.npz").is_file():
+            if not stale and (out / "checkpoint" / "state.npz").is_file():
                 resume(out, quiet=True)
             else:
-                run(load(name, [f"run.seed={seed}"]), out, from_dir=strip, force=True,
-                    quiet=True)
+                run(cfg, out, from_dir=strip, force=True, quiet=True)
         except SimulationError as e:
             print(f"\n{name} seed {seed}: blow-up: {e}")
             RESULTS.setdefault("blowups", {})[f"{name}_seed{seed}"] = str(e)
