@@ -10,8 +10,8 @@ from typing import Any
 
 from ..params import SECTIONS, Config, ConfigError, EventParams, _range_text, check_values
 
-__all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml", "base_of",
-           "base_note", "BASE_HELP"]
+__all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml", "toml_value",
+           "base_of", "base_note", "BASE_HELP"]
 
 BASE_HELP = (
     "A TOML file may start from a preset with a top-level line preset = \"NAME\" (one of "
@@ -133,7 +133,7 @@ def base_note(source: str | Path) -> str | None:
     if not unset:
         return None
     c = Config()
-    notable = [f"{k} = {_toml_value(getattr(getattr(c, k.split('.')[0]), k.split('.')[1]))}"
+    notable = [f"{k} = {toml_value(getattr(getattr(c, k.split('.')[0]), k.split('.')[1]))}"
                for k in ("box.width", "box.height", "box.strip_height", "prepare.protocol",
                          "run.until") if k in unset]
     among = f": {', '.join(notable)}" if notable else ""
@@ -142,7 +142,8 @@ def base_note(source: str | Path) -> str | None:
             "to start from a preset")
 
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
+    """One scalar (bool, int, float or str) written as a TOML value; TypeError otherwise."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
@@ -164,7 +165,7 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
         lines.append(f"[{name}]")
         for f in dataclasses.fields(sec):
             m = f.metadata
-            val = f"{f.name} = {_toml_value(getattr(sec, f.name))}"
+            val = f"{f.name} = {toml_value(getattr(sec, f.name))}"
             if comments:
                 unit = f" [{m['unit']}]" if m["unit"] else ""
                 val = f"{val:<34} # {m['doc']}{unit}; {_range_text(m)}"
@@ -175,6 +176,6 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
             lines.append("# " + EventParams.__doc__.splitlines()[0])
         lines.append("[[events]]")
         for f in dataclasses.fields(ev):
-            lines.append(f"{f.name} = {_toml_value(getattr(ev, f.name))}")
+            lines.append(f"{f.name} = {toml_value(getattr(ev, f.name))}")
         lines.append("")
     return "\n".join(lines)

@@ -280,8 +280,6 @@ def legend_band(
     return out
 
 
-
-
 def _progress(total, enabled):
     from tqdm.auto import tqdm  # a widget in Jupyter, text on a terminal
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from ..io.config import _toml_value
+from ..io.config import toml_value
 from ..params import ConfigError
 from ..sweep.spec import parse_spec
 
@@ -57,7 +57,7 @@ def _demo_sets() -> tuple:
         for k, v in kv.items():
             if sec == "run" and k in ("until", "seed"):
                 continue
-            sets.append(f"{sec}.{k}={_toml_value(v)}")
+            sets.append(f"{sec}.{k}={toml_value(v)}")
     return tuple(sets)
 
 
@@ -95,16 +95,16 @@ def _toml(d: dict) -> str:
     lines = []
     for k, v in d.items():
         if not isinstance(v, (dict, list)):
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{k} = {toml_value(v)}")
     for k, v in d.items():
         if isinstance(v, dict):
             lines.append(f"\n[{k}]")
-            lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in v.items()]
+            lines += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
     for k, v in d.items():
         if isinstance(v, list):
             for item in v:
                 lines.append(f"\n[[{k}]]")
-                lines += [f"{kk} = {_toml_value(vv)}" for kk, vv in item.items()]
+                lines += [f"{kk} = {toml_value(vv)}" for kk, vv in item.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -129,11 +129,12 @@ def near_wall(xi, yi, R, lx, sides, ytop):
 
 
 @njit(cache=True)
-def block_exceeds(i, xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
-    """True if every quadrant of element i holds more than ``md`` of the ``nb`` gathered
-    elements (positions ``bxs``, ``bys``, cells ``bcs``) within sqrt(r2), other cells only.
+def block_exceeds(xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
+    """True if every quadrant of the element at (xi, yi), of cell ``own``, holds more than
+    ``md`` of the ``nb`` gathered elements (positions ``bxs``, ``bys``, cells ``bcs``) within
+    sqrt(r2), other cells only.
 
-    A branch-free count over a contiguous block (the 3 x 3 bins around i's bin, gathered once
+    A branch-free count over a contiguous block (the 3 x 3 bins around its bin, gathered once
     per bin): the quadrant of a neighbour is as random as a coin, so branches on it are
     mispredicted half the time.  The gathered elements are a subset of the disk's candidates,
     so the counts are lower bounds and True is exact.
@@ -207,11 +208,13 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
             if ctype[i >> 1] == LEADER:
                 flags[i] = 0
                 continue
+            if not quick:
+                continue
             xi = x[i, 0]
             yi = x[i, 1]
-            at_wall = walls_shut and near_wall(xi, yi, R, lx, sides, ytop)
-            if quick and (at_wall or (nb >= 0 and block_exceeds(
-                    i, xi, yi, i >> 1, sx, sy, sj, nb, r2, md, periodic, lx))):
+            if ((walls_shut and near_wall(xi, yi, R, lx, sides, ytop))
+                    or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md,
+                                                  periodic, lx))):
                 flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
         for k in range(k0, k1):  # 2. the undecided, alone (the scratch now serves the disks)
             i = bin_elems[k]

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io.config import _toml_value, load, parse_override, to_toml
+from ..io.config import load, parse_override, to_toml, toml_value
 from ..params import Config, ConfigError
 
 __all__ = ["SweepSpec", "Task", "load_spec", "parse_spec", "replicate_seeds", "point_key",
@@ -118,7 +118,7 @@ class SweepSpec:
         keys: dict = {}
         for p, ov in enumerate(self.points):
             try:
-                sets = list(self.sets) + [f"{k}={_toml_value(v)}" for k, v in ov.items()]
+                sets = list(self.sets) + [f"{k}={toml_value(v)}" for k, v in ov.items()]
             except TypeError as e:
                 raise ConfigError(f"{self.source}: point {p}: {e} (a value must be a number, "
                                   "a boolean or a string)") from None
