@@ -14,6 +14,7 @@ from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
 from epifinger.kernels import intracellular_energy, pair_force
 from epifinger.protocols import fill_region
+from epifinger.rules.boundary import ENTER
 from epifinger.rules.cable import cable_force
 from epifinger.rules.leaders import graded_value
 from epifinger.rules.params import FORM_CONTRACTION, FORM_PRINTED
@@ -243,23 +244,33 @@ def _boundary_types(inside, size=30.0, seed=1, **boundary):
     return sim, c[keep]
 
 
-def test_boundary_cells_on_a_disk_are_its_rim_only():
+# the open side (boundary.max_deficient_open, on by default) completes the rim that the SI's
+# absolute thresholds leave patchy (63-78 % of these rims' cells without it, 95-100 % with)
+OPEN_SIDE = pytest.mark.parametrize("open_side, rim_share", [(-1, 0.6), (3, 0.9)])
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@OPEN_SIDE
+def test_boundary_cells_on_a_disk_are_its_rim_only(open_side, rim_share, seed):
     R = 12.0
-    sim, c = _boundary_types(lambda c: np.hypot(c[:, 0] - 15, c[:, 1] - 15) < R)
+    sim, c = _boundary_types(lambda c: np.hypot(c[:, 0] - 15, c[:, 1] - 15) < R, seed=seed,
+                             max_deficient_open=open_side)
     rho = np.hypot(c[:, 0] - 15, c[:, 1] - 15)
     b = sim.state.ctype[: sim.n_cells] == BOUNDARY
     assert b.sum() > 20
     assert np.all(rho[b] > R - 2.0)  # never in the bulk
     rim = rho > R - 0.7
-    assert b[rim].mean() > 0.6  # most of the rim
+    assert b[rim].mean() > rim_share  # most of the rim
 
 
-def test_boundary_cells_on_a_strip_are_its_edges_only():
-    sim, c = _boundary_types(lambda c: (c[:, 1] > 8) & (c[:, 1] < 20))
+@OPEN_SIDE
+def test_boundary_cells_on_a_strip_are_its_edges_only(open_side, rim_share):
+    sim, c = _boundary_types(lambda c: (c[:, 1] > 8) & (c[:, 1] < 20),
+                             max_deficient_open=open_side)
     b = sim.state.ctype[: sim.n_cells] == BOUNDARY
     edge = np.minimum.reduce([c[:, 1] - 8, 20 - c[:, 1], c[:, 0], 30 - c[:, 0]])
     assert np.all(edge[b] < 2.0)
-    assert b[edge < 0.6].mean() > 0.6
+    assert b[edge < 0.6].mean() > rim_share
 
 
 @pytest.mark.parametrize("periodic", [False, True])
@@ -299,7 +310,7 @@ def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_r
     the ENTER bit of the full quadrant count, and the BALANCED bit where the exit rule reads
     it, on a sheet with holes and edges, walled or periodic, on 1 and 2 threads."""
     from epifinger import kernels as K
-    from epifinger.rules.boundary import BALANCED, ENTER, classify, quadrant_counts
+    from epifinger.rules.boundary import BALANCED, classify_open, ring_counts
 
     rng = np.random.default_rng(5)
     f, r = fill_region(0.0, 0.0, 30.0, 20.0, 1.0, 0.63, rng)
@@ -318,22 +329,114 @@ def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_r
         sim.update_phenotypes(cable=False)
         got = sim.bflags[: 2 * n].copy()
         nbx, nby = K.grid_shape(sim.P)
-        m = 400
-        sj, sx, sy = np.zeros(m, np.int64), np.zeros(m), np.zeros(m)
         bc = cfg.boundary
         entering = 0
+        assert bc.max_deficient_open >= 0  # the default: the open side is part of the rule
         for i in range(2 * n):
-            q = quadrant_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx,
-                                nby, sj, sx, sy)
-            want = classify(*q, bc.entry_one, bc.entry_two, bc.exit_balance, bc.max_deficient)
+            q = ring_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx, nby)
             xi, yi = s.x[i]
-            if (yi < bc.R_nei or (not periodic and (xi < bc.R_nei or xi > 30.0 - bc.R_nei))):
-                want &= ~ENTER  # walls are not open space (walls_open = false)
+
+            def near(d):
+                return yi < d or (not periodic and (xi < d or xi > 30.0 - d))
+            # walls are not open space (walls_open = false): no entry within R_nei of a wall,
+            # no open side within 2 R_nei
+            want = classify_open(*q, bc.entry_one, bc.entry_two, bc.exit_balance,
+                                 bc.max_deficient, -1 if near(2 * bc.R_nei)
+                                 else bc.max_deficient_open, bc.open_ratio,
+                                 bc.open_entry_factor)
+            if near(bc.R_nei):
+                want &= ~ENTER
             assert (got[i] & ENTER) == (want & ENTER), (threads, i, q)
             if exit_rule == "balanced":
                 assert (got[i] & BALANCED) == (want & BALANCED), (threads, i, q)
             entering += bool(want & ENTER)
         assert entering > 30
+
+
+def _ring_reference(x, cell, R, periodic, lx):
+    """Quadrant counts within R and in the ring R..2R of every element (numpy, all pairs)."""
+    d = x[None, :, :] - x[:, None, :]
+    if periodic:
+        d[..., 0] -= lx * np.rint(d[..., 0] / lx)
+    r2 = (d ** 2).sum(-1)
+    other = cell[None, :] != cell[:, None]
+    quad = np.where(d[..., 0] >= 0, np.where(d[..., 1] >= 0, 0, 1),
+                    np.where(d[..., 1] < 0, 2, 3))
+    q = np.stack([((r2 < R * R) & other & (quad == k)).sum(1) for k in range(4)], 1)
+    f = np.stack([((r2 >= R * R) & (r2 < 4 * R * R) & other & (quad == k)).sum(1)
+                  for k in range(4)], 1)
+    return q, f
+
+
+def _enters_reference(q, f, e1, e2, md, mdo, ratio, factor):
+    """The entry rule, written out plainly: the SI's deficits with the guard, or, on an open
+    side (the ring beyond two adjacent deficient quadrants at most ``ratio`` of the other two's),
+    the pair deficit times ``factor`` with at most ``mdo`` elements in the two quadrants."""
+    tot = q.sum()
+    for ks in [[k] for k in range(4)] + [[k, (k + 1) % 4] for k in range(4)]:
+        deficit = (tot - q[ks].sum()) / (4 - len(ks)) * len(ks) - q[ks].sum()
+        e = e1 if len(ks) == 1 else e2
+        if deficit >= e and np.all(q[ks] <= md):
+            return True
+        ring_open = f[ks].sum() <= ratio * (f.sum() - f[ks].sum())
+        if (len(ks) == 2 and mdo >= 0 and deficit >= factor * e and q[ks].sum() <= mdo
+                and ring_open):
+            return True
+    return False
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(periodic):
+    """boundary.max_deficient_open: an edge element with loose cells in its deficient quadrants
+    enters when the ring beyond them is open.  The pass gives every element the entry of a
+    plain all-pairs reference, on 1 and 2 threads, and the laxer guard admits edge elements
+    that the strict one keeps out, never an element of the bulk."""
+    rng = np.random.default_rng(11)
+    f, r = fill_region(0.0, 0.0, 30.0, 16.0, 1.0, 0.63, rng)
+    c = 0.5 * (f + r)
+    keep = (np.hypot(c[:, 0] - 12, c[:, 1] - 8) > 2.5) & (rng.random(len(c)) > 0.05)
+    f, r = f[keep], r[keep]
+    # loose cells scattered just above the upper edge (y = 16)
+    lc = np.column_stack([rng.uniform(1.0, 29.0, 14), rng.uniform(17.0, 18.5, 14)])
+    ang = rng.uniform(0, 2 * np.pi, 14)
+    u = 0.3 * np.column_stack([np.cos(ang), np.sin(ang)])
+    f = np.vstack([f, lc + u]) + [0.0, 2.0]
+    r = np.vstack([r, lc - u]) + [0.0, 2.0]
+    R, mdo, ratio, factor = 2.0, 3, 0.5, 0.5
+    entered = {}
+    for open_guard in (-1, mdo):
+        cfg = config(box={"width": 30.0, "height": 30.0, "strip_height": 29.0,
+                          "periodic_x": periodic},
+                     boundary={"enabled": True, "max_deficient_open": open_guard,
+                               "open_ratio": ratio, "open_entry_factor": factor})
+        for threads in (1, 2):
+            sim = make_sim(cfg, f, r, wall_top=False, threads=threads)
+            sim.state.ctype[: sim.n_cells] = REGULAR
+            sim.update_phenotypes(cable=False)
+            n = sim.n_cells
+            x = sim.state.x[: 2 * n]
+            got = (sim.bflags[: 2 * n] & ENTER) > 0
+            q, fr = _ring_reference(x, np.arange(2 * n) >> 1, R, periodic, 30.0)
+            bc = cfg.boundary
+            want = np.array([_enters_reference(q[i], fr[i], bc.entry_one, bc.entry_two,
+                                               bc.max_deficient, open_guard, ratio, factor)
+                             for i in range(2 * n)])
+            def near(d):
+                return (x[:, 1] < d) | (((x[:, 0] < d) | (x[:, 0] > 30.0 - d)) & (not periodic))
+            # walls are not open space: no entry within R of a wall, no open ring within 2 R
+            strict = np.array([_enters_reference(q[i], fr[i], bc.entry_one, bc.entry_two,
+                                                 bc.max_deficient, -1, ratio, factor)
+                               for i in range(2 * n)])
+            want = np.where(near(2 * R), strict, want) & ~near(R)
+            assert np.array_equal(got, want), (open_guard, threads, np.flatnonzero(got != want))
+            entered[open_guard] = got
+    extra = entered[mdo] & ~entered[-1]
+    assert not np.any(entered[-1] & ~entered[mdo])
+    x = sim.state.x[: 2 * sim.n_cells]
+    edge = x[:, 1] > 2.0 + 16.0 - 2.0
+    rim = np.hypot(x[:, 0] - 12.0, x[:, 1] - 10.0) < 2.5 + 2.0
+    assert extra[edge].sum() >= 4
+    assert np.all((edge | rim)[extra])  # the upper edge (or the hole's rim), never the bulk
 
 
 @pytest.mark.parametrize("walls_open", [False, True])

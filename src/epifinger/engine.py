@@ -165,6 +165,9 @@ def build_phenotype_parameters(cfg: Config) -> np.ndarray:
     Q[RQ.Q_E2] = B.entry_two
     Q[RQ.Q_EXIT] = B.exit_balance
     Q[RQ.Q_MAXDEF] = B.max_deficient
+    Q[RQ.Q_MAXDEF_OPEN] = B.max_deficient_open
+    Q[RQ.Q_OPEN_RATIO] = B.open_ratio
+    Q[RQ.Q_OPEN_FACTOR] = B.open_entry_factor
     Q[RQ.Q_BEVERY] = max(1, round(B.interval / dt))
     Q[RQ.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
     Q[RQ.Q_WALLS_OPEN] = float(B.walls_open)

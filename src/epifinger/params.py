@@ -379,6 +379,17 @@ class BoundaryParams(_Section):
     max_deficient: int = param(1, "a deficient quadrant may hold at most this many elements "
                                "(-1: no guard, the literal rule, which creeps into the bulk)",
                                lo=-1)
+    max_deficient_open: int = param(3, "the open side (-1: off): where the ring from R_nei to "
+                                    "2 R_nei beyond the deficient quadrant(s) is open, "
+                                    "open_entry_factor times the deficit is enough, with at "
+                                    "most this many elements in the deficient quadrant(s) "
+                                    "together (loose cells over the front)", lo=-1)
+    open_ratio: float = param(0.5, "the ring beyond a deficient quadrant is open if its mean "
+                              "count is at most this fraction of the other quadrants' rings'",
+                              lo=0.0, hi=1.0)
+    open_entry_factor: float = param(0.5, "on an open side, this fraction of entry_one or "
+                                     "entry_two is enough (a sparse front's half-disk holds "
+                                     "fewer than entry_two)", lo=0.0, lo_open=True, hi=1.0)
     exit_rule: str = param("entry_lost", "when a boundary cell reverts: entry_lost (none of its "
                            "elements passes the entry test any more) or balanced (the SI: one "
                            "element is balanced; in a packed sheet that is rare, so boundary "

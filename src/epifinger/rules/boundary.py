@@ -11,6 +11,17 @@ boundary cell.  A boundary cell with no entering element becomes regular again a
 SI's rule).  Leaders are never boundary cells, and an element within R_nei of a wall never
 enters (``boundary.walls_open = false``): a wall is not open space, and chains of boundary cells
 pressed along a wall (f_adh 4.8 between them, friction 3) made steps of dt = 0.005 unstable.
+
+The open side (``boundary.max_deficient_open`` >= 0).  The SI's thresholds are absolute
+counts: where the sheet is sparse, a front element's lower half-disk holds fewer than
+entry_two, and one or two loose cells above it fail the guard, so such a stretch of front
+never enters and the cable has a gap there.  Each element then also counts the other cells'
+elements in the ring from R_nei to 2 R_nei, per quadrant (f0..f3).  Where the ring beyond the
+deficient quadrant(s) is open (mean count <= ``open_ratio`` times the other quadrants' mean),
+``open_entry_factor`` times the deficit is enough, with at most ``max_deficient_open``
+elements in the deficient quadrant(s) together.  A hole inside the sheet has a full ring, so
+this does not reach the bulk; within 2 R_nei of a shut wall the ring is cut by the wall and
+only the SI's test applies.
 """
 
 from __future__ import annotations
@@ -21,8 +32,8 @@ from numba import njit, prange
 from ..kernels import P_LX, P_LY, P_PERIODIC, P_YTOP, _chunks
 from ..state import BOUNDARY, LEADER, REGULAR
 from .grid import disk, min_image, window
-from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_RNEI_B,
-                     Q_WALLS_OPEN)
+from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_MAXDEF_OPEN,
+                     Q_OPEN_FACTOR, Q_OPEN_RATIO, Q_RNEI_B, Q_WALLS_OPEN)
 
 ENTER, BALANCED = 1, 2
 
@@ -48,20 +59,84 @@ def quadrant_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby, sj, sx, sy)
 @njit(cache=True)
 def classify(q0, q1, q2, q3, e1, e2, exit_balance, maxdef):
     """ENTER | BALANCED bits of one element from its quadrant counts (the module's rule)."""
+    return classify_open(q0, q1, q2, q3, 0, 0, 0, 0, e1, e2, exit_balance, maxdef, -1, 0.0, 1.0)
+
+
+@njit(cache=True)
+def classify_open(q0, q1, q2, q3, f0, f1, f2, f3, e1, e2, exit_balance, md, mdo, ratio,
+                  factor):
+    """ENTER | BALANCED bits of one element from its quadrant counts ``q`` within R_nei and,
+    with ``mdo`` >= 0, its ring counts ``f`` (R_nei to 2 R_nei).
+
+    The SI's test with the guard: a deficit of e1 (one quadrant) or e2 (two adjacent), each
+    deficient quadrant holding at most ``md``.  The open side (``mdo`` >= 0): where the ring
+    beyond two adjacent deficient quadrants is open (their ring count at most ``ratio`` times
+    the other two's), a deficit of ``factor`` e2 is enough, with at most ``mdo`` elements in
+    the two together.  (One quadrant alone is a corner: its ring is half empty already 3 l0
+    inside the edge of a disk, so the open side is not used for it.)
+    """
     tot = q0 + q1 + q2 + q3
+    ftot = f0 + f1 + f2 + f3
     flags = BALANCED
     for k in range(4):
         qk = q0 if k == 0 else q1 if k == 1 else q2 if k == 2 else q3
         qn = q1 if k == 0 else q2 if k == 1 else q3 if k == 2 else q0
-        mean_o = (tot - qk) / 3.0
-        if mean_o - qk >= e1 and (maxdef < 0 or qk <= maxdef):
+        fk = f0 if k == 0 else f1 if k == 1 else f2 if k == 2 else f3
+        fn = f1 if k == 0 else f2 if k == 1 else f3 if k == 2 else f0
+        d1 = (tot - qk) / 3.0 - qk
+        if d1 >= e1 and (md < 0 or qk <= md):
             flags |= ENTER
-        if abs(qk - mean_o) >= exit_balance:
+        if abs(d1) >= exit_balance:
             flags &= ~BALANCED
         pair = qk + qn
-        if (tot - pair) - pair >= e2 and (maxdef < 0 or (qk <= maxdef and qn <= maxdef)):
+        d2 = (tot - pair) - pair
+        if d2 >= e2 and (md < 0 or (qk <= md and qn <= md)):
+            flags |= ENTER
+        elif (mdo >= 0 and d2 >= factor * e2 and pair <= mdo
+              and fk + fn <= ratio * (ftot - fk - fn)):
             flags |= ENTER
     return flags
+
+
+@njit(cache=True)
+def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
+    """Other cells' elements around element i in NE, SE, SW, NW: within ``radius`` (q0..q3)
+    and from ``radius`` to twice it (f0..f3)."""
+    y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], 2.0 * radius, P, nbx, nby)
+    lx = P[P_LX]
+    own = i >> 1
+    xi = x[i, 0]
+    yi = x[i, 1]
+    r2 = radius * radius
+    R2 = 4.0 * r2
+    q0 = q1 = q2 = q3 = f0 = f1 = f2 = f3 = 0
+    for row in range(y0, y1 + 1):
+        for col in range(x0, x1 + 1):
+            b = row * nbx + (col % nbx if wrap else col)
+            for k in range(bin_start[b], bin_start[b + 1]):
+                j = bin_elems[k]
+                if (j >> 1) == own:
+                    continue
+                dx = min_image(x[j, 0] - xi, lx, wrap)
+                dy = x[j, 1] - yi
+                d2 = dx * dx + dy * dy
+                if d2 >= R2:
+                    continue
+                near = d2 < r2
+                if dx >= 0.0:
+                    if dy >= 0.0:
+                        q0 += near
+                        f0 += not near
+                    else:
+                        q1 += near
+                        f1 += not near
+                elif dy < 0.0:
+                    q2 += near
+                    f2 += not near
+                else:
+                    q3 += near
+                    f3 += not near
+    return q0, q1, q2, q3, f0, f1, f2, f3
 
 
 @njit(cache=True)
@@ -170,6 +245,9 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
     Scratch: ``sj``, ``sx``, ``sy`` (the gathered block in step 1, disk queries in step 2).
     """
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
+    mdo, ratio, factor = int(Q[Q_MAXDEF_OPEN]), Q[Q_OPEN_RATIO], Q[Q_OPEN_FACTOR]
+    ring = md >= 0 and mdo >= 0  # the open side: the rings are counted too
+    md_q = max(md, mdo) if ring else md  # no quadrant above this: no entry by either test
     R = Q[Q_RNEI_B]
     r2 = R * R
     lx = P[P_LX]
@@ -213,19 +291,26 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
             xi = x[i, 0]
             yi = x[i, 1]
             if ((walls_shut and near_wall(xi, yi, R, lx, sides, ytop))
-                    or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md,
+                    or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md_q,
                                                   periodic, lx))):
                 flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
         for k in range(k0, k1):  # 2. the undecided, alone (the scratch now serves the disks)
             i = bin_elems[k]
             if flags[i] != -1:
                 continue
-            if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby):
+            if quick and quadrants_exceed(i, x, P, R, md_q, bin_start, bin_elems, nbx, nby):
                 flags[i] = 0
                 continue
-            q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx,
-                                             sy)
-            f = classify(q0, q1, q2, q3, e1, e2, ex, md)
+            if ring and not (walls_shut and near_wall(x[i, 0], x[i, 1], 2.0 * R, lx, sides,
+                                                      ytop)):
+                q0, q1, q2, q3, f0, f1, f2, f3 = ring_counts(i, x, P, R, bin_start, bin_elems,
+                                                             nbx, nby)
+                f = classify_open(q0, q1, q2, q3, f0, f1, f2, f3, e1, e2, ex, md, mdo, ratio,
+                                  factor)
+            else:
+                q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby,
+                                                 sj, sx, sy)
+                f = classify(q0, q1, q2, q3, e1, e2, ex, md)
             if walls_shut and near_wall(x[i, 0], x[i, 1], R, lx, sides, ytop):
                 f &= ~ENTER
             flags[i] = f
