@@ -295,10 +295,12 @@ def test_the_early_exit_scan_agrees_with_the_full_quadrant_count(periodic):
     seen = {True: 0, False: 0}
     for i in range(2 * sim.n_cells):
         q = quadrant_counts(i, x, sim.P, 2.0, sim.bin_start, sim.bin_elems, nbx, nby, sj, sx, sy)
-        for md in (0, 1, 3):
-            want = min(q) > md
-            got = quadrants_exceed(i, x, sim.P, 2.0, md, sim.bin_start, sim.bin_elems, nbx, nby)
-            assert got == want, (i, q, md)
+        pairs = min(q[k] + q[(k + 1) % 4] for k in range(4))
+        for md, mdo in ((0, -1), (1, -1), (3, -1), (1, 3), (1, 6)):
+            want = min(q) > md and pairs > mdo  # mdo: the open side's pair bound
+            got = quadrants_exceed(i, x, sim.P, 2.0, md, sim.bin_start, sim.bin_elems, nbx, nby,
+                                   mdo)
+            assert got == want, (i, q, md, mdo)
             seen[want] += 1
     assert seen[True] > 100 and seen[False] > 100
 

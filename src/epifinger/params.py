@@ -358,7 +358,11 @@ class BoundaryParams(_Section):
     the bulk; -1: the literal rule).  How a boundary cell reverts is ``exit_rule``: entry_lost
     (default) as soon as none of its elements passes the entry test; balanced (the SI's rule)
     only when one of its elements is balanced (every quadrant within exit_balance of the mean
-    of the others), so in between it keeps its state.
+    of the others), so in between it keeps its state.  The open side (max_deficient_open >= 0):
+    where the ring from R_nei to 2 R_nei beyond two adjacent deficient quadrants holds at most
+    open_ratio of the other two's ring, open_entry_factor x entry_two is deficit enough, with
+    at most max_deficient_open elements in the two quadrants together (a sparse front, or loose
+    cells over it; never within 2 R_nei of a shut wall).
     """
 
     enabled: bool = param(False, "detect boundary cells after the release (also on when "
@@ -380,15 +384,15 @@ class BoundaryParams(_Section):
                                "(-1: no guard, the literal rule, which creeps into the bulk)",
                                lo=-1)
     max_deficient_open: int = param(3, "the open side (-1: off): where the ring from R_nei to "
-                                    "2 R_nei beyond the deficient quadrant(s) is open, "
-                                    "open_entry_factor times the deficit is enough, with at "
-                                    "most this many elements in the deficient quadrant(s) "
-                                    "together (loose cells over the front)", lo=-1)
-    open_ratio: float = param(0.5, "the ring beyond a deficient quadrant is open if its mean "
-                              "count is at most this fraction of the other quadrants' rings'",
+                                    "2 R_nei beyond two adjacent deficient quadrants is open, "
+                                    "open_entry_factor x entry_two is deficit enough, with at "
+                                    "most this many elements in the two quadrants together "
+                                    "(loose cells over the front)", lo=-1)
+    open_ratio: float = param(0.5, "the ring beyond two adjacent quadrants is open if it holds "
+                              "at most this fraction of the other two quadrants' ring",
                               lo=0.0, hi=1.0)
-    open_entry_factor: float = param(0.5, "on an open side, this fraction of entry_one or "
-                                     "entry_two is enough (a sparse front's half-disk holds "
+    open_entry_factor: float = param(0.5, "on an open side, this fraction of entry_two is "
+                                     "deficit enough (a sparse front's lower half-disk holds "
                                      "fewer than entry_two)", lo=0.0, lo_open=True, hi=1.0)
     exit_rule: str = param("entry_lost", "when a boundary cell reverts: entry_lost (none of its "
                            "elements passes the entry test any more) or balanced (the SI: one "

@@ -14,14 +14,15 @@ pressed along a wall (f_adh 4.8 between them, friction 3) made steps of dt = 0.0
 
 The open side (``boundary.max_deficient_open`` >= 0).  The SI's thresholds are absolute
 counts: where the sheet is sparse, a front element's lower half-disk holds fewer than
-entry_two, and one or two loose cells above it fail the guard, so such a stretch of front
-never enters and the cable has a gap there.  Each element then also counts the other cells'
-elements in the ring from R_nei to 2 R_nei, per quadrant (f0..f3).  Where the ring beyond the
-deficient quadrant(s) is open (mean count <= ``open_ratio`` times the other quadrants' mean),
-``open_entry_factor`` times the deficit is enough, with at most ``max_deficient_open``
-elements in the deficient quadrant(s) together.  A hole inside the sheet has a full ring, so
-this does not reach the bulk; within 2 R_nei of a shut wall the ring is cut by the wall and
-only the SI's test applies.
+entry_two, and one loose cell above it fails the guard, so such a stretch of front never
+enters and the cable has a gap there.  Each element then also counts the other cells'
+elements in the ring from R_nei to 2 R_nei, per quadrant (f0..f3).  Where the ring beyond two
+adjacent deficient quadrants is open (it holds at most ``open_ratio`` of the other two's),
+``open_entry_factor`` x entry_two is deficit enough, with at most ``max_deficient_open``
+elements in the two quadrants together.  A hole inside the sheet has a full ring, so this
+does not reach the bulk; one quadrant alone is not tested this way (a corner's ring is half
+empty well inside the edge of a disk); within 2 R_nei of a shut wall the ring is cut by the
+wall and only the SI's test applies.
 """
 
 from __future__ import annotations
@@ -98,6 +99,20 @@ def classify_open(q0, q1, q2, q3, f0, f1, f2, f3, e1, e2, exit_balance, md, mdo,
     return flags
 
 
+@njit(cache=True, inline="always")
+def open_candidate(q0, q1, q2, q3, deficit, mdo):
+    """Some two adjacent quadrants hold at most ``mdo`` together and ``deficit`` fewer than the
+    other two: the open side's test, less the ring."""
+    tot = q0 + q1 + q2 + q3
+    for k in range(4):
+        qk = q0 if k == 0 else q1 if k == 1 else q2 if k == 2 else q3
+        qn = q1 if k == 0 else q2 if k == 1 else q3 if k == 2 else q0
+        pair = qk + qn
+        if pair <= mdo and tot - 2 * pair >= deficit:
+            return True
+    return False
+
+
 @njit(cache=True)
 def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
     """Other cells' elements around element i in NE, SE, SW, NW: within ``radius`` (q0..q3)
@@ -140,7 +155,7 @@ def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
 
 
 @njit(cache=True)
-def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
+def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby, mdo=-1):
     """True if every quadrant of element i holds more than ``md`` other cells' elements within
     ``radius``: then i cannot enter (the guard allows at most md in a deficient quadrant).
 
@@ -192,7 +207,7 @@ def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby):
                                 c2 += 1
                             else:
                                 c3 += 1
-                    if min(min(c0, c1), min(c2, c3)) > md:
+                    if shut_out(c0, c1, c2, c3, md, mdo):
                         return True
     return False
 
@@ -204,7 +219,7 @@ def near_wall(xi, yi, R, lx, sides, ytop):
 
 
 @njit(cache=True)
-def block_exceeds(xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
+def block_exceeds(xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx, mdo=-1):
     """True if every quadrant of the element at (xi, yi), of cell ``own``, holds more than
     ``md`` of the ``nb`` gathered elements (positions ``bxs``, ``bys``, cells ``bcs``) within
     sqrt(r2), other cells only.
@@ -225,7 +240,16 @@ def block_exceeds(xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx):
         c1 += w & e & (not up)
         c2 += w & (not e) & (not up)
         c3 += w & (not e) & up
-    return min(min(c0, c1), min(c2, c3)) > md
+    return shut_out(c0, c1, c2, c3, md, mdo)
+
+
+@njit(cache=True, inline="always")
+def shut_out(c0, c1, c2, c3, md, mdo):
+    """With at least these counts in the quadrants, no entry: every quadrant holds more than
+    ``md`` (the guard) and every two adjacent ones more than ``mdo`` together (the open side;
+    -1: off)."""
+    return (min(min(c0, c1), min(c2, c3)) > md
+            and min(min(c0 + c1, c1 + c2), min(c2 + c3, c3 + c0)) > mdo)
 
 
 @njit(cache=True)
@@ -247,7 +271,7 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     mdo, ratio, factor = int(Q[Q_MAXDEF_OPEN]), Q[Q_OPEN_RATIO], Q[Q_OPEN_FACTOR]
     ring = md >= 0 and mdo >= 0  # the open side: the rings are counted too
-    md_q = max(md, mdo) if ring else md  # no quadrant above this: no entry by either test
+    mdo_q = mdo if ring else -1
     R = Q[Q_RNEI_B]
     r2 = R * R
     lx = P[P_LX]
@@ -291,26 +315,28 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
             xi = x[i, 0]
             yi = x[i, 1]
             if ((walls_shut and near_wall(xi, yi, R, lx, sides, ytop))
-                    or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md_q,
-                                                  periodic, lx))):
+                    or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md,
+                                                  periodic, lx, mdo_q))):
                 flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
         for k in range(k0, k1):  # 2. the undecided, alone (the scratch now serves the disks)
             i = bin_elems[k]
             if flags[i] != -1:
                 continue
-            if quick and quadrants_exceed(i, x, P, R, md_q, bin_start, bin_elems, nbx, nby):
+            if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby,
+                                          mdo_q):
                 flags[i] = 0
                 continue
-            if ring and not (walls_shut and near_wall(x[i, 0], x[i, 1], 2.0 * R, lx, sides,
-                                                      ytop)):
+            q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx,
+                                             sy)
+            f = classify(q0, q1, q2, q3, e1, e2, ex, md)
+            if (ring and not f & ENTER and open_candidate(q0, q1, q2, q3, factor * e2, mdo)
+                    and not (walls_shut and near_wall(x[i, 0], x[i, 1], 2.0 * R, lx, sides,
+                                                      ytop))):
+                # only the open side can still let it enter: count the rings too
                 q0, q1, q2, q3, f0, f1, f2, f3 = ring_counts(i, x, P, R, bin_start, bin_elems,
                                                              nbx, nby)
                 f = classify_open(q0, q1, q2, q3, f0, f1, f2, f3, e1, e2, ex, md, mdo, ratio,
                                   factor)
-            else:
-                q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby,
-                                                 sj, sx, sy)
-                f = classify(q0, q1, q2, q3, e1, e2, ex, md)
             if walls_shut and near_wall(x[i, 0], x[i, 1], R, lx, sides, ytop):
                 f &= ~ENTER
             flags[i] = f
