@@ -64,7 +64,7 @@ def _demo_sets() -> tuple:
 SCALES = {
     "paper": Scale("paper", "the paper's strip (120 x 30 l0, ~3300 cells), its times",
                    (), 610.0, 550.0, 610.0, (50.0, 100.0, 200.0), (300.0, 610.0), 20.0),
-    "demo": Scale("demo", "the demo's small strip (60 x 20 l0, one leader), times scaled",
+    "demo": Scale("demo", "the demo's small strip (80 x 20 l0, one leader), times scaled",
                   _demo_sets(), 300.0, 270.0, 250.0, (25.0, 50.0, 100.0), (150.0, 300.0), 10.0),
     "tiny": Scale("tiny", "a plumbing check of the report (seconds per run; verdicts meaningless)",
                   _demo_sets() + ("box.width=24.0", "box.height=34.0", "box.strip_height=10.0",
