@@ -312,7 +312,7 @@ def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_r
     the ENTER bit of the full quadrant count, and the BALANCED bit where the exit rule reads
     it, on a sheet with holes and edges, walled or periodic, on 1 and 2 threads."""
     from epifinger import kernels as K
-    from epifinger.rules.boundary import BALANCED, classify_open, ring_counts
+    from epifinger.rules.boundary import BALANCED, classify_open, quadrant_counts, ring_counts
 
     rng = np.random.default_rng(5)
     f, r = fill_region(0.0, 0.0, 30.0, 20.0, 1.0, 0.63, rng)
@@ -331,11 +331,15 @@ def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_r
         sim.update_phenotypes(cable=False)
         got = sim.bflags[: 2 * n].copy()
         nbx, nby = K.grid_shape(sim.P)
+        m = 400
+        sj, sx, sy = np.zeros(m, np.int64), np.zeros(m), np.zeros(m)
         bc = cfg.boundary
         entering = 0
         assert bc.max_deficient_open >= 0  # the default: the open side is part of the rule
         for i in range(2 * n):
-            q = ring_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx, nby)
+            q = (quadrant_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx,
+                                 nby, sj, sx, sy)
+                 + ring_counts(i, s.x, sim.P, bc.R_nei, sim.bin_start, sim.bin_elems, nbx, nby))
             xi, yi = s.x[i]
 
             def near(d):
@@ -378,7 +382,7 @@ def _enters_reference(q, f, e1, e2, md, mdo, ratio, factor):
     for ks in [[k] for k in range(4)] + [[k, (k + 1) % 4] for k in range(4)]:
         deficit = (tot - q[ks].sum()) / (4 - len(ks)) * len(ks) - q[ks].sum()
         e = e1 if len(ks) == 1 else e2
-        if deficit >= e and np.all(q[ks] <= md):
+        if deficit >= e and (md < 0 or np.all(q[ks] <= md)):
             return True
         ring_open = f[ks].sum() <= ratio * (f.sum() - f[ks].sum())
         if (len(ks) == 2 and mdo >= 0 and deficit >= factor * e and q[ks].sum() <= mdo
@@ -387,12 +391,14 @@ def _enters_reference(q, f, e1, e2, md, mdo, ratio, factor):
     return False
 
 
+@pytest.mark.parametrize("guard", [1, -1])
 @pytest.mark.parametrize("periodic", [False, True])
-def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(periodic):
+def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(periodic, guard):
     """boundary.max_deficient_open: an edge element with loose cells in its deficient quadrants
     enters when the ring beyond them is open.  The pass gives every element the entry of a
     plain all-pairs reference, on 1 and 2 threads, and the laxer guard admits edge elements
-    that the strict one keeps out, never an element of the bulk."""
+    that the strict one keeps out, never an element of the bulk.  Without the guard
+    (``max_deficient = -1``, the SI's literal test) the open side still applies."""
     rng = np.random.default_rng(11)
     f, r = fill_region(0.0, 0.0, 30.0, 16.0, 1.0, 0.63, rng)
     c = 0.5 * (f + r)
@@ -410,7 +416,8 @@ def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(per
         cfg = config(box={"width": 30.0, "height": 30.0, "strip_height": 29.0,
                           "periodic_x": periodic},
                      boundary={"enabled": True, "max_deficient_open": open_guard,
-                               "open_ratio": ratio, "open_entry_factor": factor})
+                               "max_deficient": guard, "open_ratio": ratio,
+                               "open_entry_factor": factor})
         for threads in (1, 2):
             sim = make_sim(cfg, f, r, wall_top=False, threads=threads)
             sim.state.ctype[: sim.n_cells] = REGULAR
@@ -437,7 +444,7 @@ def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(per
     x = sim.state.x[: 2 * sim.n_cells]
     edge = x[:, 1] > 2.0 + 16.0 - 2.0
     rim = np.hypot(x[:, 0] - 12.0, x[:, 1] - 10.0) < 2.5 + 2.0
-    assert extra[edge].sum() >= 4
+    assert extra[edge].sum() >= (4 if guard >= 0 else 1), extra[edge].sum()
     assert np.all((edge | rim)[extra])  # the upper edge (or the hole's rim), never the bulk
 
 

@@ -115,8 +115,8 @@ def open_candidate(q0, q1, q2, q3, deficit, mdo):
 
 @njit(cache=True)
 def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
-    """Other cells' elements around element i in NE, SE, SW, NW: within ``radius`` (q0..q3)
-    and from ``radius`` to twice it (f0..f3)."""
+    """Other cells' elements from ``radius`` to twice it around element i, in NE, SE, SW, NW
+    (the ring of the open side; the disk inside it is :func:`quadrant_counts`)."""
     y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], 2.0 * radius, P, nbx, nby)
     lx = P[P_LX]
     own = i >> 1
@@ -124,7 +124,7 @@ def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
     yi = x[i, 1]
     r2 = radius * radius
     R2 = 4.0 * r2
-    q0 = q1 = q2 = q3 = f0 = f1 = f2 = f3 = 0
+    f0 = f1 = f2 = f3 = 0
     for row in range(y0, y1 + 1):
         for col in range(x0, x1 + 1):
             b = row * nbx + (col % nbx if wrap else col)
@@ -135,33 +135,29 @@ def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
                 dx = min_image(x[j, 0] - xi, lx, wrap)
                 dy = x[j, 1] - yi
                 d2 = dx * dx + dy * dy
-                if d2 >= R2:
+                if d2 < r2 or d2 >= R2:
                     continue
-                near = d2 < r2
                 if dx >= 0.0:
                     if dy >= 0.0:
-                        q0 += near
-                        f0 += not near
+                        f0 += 1
                     else:
-                        q1 += near
-                        f1 += not near
+                        f1 += 1
                 elif dy < 0.0:
-                    q2 += near
-                    f2 += not near
+                    f2 += 1
                 else:
-                    q3 += near
-                    f3 += not near
-    return q0, q1, q2, q3, f0, f1, f2, f3
+                    f3 += 1
+    return f0, f1, f2, f3
 
 
 @njit(cache=True)
 def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby, mdo=-1):
-    """True if every quadrant of element i holds more than ``md`` other cells' elements within
-    ``radius``: then i cannot enter (the guard allows at most md in a deficient quadrant).
+    """True if the other cells' elements within ``radius`` of element i shut it out
+    (:func:`shut_out`: every quadrant holds more than ``md``, the guard, and every two adjacent
+    ones more than ``mdo`` together, the open side's bound; -1: off): then i cannot enter.
 
     The same disk as :func:`quadrant_counts`, scanned nearest bins first (the 3 x 3 bins around
-    i, then the rest of the window), stopping as soon as every quadrant is over ``md``: in the
-    bulk of the sheet that is after a third of the disk's candidates.
+    i, then the rest of the window), stopping as soon as the counts shut i out: in the bulk of
+    the sheet that is after a third of the disk's candidates.
     """
     y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], radius, P, nbx, nby)
     lx = P[P_LX]
@@ -220,9 +216,9 @@ def near_wall(xi, yi, R, lx, sides, ytop):
 
 @njit(cache=True)
 def block_exceeds(xi, yi, own, bxs, bys, bcs, nb, r2, md, wrap, lx, mdo=-1):
-    """True if every quadrant of the element at (xi, yi), of cell ``own``, holds more than
-    ``md`` of the ``nb`` gathered elements (positions ``bxs``, ``bys``, cells ``bcs``) within
-    sqrt(r2), other cells only.
+    """True if the ``nb`` gathered elements (positions ``bxs``, ``bys``, cells ``bcs``) within
+    sqrt(r2) of the element at (xi, yi), of cell ``own``, other cells only, already shut it out
+    (:func:`shut_out` with ``md`` and ``mdo``).
 
     A branch-free count over a contiguous block (the 3 x 3 bins around its bin, gathered once
     per bin): the quadrant of a neighbour is as random as a coin, so branches on it are
@@ -258,20 +254,21 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
 
     Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
     (``max_deficient >= 0``), an element with more than max_deficient elements in every
-    quadrant cannot enter.  That is most of the sheet, and it is decided cheaply, exactly:
+    quadrant (and, with the open side, more than max_deficient_open in every two adjacent ones)
+    cannot enter.  That is most of the sheet, and it is decided cheaply, exactly:
 
     1. per bin, the elements of its 3 x 3 bins are gathered into the scratch once, and each of
        the bin's elements counts its quadrants over them branch-free (:func:`block_exceeds`);
     2. only the elements that this leaves undecided are looked at alone:
        :func:`quadrants_exceed` over the whole disk (nearest bins first, early exit), then the
-       full count and :func:`classify`.
+       full count and :func:`classify`; where that fails and only the open side could still
+       admit the element (:func:`open_candidate`), its ring too and :func:`classify_open`.
 
     Scratch: ``sj``, ``sx``, ``sy`` (the gathered block in step 1, disk queries in step 2).
     """
     e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
     mdo, ratio, factor = int(Q[Q_MAXDEF_OPEN]), Q[Q_OPEN_RATIO], Q[Q_OPEN_FACTOR]
-    ring = md >= 0 and mdo >= 0  # the open side: the rings are counted too
-    mdo_q = mdo if ring else -1
+    ring = mdo >= 0  # the open side: the rings are counted where it can decide
     R = Q[Q_RNEI_B]
     r2 = R * R
     lx = P[P_LX]
@@ -316,14 +313,14 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
             yi = x[i, 1]
             if ((walls_shut and near_wall(xi, yi, R, lx, sides, ytop))
                     or (nb >= 0 and block_exceeds(xi, yi, i >> 1, sx, sy, sj, nb, r2, md,
-                                                  periodic, lx, mdo_q))):
+                                                  periodic, lx, mdo))):
                 flags[i] = 0  # cannot enter; where only entering matters, nothing else is needed
         for k in range(k0, k1):  # 2. the undecided, alone (the scratch now serves the disks)
             i = bin_elems[k]
             if flags[i] != -1:
                 continue
             if quick and quadrants_exceed(i, x, P, R, md, bin_start, bin_elems, nbx, nby,
-                                          mdo_q):
+                                          mdo):
                 flags[i] = 0
                 continue
             q0, q1, q2, q3 = quadrant_counts(i, x, P, R, bin_start, bin_elems, nbx, nby, sj, sx,
@@ -333,8 +330,7 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
                     and not (walls_shut and near_wall(x[i, 0], x[i, 1], 2.0 * R, lx, sides,
                                                       ytop))):
                 # only the open side can still let it enter: count the rings too
-                q0, q1, q2, q3, f0, f1, f2, f3 = ring_counts(i, x, P, R, bin_start, bin_elems,
-                                                             nbx, nby)
+                f0, f1, f2, f3 = ring_counts(i, x, P, R, bin_start, bin_elems, nbx, nby)
                 f = classify_open(q0, q1, q2, q3, f0, f1, f2, f3, e1, e2, ex, md, mdo, ratio,
                                   factor)
             if walls_shut and near_wall(x[i, 0], x[i, 1], R, lx, sides, ytop):
