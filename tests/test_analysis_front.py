@@ -272,3 +272,35 @@ def test_windows_split_at_the_last_column_stay_inside_the_image():
     col_top = np.full(10, 5.0)
     for a, b in _windows_for_cores(col_top, 1.0, [(9, 9), (9, 9)]):
         assert 0 <= a <= 9 and 0 <= b <= 9
+
+
+def test_a_leaders_finger_on_a_plateau_just_above_the_baseline_is_a_finger():
+    """Regression (demo-scale S1, 4 of 12 seeds at t = 300): a 10 l0 finger with its leader was
+    dropped because the front beside it sat one row above the baseline over more than half of
+    the box.  Its window (then every column above y_b) spanned more than half the front, so it
+    counted as a raised part of the sheet; without it the baseline rose onto the plateau, the
+    finger came back, and the cycle ended on "no finger".  With leaders a base window is now
+    the columns more than half the threshold above y_b: the plateau is the sheet's front, in
+    the median and in the roughness."""
+    bump = gaussian_front(0.0, [(55.0, 10.0, 3.0)])
+
+    def h(x):
+        return np.where(x < 38.0, 20.0, 21.0) + bump(x)
+
+    fr = lattice_sheet(80, 50, h, leaders_at=[(55.0, 30.5)])
+    fa = analyze_front(fr)
+    assert len(fa.fingers) == 1
+    f = fa.fingers[0]
+    assert f.had_leader and f.tip[0] == pytest.approx(55.0, abs=1.0)
+    assert fa.baseline == pytest.approx(20.0, abs=0.6)
+    assert f.length == pytest.approx(11.0, abs=1.0)
+    # the finger's base is its own, not the plateau's
+    assert f.x_window[1] - f.x_window[0] < 20.0 and f.x_window[0] > 40.0
+    assert abs(f.base[0] - 55.0) < 1.5
+    # the plateau beside it is part of the front's roughness (a 20/21 mix: std ~0.5)
+    assert 0.3 < front_roughness(fa.front, fa.fingers) < 0.6
+    # the leaderless reading keeps the wide window (there it tells a broad wave of the front
+    # from a finger): the bump with its plateau spans more than half the front, no finger,
+    # and the baseline is the median of the whole front, on the plateau
+    lone = analyze_front(fr, require_leader=False)
+    assert lone.fingers == [] and lone.baseline == pytest.approx(21.0, abs=0.6)

@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from epifinger.analysis import ANALYSIS_VERSION
 from epifinger.cli import main
 from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
@@ -124,6 +125,19 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
     assert {p: p.stat().st_mtime_ns for p in runs} == stamps
     assert "C12" in capsys.readouterr().out
     assert not math.isnan(records[0]["pass_fraction"])
+    # a run's cached measurements are reused only if the analysis that made them is today's
+    cache = next(out.glob("sweeps/s1/runs/*/claims.json"))
+    d = json.loads(cache.read_text())
+    assert d["analysis_version"] == ANALYSIS_VERSION
+    stale = dict(d, analysis_version=ANALYSIS_VERSION - 1,
+                 quantities=dict(d["quantities"], detachments=99))
+    cache.write_text(json.dumps(stale))
+    assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
+    assert json.loads(cache.read_text()) == d
+    same_version = dict(stale, analysis_version=ANALYSIS_VERSION)
+    cache.write_text(json.dumps(same_version))
+    assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
+    assert json.loads(cache.read_text())["quantities"]["detachments"] == 99  # reused as is
 
 
 def test_claims_refuses_bad_input(tmp_path, capsys):

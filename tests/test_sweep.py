@@ -183,6 +183,19 @@ def test_a_rerun_with_another_metric_measures_again_without_running(reference, c
     assert {p: p.stat().st_mtime_ns for p in runs} == stamps  # measured, not run again
     res = run_sweep(parse_spec(dict(d, times=[30.0])), out, client=cluster, quiet=True)
     assert sorted(set(res.table["time"])) == [30.0] and res.ran == 0
+    # rows measured by another version of the analysis are measured again, not reused
+    from epifinger.analysis import ANALYSIS_VERSION
+
+    rows = sorted(out.glob("runs/*/rows.json"))
+    assert all(json.loads(p.read_text())["analysis_version"] == ANALYSIS_VERSION for p in rows)
+    old = json.loads(rows[0].read_text())
+    forged = dict(old, analysis_version=ANALYSIS_VERSION - 1,
+                  rows=[dict(r, cells=-1) for r in old["rows"]])
+    rows[0].write_text(json.dumps(forged))
+    res = run_sweep(parse_spec(dict(d, times=[30.0])), out, client=cluster, quiet=True)
+    assert (res.table["cells"] > 0).all()
+    assert json.loads(rows[0].read_text())["analysis_version"] == ANALYSIS_VERSION
+    assert {p: p.stat().st_mtime_ns for p in runs} == stamps  # measured, not run again
 
 
 def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):

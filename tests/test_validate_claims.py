@@ -1,7 +1,10 @@
-"""The claims report at the demo scale, two seeds (about 25 minutes on 2 cores): every claim is
+"""The claims report at the demo scale, five seeds (about 40 minutes on 2 cores): every claim is
 evaluated on real runs, and the two that hold at this scale hold (C2: no leader, flat front;
-C6: the finger's velocities point along it).  ``$EPIFINGER_VALIDATION_DIR/claims_demo`` keeps
-the report (else a temporary folder); a rerun goes on where it stopped."""
+C6: the finger's velocities point along it), by the report's own verdict (>= 80 % of seeds).
+Five seeds, not two: with two, one seed's young, lopsided finger fails C6 and the claim with
+it (14 demo seeds measured: 13 pass; docs/VALIDATION.md).
+``$EPIFINGER_VALIDATION_DIR/claims_demo`` keeps the report (else a temporary folder); a rerun
+goes on where it stopped."""
 
 from __future__ import annotations
 
@@ -15,15 +18,18 @@ from epifinger.cli import main
 
 pytestmark = pytest.mark.validate
 
+SEEDS = 5
+
 
 def test_claims_report_at_demo_scale(tmp_path):
     base = os.environ.get("EPIFINGER_VALIDATION_DIR")
     out = (Path(base) if base else tmp_path) / "claims_demo"
-    assert main(["claims", "--scale", "demo", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
+    args = ["claims", "--scale", "demo", "--seeds", str(SEEDS), "-o", str(out), "--quiet"]
+    assert main(args) == 0
     records = {r["id"]: r for r in json.loads((out / "claims.json").read_text())}
     assert list(records) == [f"C{i}" for i in range(1, 13)]
     for r in records.values():
-        assert len(r["values"]) == 2
+        assert len(r["values"]) == SEEDS
         print(f"{r['id']:<4} {r['verdict']:<5} {r['pass_fraction']:.0%}")
     assert records["C2"]["verdict"] == "pass" and records["C6"]["verdict"] == "pass"
     # every S1 seed grew a finger of at least 8 l0 that stayed attached

@@ -1,6 +1,10 @@
 """Analysis of trajectories: generalized Voronoi picture, front and fingers, profiles, claims.
 
 Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine.
+
+``ANALYSIS_VERSION`` counts changes of what the analysis measures (a definition of the front,
+the fingers or a profile, not a refactoring): measurements cached on disk (the claims report's
+``claims.json`` next to each run) carry it, and a cache of another version is measured again.
 """
 
 from .frames import (
@@ -14,7 +18,11 @@ from .frames import (
 from .front import FrontAnalysis, Finger, analyze_front
 from .voronoi import VoronoiImage, voronoi, voronoi_arrays
 
+#: bumped whenever a measured quantity's definition changes (see the module docstring)
+ANALYSIS_VERSION = 2
+
 __all__ = [
+    "ANALYSIS_VERSION",
     "Frame",
     "Trajectory",
     "open_trajectory",

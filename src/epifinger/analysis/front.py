@@ -18,9 +18,12 @@ Pipeline for one frame (:func:`analyze_front`):
    where the core reaches into a wall margin or the finger's tip lies in one (the cells that
    climb a side wall); the baseline ``y_b`` is the median of h over valid bins outside the
    fingers' base windows, iterated to a fixed point (with ``require_leader``, a core holding no
-   leader is no finger and stays in the median). A finger's mask is the part of the body above
-   ``y_b`` connected to its core, limited (below the core) to the contiguous window of pixel
-   columns whose top exceeds ``y_b`` (split between neighbouring cores at the lowest column). A
+   leader is no finger and stays in the median). A base window is the contiguous run of pixel
+   columns around the core whose top exceeds ``y_b`` by half the threshold (with
+   ``require_leader``; without it, by half a pixel), split between neighbouring cores at the
+   lowest column; a core whose window spans more than half the front is no finger. A finger's
+   mask is the part of the body above ``y_b`` connected to its core, limited (below the core)
+   to the columns more than half the threshold above ``y_b`` within its window. A
    finger must hold a leader (current, or a cell id that has been a leader) unless
    ``require_leader=False``; it is attached by construction (it is part of the sheet). ``L_f =
    y_tip - y_b`` with ``y_tip`` the top of the finger's mask; the axis e_f runs from the base
@@ -433,6 +436,12 @@ def find_fingers(
             out &= ~((front.x >= col_x[a] - 0.5 * dx) & (front.x <= col_x[b] + 0.5 * dx))
         return out
 
+    # A finger's base window: the run of columns around its core that lie above y_b.  With the
+    # leader requirement, "above" means clearly above, by half the threshold (the columns a
+    # fraction of l0 above y_b are the sheet's front, and they stay in the median); without
+    # it, by half a pixel (there the windows are what tells a broad wave from a finger).
+    mask_tol = max(0.5 * threshold, 0.5 * dy)
+    win_tol = mask_tol if require_leader else 0.5 * dy
     yb = float(np.median(front.h[front.valid]))
     cores, windows = [], []
     front_cols = max(1, int(np.isfinite(col_top).sum()))
@@ -450,14 +459,14 @@ def find_fingers(
                                         or col_x[cols].max() > Lx - wall_margin):
                 continue
             cores.append((k, int(cols.min()), int(cols.max())))
-        windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
+        windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], win_tol)
         # a finger holds a leader (if required) and is a local protrusion: a core whose base
         # spans more than max_window_frac of the front is the sheet itself, raised
         keep = [i for i, (a, b) in enumerate(windows)
                 if leader_in(a, b) and (b - a + 1) <= max_window_frac * front_cols]
         if len(keep) < len(cores):
             cores = [cores[i] for i in keep]
-            windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], 0.5 * dy)
+            windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], win_tol)
         outside = outside_of(windows)
         if not require_leader and outside.sum() < min_outside_frac * front.valid.sum():
             # the windows took most of the front (a rough leaderless front): keep the last
@@ -482,12 +491,11 @@ def find_fingers(
     # (max_iter ran out: y_b is the median outside the last cores' windows, as defined)
     fingers = []
     above_b = body & (yrow_c[:, None] > yb)
-    # The windows (columns above y_b around each core) say which bins belong to a finger for the
-    # baseline and the roughness.  The finger's own mask and base use narrower windows, the
-    # columns clearly above the baseline (half the threshold), so that a low plateau next to a
-    # finger does not join its mask and drag its base (and axis) sideways.
-    mask_windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores],
-                                      max(0.5 * threshold, 0.5 * dy))
+    # The windows say which bins belong to a finger for the baseline and the roughness.  The
+    # finger's own mask and base use the columns clearly above the baseline (half the
+    # threshold), so that a low plateau next to a finger does not join its mask and drag its
+    # base (and axis) sideways; with the leader requirement the two are the same windows.
+    mask_windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], mask_tol)
     for (k, lo, hi), (a, b), (ma, mb) in zip(cores, windows, mask_windows):
         core = core_lab == k
         colmask = np.zeros(nx, bool)

@@ -123,6 +123,7 @@ def _ablation_quantities(traj, scale: Scale) -> dict:
 
 def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
     """What one run contributes to the claims (cached in ``RUN/../claims.json``)."""
+    from ..analysis import ANALYSIS_VERSION
     from ..analysis import claims as C
     from ..analysis.frames import open_trajectory
 
@@ -130,7 +131,8 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
     cache = run.parent / "claims.json"
     if cache.is_file():
         d = json.loads(cache.read_text())
-        if d.get("scale") == scale.name and d.get("experiment") == experiment:
+        if (d.get("scale") == scale.name and d.get("experiment") == experiment
+                and d.get("analysis_version") == ANALYSIS_VERSION):
             return d["quantities"]
     summary = json.loads((run / "summary.json").read_text())
     q: dict = {"exit_reason": summary.get("exit_reason"),
@@ -146,7 +148,8 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
                 dd = C.division_depth_fraction(traj)
                 q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
     cache.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
-                                 "quantities": q}, indent=1) + "\n")
+                                 "analysis_version": ANALYSIS_VERSION, "quantities": q},
+                                indent=1) + "\n")
     return q
 
 

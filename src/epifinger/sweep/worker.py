@@ -2,7 +2,8 @@
 
 A task's folder ``SWEEP/runs/KEY/`` holds ``task.json`` (what it is), ``run/`` (an ordinary run
 folder: ``epifinger analyze`` and ``movie`` work on it) and, when done, ``rows.json`` (its rows
-of the results table, with the metrics and times they hold).  ``rows.json`` is written last and
+of the results table, with the metrics and times they hold, and the analysis version that
+measured them).  ``rows.json`` is written last and
 atomically: it marks a finished task.  A task interrupted anywhere (a killed worker, a killed
 client, a SLURM job out of time) is taken up from the run's last checkpoint, and restart is
 bitwise, so its rows are the same as those of an uninterrupted run.  A lock on ``.lock`` keeps
@@ -49,9 +50,21 @@ def read_rows(folder: str | os.PathLike) -> dict | None:
     return d if isinstance(d, dict) and "rows" in d else None
 
 
+def _measured(stored: dict) -> bool:
+    """Whether any stored row came out of the analysis (not a blow-up or a refused config)."""
+    return any(not r.get("error") or str(r["error"]).startswith("analysis:")
+               for r in stored.get("rows", ()))
+
+
 def rows_cover(stored: dict | None, task: Task) -> bool:
-    """Whether stored rows hold every metric and time the task asks for."""
+    """Whether stored rows hold every metric and time the task asks for, measured by today's
+    analysis (``epifinger.analysis.ANALYSIS_VERSION``; rows of another version are measured
+    again from the trajectory, the run is not run again)."""
+    from ..analysis import ANALYSIS_VERSION
+
     if stored is None:
+        return False
+    if _measured(stored) and stored.get("analysis_version") != ANALYSIS_VERSION:
         return False
     return (set(task.metrics) <= set(stored.get("metrics", ()))
             and all(any(abs(t - s) < 1e-9 for s in stored.get("times", ()))
@@ -166,6 +179,9 @@ def run_task(task: Task) -> list[dict]:
                     rows = _error_rows(task, f"analysis: {type(e).__name__}: {e} ({tb})")
         _write_json(folder / "timing.json", {"wall_s": time.perf_counter() - t0,
                                              "pid": os.getpid()})
+        from ..analysis import ANALYSIS_VERSION
+
         _write_json(folder / ROWS_FILE, {"metrics": list(task.metrics),
-                                         "times": list(task.times), "rows": rows})
+                                         "times": list(task.times),
+                                         "analysis_version": ANALYSIS_VERSION, "rows": rows})
         return rows
