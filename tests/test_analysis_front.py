@@ -280,8 +280,8 @@ def test_a_leaders_finger_on_a_plateau_just_above_the_baseline_is_a_finger():
     the box.  Its window (then every column above y_b) spanned more than half the front, so it
     counted as a raised part of the sheet; without it the baseline rose onto the plateau, the
     finger came back, and the cycle ended on "no finger".  With leaders a base window is now
-    the columns more than half the threshold above y_b: the plateau is the sheet's front, in
-    the median and in the roughness."""
+    the columns more than half the threshold above y_b: the plateau is the sheet's front for
+    the median."""
     bump = gaussian_front(0.0, [(55.0, 10.0, 3.0)])
 
     def h(x):
@@ -294,11 +294,12 @@ def test_a_leaders_finger_on_a_plateau_just_above_the_baseline_is_a_finger():
     assert f.had_leader and f.tip[0] == pytest.approx(55.0, abs=1.0)
     assert fa.baseline == pytest.approx(20.0, abs=0.6)
     assert f.length == pytest.approx(11.0, abs=1.0)
-    # the finger's base is its own, not the plateau's
-    assert f.x_window[1] - f.x_window[0] < 20.0 and f.x_window[0] > 40.0
+    # the finger's base is its own, not the plateau's; its footprint on the front (left out
+    # of the roughness) reaches over the plateau, every column above y_b
     assert abs(f.base[0] - 55.0) < 1.5
-    # the plateau beside it is part of the front's roughness (a 20/21 mix: std ~0.5)
-    assert 0.3 < front_roughness(fa.front, fa.fingers) < 0.6
+    np.testing.assert_allclose(f.axis, [0.0, 1.0], atol=0.02)
+    assert f.x_window[0] == pytest.approx(38.0, abs=0.6) and f.x_window[1] == 80.0
+    assert front_roughness(fa.front, fa.fingers) == pytest.approx(0.0, abs=0.05)
     # the leaderless reading keeps the wide window (there it tells a broad wave of the front
     # from a finger): the bump with its plateau spans more than half the front, no finger,
     # and the baseline is the median of the whole front, on the plateau

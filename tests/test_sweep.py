@@ -301,11 +301,12 @@ def test_spec_file_round_trip(strip, tmp_path):
     assert load(spec.base).run.seed not in {t.seed for t in tasks}
 
 
-@pytest.mark.parametrize("name", ["dt_convergence", "phase_diagram", "phase_diagram_demo"])
-def test_the_study_specs_are_valid(name):
+@pytest.mark.parametrize("name, grid", [("dt_convergence", True), ("phase_diagram", True),
+                                        ("phase_diagram_demo", True), ("demo_seeds", False)])
+def test_the_study_specs_are_valid(name, grid):
     root = Path(__file__).resolve().parents[1]
     spec = load_spec(root / "studies" / f"{name}.toml")
-    assert spec.is_grid and spec.replicates >= 2
+    assert spec.is_grid == grid and spec.replicates >= 2
     for p in spec.points:  # every point resolves to a valid config
         sets = list(spec.sets) + [f"{k}={v!r}" for k, v in p.items()]
         load(spec.base, sets)

@@ -2,7 +2,7 @@
 evaluated on real runs, and the two that hold at this scale hold (C2: no leader, flat front;
 C6: the finger's velocities point along it), by the report's own verdict (>= 80 % of seeds).
 Five seeds, not two: with two, one seed's young, lopsided finger fails C6 and the claim with
-it (14 demo seeds measured: 13 pass; docs/VALIDATION.md).
+it (the twelve seeds of studies/demo_seeds.toml all pass C6; docs/VALIDATION.md).
 ``$EPIFINGER_VALIDATION_DIR/claims_demo`` keeps the report (else a temporary folder); a rerun
 goes on where it stopped."""
 

@@ -287,7 +287,8 @@ class Finger:
     leaders : int array
         Cells of the finger that are leaders now.
     x_window : (float, float)
-        Base window [l0].
+        The finger's footprint on the front [l0]: the columns around it whose top lies above
+        y_b (its skirt included); the roughness leaves them out.
     """
 
     length: float
@@ -491,12 +492,18 @@ def find_fingers(
     # (max_iter ran out: y_b is the median outside the last cores' windows, as defined)
     fingers = []
     above_b = body & (yrow_c[:, None] > yb)
-    # The windows say which bins belong to a finger for the baseline and the roughness.  The
-    # finger's own mask and base use the columns clearly above the baseline (half the
-    # threshold), so that a low plateau next to a finger does not join its mask and drag its
-    # base (and axis) sideways; with the leader requirement the two are the same windows.
-    mask_windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], mask_tol)
-    for (k, lo, hi), (a, b), (ma, mb) in zip(cores, windows, mask_windows):
+    # The windows say which bins belong to a finger for the baseline.  The finger's own mask
+    # and base use the columns clearly above the baseline (half the threshold), so that a low
+    # plateau next to a finger does not join its mask and drag its base (and axis) sideways;
+    # with the leader requirement the two are the same windows.  Its footprint on the front
+    # (``x_window``, left out of the roughness) is every column above y_b around it: the skirt
+    # of a finger is part of its shape, not roughness of the front.
+    core_cols = [(c[1], c[2]) for c in cores]
+    mask_windows = _windows_for_cores(col_top, yb, core_cols, mask_tol)
+    footprints = (_windows_for_cores(col_top, yb, core_cols, 0.5 * dy) if require_leader
+                  else windows)
+    for (k, lo, hi), (a, b), (ma, mb), (pa, pb) in zip(cores, windows, mask_windows,
+                                                       footprints):
         core = core_lab == k
         colmask = np.zeros(nx, bool)
         colmask[max(a, ma) : min(b, mb) + 1] = True
@@ -561,7 +568,7 @@ def find_fingers(
             normal=normal,
             baseline=yb,
             mask=mask,
-            x_window=(float(col_x[a] - 0.5 * dx), float(col_x[b] + 0.5 * dx)),
+            x_window=(float(col_x[pa] - 0.5 * dx), float(col_x[pb] + 0.5 * dx)),
         )
         if frame is not None:
             r, c = vimg.pixel_of(frame.pos)
