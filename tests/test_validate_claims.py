@@ -1,4 +1,4 @@
-"""The claims report at the demo scale, five seeds (about 40 minutes on 2 cores): every claim is
+"""The claims report at the demo scale, five seeds (about an hour on 2 cores): every claim is
 evaluated on real runs, and the two that hold at this scale hold (C2: no leader, flat front;
 C6: the finger's velocities point along it), by the report's own verdict (>= 80 % of seeds).
 Five seeds, not two: with two, one seed's young, lopsided finger fails C6 and the claim with
