@@ -4,7 +4,8 @@ Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine.
 
 ``ANALYSIS_VERSION`` counts changes of what the analysis measures (a definition of the front,
 the fingers or a profile, not a refactoring): measurements cached on disk (the claims report's
-``claims.json`` next to each run) carry it, and a cache of another version is measured again.
+``claims.json`` and a sweep's ``rows.json`` next to each run) carry it, and a cache of another
+version is measured again from the trajectory.
 """
 
 from .frames import (
