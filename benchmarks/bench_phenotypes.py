@@ -67,7 +67,7 @@ def timed(sim, steps: int) -> float:
 
 
 def main(argv=None):
-    from epifinger import kernels as K
+    from epifinger.step import neighbours as K
     from epifinger.state import BOUNDARY, I_NBUILDS, I_NLINKS, I_REBUILD, LEADER
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -27,7 +27,7 @@ def peak_rss_mb(n: int) -> float:
 
 
 def baseline_rss_mb() -> float:
-    code = ("import resource, epifinger.engine, epifinger.kernels as K; "
+    code = ("import resource, epifinger.engine, epifinger.step.order as K; "
             "K.kernels(1); K.kernels(2); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -36,7 +36,8 @@ SMALL = ["box.width=20.0", "box.height=30.0", "box.strip_height=8.0", "prepare.r
 def test_import_is_light_and_exports_the_api():
     code = ("import sys, epifinger; "
             "print(sorted(m for m in ('epifinger.runner', 'epifinger.engine', "
-            "'epifinger.kernels', 'epifinger.analysis', 'pandas', 'gsd') if m in sys.modules))")
+            "'epifinger.step.order', 'epifinger.step.forces', 'epifinger.analysis', 'pandas', "
+            "'gsd') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"

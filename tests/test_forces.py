@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from epifinger import kernels as K
+from epifinger.step import laws as K
 
 from helpers import config, make_sim, reference_forces, tissue
 

@@ -12,12 +12,12 @@ import pytest
 from epifinger.engine import build_parameters
 from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
-from epifinger.kernels import intracellular_energy, pair_force
+from epifinger.step.laws import intracellular_energy, pair_force
 from epifinger.protocols import fill_region
 from epifinger.rules.boundary import ENTER
 from epifinger.rules.cable import cable_force
 from epifinger.rules.leaders import graded_value
-from epifinger.rules.params import FORM_CONTRACTION, FORM_PRINTED
+from epifinger.step.layout import FORM_CONTRACTION, FORM_PRINTED
 from epifinger.runner import run
 from epifinger.state import (BOUNDARY, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_NLINKS, I_REMOVED,
                              I_SELECTED, LEADER, REGULAR)
@@ -140,7 +140,7 @@ def test_graded_profile_is_one_at_the_leader_and_zero_at_R_LC():
 def test_graded_field_is_the_same_when_its_scratch_cannot_keep_every_disk():
     """Each leader's disk is queried once and kept in the scratch; a scratch too short for all
     of them falls back to querying each disk again, with exactly the same g and pull."""
-    from epifinger import kernels as K
+    from epifinger.step import neighbours as K
     from epifinger.rules.grid import disk
     from epifinger.rules.leaders import graded_field
 
@@ -277,7 +277,7 @@ def test_boundary_cells_on_a_strip_are_its_edges_only(open_side, rim_share):
 def test_the_early_exit_scan_agrees_with_the_full_quadrant_count(periodic):
     """quadrants_exceed (nearest bins first, stops early) is exactly min(q) > md of the full
     count, for every element of a sheet with holes and edges, walled or periodic."""
-    from epifinger import kernels as K
+    from epifinger.step import neighbours as K
     from epifinger.rules.boundary import quadrant_counts, quadrants_exceed
 
     rng = np.random.default_rng(5)
@@ -311,7 +311,7 @@ def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_r
     """The boundary pass (blocks of 3 x 3 bins, then the undecided alone) gives every element
     the ENTER bit of the full quadrant count, and the BALANCED bit where the exit rule reads
     it, on a sheet with holes and edges, walled or periodic, on 1 and 2 threads."""
-    from epifinger import kernels as K
+    from epifinger.step import neighbours as K
     from epifinger.rules.boundary import BALANCED, classify_open, quadrant_counts, ring_counts
 
     rng = np.random.default_rng(5)

@@ -1,7 +1,7 @@
 """Numba's on-disk cache, keyed by the compiled sources as a whole.
 
 Numba invalidates a cached function when *its own* file changes, not when a function it calls
-from another file does: after an edit of ``rules/grid.py`` the cached step of ``kernels.py``
+from another file does: after an edit of ``rules/grid.py`` the cached step of ``step/order.py``
 would still run the old rule.  Every source file that uses numba is therefore hashed together,
 and the cache lives in a folder named after that hash (under ``$EPIFINGER_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/epifinger`` or ``~/.cache/epifinger``), so any change compiles everything

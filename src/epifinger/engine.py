@@ -6,24 +6,10 @@ refills the random buffer and widens the neighbour list when the kernel asks; th
 change the trajectory, so the result of a run does not depend on how it was chunked, resumed
 or threaded.
 
-The order of one step (the kernel ``kernels._advance``)::
-
-    if the neighbour list is stale:              # divisions, or an element moved > skin/2
-        rebuild it (stable counting sort into bins, full lists)
-    for each element i (parallel):               # forces.pair / intracellular / walls
-        F_i = intracellular + sum_j pair force (r < R_cc of the pair) + walls
-        R_i, n_i = contact-inhibition vector and count (partner always counted)
-        m_i = -m0_i R_i / n_i + mext_i
-        v_i = (F_i + m_i) / xi_i ;  T_i = xi_i v_i - m_i
-    for each cell c (parallel):                  # rules: integrate, faults, memory, switching
-        x += v dt ; fault checks ; l, R_cc ; v_m += dt/t_relax (v_c - v_m)
-        motility switching (k_plus, k_minus) ; division flag (l > R_div, k_div)
-    divisions, in cell order (serial)            # rules: division
-    step += 1
-
-Phenotype rules (leaders, graded followers, boundary cells, cable) slot in as further passes
-between the force and cell passes; they feed the per-element arrays ``g`` and ``mext`` and the
-per-cell ``ctype`` that the force pass already reads.
+The order of one step is written once, in the docstring of ``step.order._advance`` (and
+in docs/ARCHITECTURE.md): resources, neighbour list, force pass, the phenotype rules once
+released (leaders and the graded field, boundary cells, cable links, cable force), cell pass,
+faults, divisions.
 """
 
 from __future__ import annotations
@@ -33,10 +19,11 @@ import math
 import numba
 import numpy as np
 
-from . import kernels as K
 from .params import Config, ConfigError
 from .rules import cable as _cable
-from .rules import params as RQ
+from .step import layout as lay
+from .step.neighbours import grid_shape
+from .step.order import kernels as step_kernels
 from .state import (
     BOUNDARY, I_BOUNDARY_OFF, I_CABLE_OFF, I_CURSOR, I_ERR_CELL, I_LEADERS_OFF, I_NBR_NEED,
     I_NCELLS,
@@ -74,40 +61,40 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     """The kernel's flat parameter vector and per-type tables from a Config."""
     c, a, b, w = cfg.cell, cfg.adhesion, cfg.box, cfg.wall
     dt = cfg.run.dt
-    P = np.zeros(K.N_PARAMS)
-    P[K.P_DT] = dt
-    P[K.P_LX] = b.width
-    P[K.P_LY] = b.height
-    P[K.P_YTOP] = b.strip_height if wall_top else -1.0
-    P[K.P_WALL_K] = w.stiffness
-    P[K.P_WALL_R] = w.range
-    P[K.P_RCC_F] = a.R_cc_factor
-    P[K.P_RCC_MIN] = a.R_cc_min
-    P[K.P_RCC_MAX] = a.R_cc_max
-    P[K.P_RREP_F] = a.R_rep_factor
-    P[K.P_RCONTR] = c.R_contr
-    P[K.P_LCAP] = c.contraction_cap * c.R_contr
-    P[K.P_FEXP] = c.f_exp
-    P[K.P_M_FM] = c.m_front_motile
-    P[K.P_M_FN] = c.m_front_nonmotile
-    P[K.P_M_R] = c.m_rear
-    P[K.P_P_PLUS] = -math.expm1(-c.k_plus * dt)
-    P[K.P_KMINUS0] = c.k_minus0
-    P[K.P_CTRANS] = c.c_trans
-    P[K.P_TRELAX] = c.t_relax
-    P[K.P_P_DIV] = division_probability(c.k_div, dt)
-    P[K.P_DIV_R] = c.division_radius
-    P[K.P_DIV_RMIN] = c.division_min_radius
-    P[K.P_SKIN] = cfg.engine.skin
-    P[K.P_MAXDISP] = cfg.engine.max_displacement
-    P[K.P_FADH_EXT] = cfg.graded.f_adh_ext
-    P[K.P_FCONTR_EXT] = cfg.graded.f_contr_ext
-    P[K.P_RDIV_EXT] = cfg.graded.R_div_ext
-    P[K.P_XI_EXT] = cfg.graded.xi_ext
-    P[K.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
-    P[K.P_RLIST] = a.R_cc_max + cfg.engine.range_grow + cfg.engine.skin
-    P[K.P_RANGE_GROW] = cfg.engine.range_grow
-    P[K.P_MAXDIV] = cfg.engine.max_divisions_per_step
+    P = np.zeros(lay.N_PARAMS)
+    P[lay.P_DT] = dt
+    P[lay.P_LX] = b.width
+    P[lay.P_LY] = b.height
+    P[lay.P_YTOP] = b.strip_height if wall_top else -1.0
+    P[lay.P_WALL_K] = w.stiffness
+    P[lay.P_WALL_R] = w.range
+    P[lay.P_RCC_F] = a.R_cc_factor
+    P[lay.P_RCC_MIN] = a.R_cc_min
+    P[lay.P_RCC_MAX] = a.R_cc_max
+    P[lay.P_RREP_F] = a.R_rep_factor
+    P[lay.P_RCONTR] = c.R_contr
+    P[lay.P_LCAP] = c.contraction_cap * c.R_contr
+    P[lay.P_FEXP] = c.f_exp
+    P[lay.P_M_FM] = c.m_front_motile
+    P[lay.P_M_FN] = c.m_front_nonmotile
+    P[lay.P_M_R] = c.m_rear
+    P[lay.P_P_PLUS] = -math.expm1(-c.k_plus * dt)
+    P[lay.P_KMINUS0] = c.k_minus0
+    P[lay.P_CTRANS] = c.c_trans
+    P[lay.P_TRELAX] = c.t_relax
+    P[lay.P_P_DIV] = division_probability(c.k_div, dt)
+    P[lay.P_DIV_R] = c.division_radius
+    P[lay.P_DIV_RMIN] = c.division_min_radius
+    P[lay.P_SKIN] = cfg.engine.skin
+    P[lay.P_MAXDISP] = cfg.engine.max_displacement
+    P[lay.P_FADH_EXT] = cfg.graded.f_adh_ext
+    P[lay.P_FCONTR_EXT] = cfg.graded.f_contr_ext
+    P[lay.P_RDIV_EXT] = cfg.graded.R_div_ext
+    P[lay.P_XI_EXT] = cfg.graded.xi_ext
+    P[lay.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
+    P[lay.P_RLIST] = a.R_cc_max + cfg.engine.range_grow + cfg.engine.skin
+    P[lay.P_RANGE_GROW] = cfg.engine.range_grow
+    P[lay.P_MAXDIV] = cfg.engine.max_divisions_per_step
 
     types = (REGULAR, BOUNDARY, LEADER)
     fcontr = np.array([c.f_contr, cfg.boundary.f_contr, cfg.leader.f_contr])
@@ -138,48 +125,48 @@ def phenotypes_enabled(cfg: Config) -> bool:
 
 
 def build_phenotype_parameters(cfg: Config) -> np.ndarray:
-    """The phenotype rules' flat parameter vector ``Q`` (indices in ``rules/params.py``)."""
+    """The phenotype rules' flat parameter vector ``Q`` (indices ``Q_*`` in ``step/layout.py``)."""
     dt = cfg.run.dt
     L, G, B, C = cfg.leader, cfg.graded, cfg.boundary, cfg.cable
-    Q = np.zeros(RQ.N_Q)
-    Q[RQ.Q_LEADER] = float(L.enabled)
-    Q[RQ.Q_GRADED] = float(L.enabled and G.enabled)
-    Q[RQ.Q_BOUNDARY] = float(B.enabled or C.enabled)
-    Q[RQ.Q_CABLE] = float(C.enabled)
-    Q[RQ.Q_P_SEL] = -math.expm1(-L.selection_rate * dt)
-    Q[RQ.Q_MAXLEAD] = L.max_leaders
-    Q[RQ.Q_EXCL] = L.exclusion_radius
-    Q[RQ.Q_MARGIN] = L.side_margin
-    Q[RQ.Q_START] = round(L.start_time / dt)
-    Q[RQ.Q_RNEI_L] = L.R_nei
-    Q[RQ.Q_MIN_BEHIND] = L.min_behind
-    Q[RQ.Q_MAX_FRONT] = L.max_front
-    Q[RQ.Q_CAND_FRONT] = L.candidate_max_front
-    Q[RQ.Q_DIR] = {"normal": RQ.DIR_NORMAL, "velocity": RQ.DIR_VELOCITY,
-                   "polarity": RQ.DIR_POLARITY}[L.direction]
-    Q[RQ.Q_D] = G.D
-    Q[RQ.Q_RLC] = G.R_LC
-    Q[RQ.Q_PULL] = L.m_max * (0.5 if G.pull == "cell" else 1.0)
-    Q[RQ.Q_RNEI_B] = B.R_nei
-    Q[RQ.Q_E1] = B.entry_one
-    Q[RQ.Q_E2] = B.entry_two
-    Q[RQ.Q_EXIT] = B.exit_balance
-    Q[RQ.Q_MAXDEF] = B.max_deficient
-    Q[RQ.Q_MAXDEF_OPEN] = B.max_deficient_open
-    Q[RQ.Q_OPEN_RATIO] = B.open_ratio
-    Q[RQ.Q_OPEN_FACTOR] = B.open_entry_factor
-    Q[RQ.Q_BEVERY] = max(1, round(B.interval / dt))
-    Q[RQ.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
-    Q[RQ.Q_WALLS_OPEN] = float(B.walls_open)
-    Q[RQ.Q_EXIT_RULE] = RQ.EXIT_BALANCED if B.exit_rule == "balanced" else RQ.EXIT_ENTRY_LOST
-    Q[RQ.Q_CAB_F] = C.f_contr
-    Q[RQ.Q_CAB_EXP] = C.f_exp
-    Q[RQ.Q_CAB_R] = C.R
-    Q[RQ.Q_CAB_FORM] = RQ.FORM_PRINTED if C.form == "printed" else RQ.FORM_CONTRACTION
-    Q[RQ.Q_LINKMAX] = C.link_max
-    Q[RQ.Q_BREAK] = C.break_length
-    Q[RQ.Q_TIP] = C.tip_radius
-    Q[RQ.Q_CAB_CAP] = cfg.cell.contraction_cap
+    Q = np.zeros(lay.N_Q)
+    Q[lay.Q_LEADER] = float(L.enabled)
+    Q[lay.Q_GRADED] = float(L.enabled and G.enabled)
+    Q[lay.Q_BOUNDARY] = float(B.enabled or C.enabled)
+    Q[lay.Q_CABLE] = float(C.enabled)
+    Q[lay.Q_P_SEL] = -math.expm1(-L.selection_rate * dt)
+    Q[lay.Q_MAXLEAD] = L.max_leaders
+    Q[lay.Q_EXCL] = L.exclusion_radius
+    Q[lay.Q_MARGIN] = L.side_margin
+    Q[lay.Q_START] = round(L.start_time / dt)
+    Q[lay.Q_RNEI_L] = L.R_nei
+    Q[lay.Q_MIN_BEHIND] = L.min_behind
+    Q[lay.Q_MAX_FRONT] = L.max_front
+    Q[lay.Q_CAND_FRONT] = L.candidate_max_front
+    Q[lay.Q_DIR] = {"normal": lay.DIR_NORMAL, "velocity": lay.DIR_VELOCITY,
+                   "polarity": lay.DIR_POLARITY}[L.direction]
+    Q[lay.Q_D] = G.D
+    Q[lay.Q_RLC] = G.R_LC
+    Q[lay.Q_PULL] = L.m_max * (0.5 if G.pull == "cell" else 1.0)
+    Q[lay.Q_RNEI_B] = B.R_nei
+    Q[lay.Q_E1] = B.entry_one
+    Q[lay.Q_E2] = B.entry_two
+    Q[lay.Q_EXIT] = B.exit_balance
+    Q[lay.Q_MAXDEF] = B.max_deficient
+    Q[lay.Q_MAXDEF_OPEN] = B.max_deficient_open
+    Q[lay.Q_OPEN_RATIO] = B.open_ratio
+    Q[lay.Q_OPEN_FACTOR] = B.open_entry_factor
+    Q[lay.Q_BEVERY] = max(1, round(B.interval / dt))
+    Q[lay.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
+    Q[lay.Q_WALLS_OPEN] = float(B.walls_open)
+    Q[lay.Q_EXIT_RULE] = lay.EXIT_BALANCED if B.exit_rule == "balanced" else lay.EXIT_ENTRY_LOST
+    Q[lay.Q_CAB_F] = C.f_contr
+    Q[lay.Q_CAB_EXP] = C.f_exp
+    Q[lay.Q_CAB_R] = C.R
+    Q[lay.Q_CAB_FORM] = lay.FORM_PRINTED if C.form == "printed" else lay.FORM_CONTRACTION
+    Q[lay.Q_LINKMAX] = C.link_max
+    Q[lay.Q_BREAK] = C.break_length
+    Q[lay.Q_TIP] = C.tip_radius
+    Q[lay.Q_CAB_CAP] = cfg.cell.contraction_cap
     return Q
 
 
@@ -201,22 +188,22 @@ class Simulation:
         self.state = state
         self.rng = rng
         self.threads = check_threads(threads)
-        self.kernels = K.kernels(self.threads)
-        self._serial = K.kernels(1)
+        self.kernels = step_kernels(self.threads)
+        self._serial = step_kernels(1)
         self.origin_step = 0  # step of t = 0 (the release), for messages; set by the runner
         self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
         self.Q = build_phenotype_parameters(cfg)
-        nbx, nby = K.grid_shape(self.P)
+        nbx, nby = grid_shape(self.P)
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
         self.bin_fill = np.zeros(nbx * nby, np.int64)
         self.bin_elems = self.bin_of = None
         self._scratch(len(state.x))
         # per-chunk scratch of the disk queries (rules/grid.disk) of the parallel passes
         w = _cable.CAND_WIDTH
-        self.cj = np.zeros((K.MAX_CHUNKS, w), np.int64)
-        self.cx = np.zeros((K.MAX_CHUNKS, w))
-        self.cy = np.zeros((K.MAX_CHUNKS, w))
-        self.cd = np.zeros((K.MAX_CHUNKS, w))
+        self.cj = np.zeros((lay.MAX_CHUNKS, w), np.int64)
+        self.cx = np.zeros((lay.MAX_CHUNKS, w))
+        self.cy = np.zeros((lay.MAX_CHUNKS, w))
+        self.cd = np.zeros((lay.MAX_CHUNKS, w))
 
     def _scratch(self, n_el):
         """Per-element scratch of the step, sized by the capacity.  The bins are kept when it
@@ -241,8 +228,8 @@ class Simulation:
         """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""
         width = self.state.nbr.shape[1]
         if getattr(self, "hit_j", None) is None or self.hit_j.shape[1] != width:
-            self.hit_j = np.zeros((K.MAX_CHUNKS, width), np.int32)
-            self.hit_d = np.zeros((K.MAX_CHUNKS, width, 4))
+            self.hit_j = np.zeros((lay.MAX_CHUNKS, width), np.int32)
+            self.hit_d = np.zeros((lay.MAX_CHUNKS, width, 4))
         return self.hit_j, self.hit_d
 
     # ------------------------------------------------------------------ properties
@@ -262,7 +249,7 @@ class Simulation:
         """Remove the upper wall (the paper's release of the strip); the phenotype rules start
         acting at this step (when any is enabled)."""
         self.state.ints[I_WALL_TOP] = 0
-        self.P[K.P_YTOP] = -1.0
+        self.P[lay.P_YTOP] = -1.0
         if phenotypes_enabled(self.cfg):
             self.state.ints[I_PHENO] = 1
             self.state.ints[I_PHENO_STEP] = self.step
@@ -300,10 +287,10 @@ class Simulation:
         it, so runs stay reproducible however they are chunked or resumed.
         """
         s, n = self.state, self.state.n_cells
-        nbx, nby = K.grid_shape(self.P)
+        nbx, nby = grid_shape(self.P)
         x = s.x[0 : 2 * n : 2]
-        bx = np.clip((x[:, 0] / self.P[K.P_LX] * nbx).astype(np.int64), 0, nbx - 1)
-        by = np.clip((x[:, 1] / self.P[K.P_LY] * nby).astype(np.int64), 0, nby - 1)
+        bx = np.clip((x[:, 0] / self.P[lay.P_LX] * nbx).astype(np.int64), 0, nbx - 1)
+        by = np.clip((x[:, 1] / self.P[lay.P_LY] * nby).astype(np.int64), 0, nby - 1)
         perm = np.argsort(by * nbx + bx, kind="stable")
         if np.any(perm != np.arange(n)):
             s.permute_cells(perm)
@@ -333,16 +320,16 @@ class Simulation:
                     *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
                     self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj, self.sx,
                     self.sy)
-                if code == K.OK:
+                if code == lay.OK:
                     continue
-                if code == K.NEED_CAPACITY:
+                if code == lay.NEED_CAPACITY:
                     s.grow(int(s.capacity * 1.5) + 2 * self.cfg.engine.max_divisions_per_step)
                     self._scratch(len(s.x))
-                elif code == K.NEED_RNG:
+                elif code == lay.NEED_RNG:
                     self.refill_rng()
-                elif code == K.NEED_DIVLOG:
+                elif code == lay.NEED_DIVLOG:
                     s.grow_divlog(2 * len(s.divlog))
-                elif code == K.NEED_NBR:
+                elif code == lay.NEED_NBR:
                     s.widen_neighbors(int(s.ints[I_NBR_NEED] * 1.25) + 4)
                 else:
                     raise self._fault(code)
@@ -362,8 +349,8 @@ class Simulation:
         c = int(s.ints[I_ERR_CELL])
         elems = (2 * c, 2 * c + 1)
         where = ", ".join(f"({s.x[e, 0]:.3f}, {s.x[e, 1]:.3f})" for e in elems)
-        cause = K.ERROR_TEXT.get(code, str(code))
-        if code == K.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
+        cause = lay.ERROR_TEXT.get(code, str(code))
+        if code == lay.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
             cause += (f" through the top (box.height = {self.cfg.box.height}): the box is too "
                       "small for this run")
         t = self.cfg.run.dt * (self.step + 1 - self.origin_step)
@@ -397,7 +384,7 @@ class Simulation:
             cells = self.leader_cells()
             centres = self.cell_centres(cells)
             s.ctype[cells] = REGULAR
-            if self.Q[RQ.Q_GRADED] > 0.5:  # like a demotion: from the leader's values, g = 1
+            if self.Q[lay.Q_GRADED] > 0.5:  # like a demotion: from the leader's values, g = 1
                 s.g[2 * cells] = 1.0
                 s.g[2 * cells + 1] = 1.0
             s.ints[I_REMOVED] += len(cells)
@@ -444,8 +431,8 @@ class Simulation:
             return self.update_phenotypes(boundary, cable)
         s.xref[: 2 * n] = s.x[: 2 * n]
         s.ints[I_REBUILD] = 0
-        nbx, nby = K.grid_shape(self.P)
-        if boundary and self.Q[RQ.Q_BOUNDARY] > 0.5:
+        nbx, nby = grid_shape(self.P)
+        if boundary and self.Q[lay.Q_BOUNDARY] > 0.5:
             self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
                                        self.bin_elems, nbx, nby, self.bflags, self.cj, self.cx,
                                        self.cy)

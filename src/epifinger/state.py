@@ -13,42 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Cell types (GSD particles/types is in this order).
-REGULAR, BOUNDARY, LEADER = 0, 1, 2
-TYPE_NAMES = ("regular", "boundary", "leader")
-
-# Indices into State.ints.
-I_NCELLS = 0        # live cells
-I_STEP = 1          # steps since the start of the first phase (preparation)
-I_NEXT_TAG = 2      # next unique cell tag
-I_REBUILD = 3       # 1: the neighbour list must be rebuilt before the next force pass
-I_CURSOR = 4        # next unused uniform of the random buffer
-I_NDIVLOG = 5       # division records in divlog
-I_WALL_TOP = 6      # 1 while the upper wall is in place
-I_DEFERRED = 7      # divisions that found no free slot in their step (should stay 0)
-I_NBUILDS = 8       # neighbour-list builds so far (diagnostic)
-I_ERR_CELL = 9      # cell index of the first fault of the last step
-I_ERR_CODE = 10     # fault code (see kernels.ERR_*)
-I_NBR_NEED = 11     # neighbour-list width needed when it overflowed
-I_NCAP = 12         # steps at which some cell's intracellular force was capped (diagnostic)
-I_SORTED = 13       # step of the last spatial sort of the cells (-1: none)
-# phenotype rules (rules/; all zero in a strip before release)
-I_PHENO = 14        # 1 once the phenotype rules act (set at the release)
-I_SELECTED = 15     # leaders selected so far
-I_DEMOTED = 16      # leaders demoted by the eligibility rule (detached or overtaken)
-I_DEM_BEHIND = 17   # ... of which for too few elements behind (detached)
-I_DEM_FRONT = 18    # ... of which for too many elements in front (no longer leading)
-I_REMOVED = 19      # leaders removed by an event
-I_NLINKS = 20       # cable links now
-I_CABLE_OFF = 21    # 1 after a remove_cable event
-I_LEADERS_OFF = 22  # 1 after a stop_leaders event
-I_NZONES = 23       # forbidden disks for new leaders in use (rows of State.zones)
-I_CAB_BROKEN = 24   # link-steps skipped because a link was longer than cable.break_length
-I_PHENO_STEP = 25   # step at which the phenotype rules started (the release)
-I_BOUNDARY_OFF = 26  # 1 after a remove_boundary event
-N_INTS = 32
-MAX_ZONES = 64
-MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)
+# The cell types and the indices of State.ints are the step's layout (step/layout.py).
+from .step.layout import (  # noqa: F401  (re-exported: the engine reads them from here)
+    BOUNDARY, I_BOUNDARY_OFF, I_CABLE_OFF, I_CAB_BROKEN, I_CURSOR, I_DEFERRED, I_DEMOTED,
+    I_DEM_BEHIND, I_DEM_FRONT, I_ERR_CELL, I_ERR_CODE, I_LEADERS_OFF, I_NBR_NEED, I_NBUILDS,
+    I_NCAP, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, I_NLINKS, I_NZONES, I_PHENO, I_PHENO_STEP,
+    I_REBUILD, I_REMOVED, I_SELECTED, I_SORTED, I_STEP, I_WALL_TOP, LEADER, MAX_LINKS,
+    MAX_ZONES, N_INTS, REGULAR, TYPE_NAMES,
+)
 
 PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref", "links")
 PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "rcc_ref",

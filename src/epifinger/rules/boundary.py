@@ -30,11 +30,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import P_LX, P_LY, P_PERIODIC, P_YTOP, _chunks
-from ..state import BOUNDARY, LEADER, REGULAR
+from ..step.layout import (BOUNDARY, chunks, EXIT_BALANCED, LEADER, P_LX, P_LY, P_PERIODIC, P_YTOP,
+                           Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_MAXDEF_OPEN, Q_OPEN_FACTOR,
+                           Q_OPEN_RATIO, Q_RNEI_B, Q_WALLS_OPEN, REGULAR)
 from .grid import disk, min_image, window
-from .params import (EXIT_BALANCED, Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_MAXDEF_OPEN,
-                     Q_OPEN_FACTOR, Q_OPEN_RATIO, Q_RNEI_B, Q_WALLS_OPEN)
 
 ENTER, BALANCED = 1, 2
 
@@ -360,13 +359,13 @@ def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj,
     ``bin_elems``."""
     ne = 2 * n
     nbins = nbx * nby
-    nch = _chunks(ne)
+    nch = chunks(ne)
     for ch in prange(nch):
         b_lo = np.searchsorted(bin_start[:nbins], ch * ne // nch)
         b_hi = np.searchsorted(bin_start[:nbins], (ch + 1) * ne // nch)
         flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj[ch],
                    cx[ch], cy[ch])
-    nch = _chunks(n)
+    nch = chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,
                     Q[Q_EXIT_RULE] == EXIT_BALANCED)

@@ -20,11 +20,9 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import P_LX, P_PERIODIC, _chunks
-from ..state import BOUNDARY, MAX_LINKS
+from ..step.layout import (BOUNDARY, chunks, FORM_PRINTED, MAX_LINKS, P_LX, P_PERIODIC, Q_BREAK,
+                           Q_CAB_CAP, Q_CAB_EXP, Q_CAB_F, Q_CAB_FORM, Q_CAB_R, Q_LINKMAX, Q_TIP)
 from .grid import disk, min_image
-from .params import (FORM_PRINTED, Q_BREAK, Q_CAB_CAP, Q_CAB_EXP, Q_CAB_F, Q_CAB_FORM, Q_CAB_R,
-                     Q_LINKMAX, Q_TIP)
 
 CAND_WIDTH = 512  # scratch per chunk for the elements within a disk of R_nei or link_max
 # (about 25 at the sheet's density; 512 would need 40 elements per l0^2)
@@ -133,7 +131,7 @@ def _link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, s
     """Rebuild every link; returns the number of links (chunks; prange in the parallel
     variant: each element writes only its own rows, chunk ch its own candidate scratch)."""
     ne = 2 * n
-    nch = _chunks(ne)
+    nch = chunks(ne)
     for ch in prange(nch):
         select_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
                      nbx, nby, lead, nlead, sel, cj[ch], cx[ch], cy[ch], cd[ch])
@@ -181,7 +179,7 @@ def force_range(lo, hi, P, Q, xi_t, xi_ext, x, v, T, g, ctype, links):
 
 def _cable_pass(P, Q, xi_t, xi_ext, n_el, x, v, T, g, ctype, links):
     """The cable force over all elements (gathered: thread-independent)."""
-    nch = _chunks(n_el)
+    nch = chunks(n_el)
     nlong = 0
     for ch in prange(nch):
         nlong += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, Q, xi_t, xi_ext, x, v,

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels import P_LX, P_LY, P_PERIODIC, P_SKIN
+from ..step.layout import P_LX, P_LY, P_PERIODIC, P_SKIN
 
 
 @njit(cache=True)

@@ -1,6 +1,6 @@
 """Leader cells and their graded followers.
 
-Every step after the release (``kernels._advance``, between the force and the cell pass):
+Every step after the release (``step.order._advance``, between the force and the cell pass):
 
 1. **Eligibility** of every leader: the other cells' elements within ``leader.R_nei`` of its
    centre are split into the half-disk behind and the one in front (``leader.direction``).
@@ -29,13 +29,12 @@ import math
 
 from numba import njit
 
-from ..kernels import P_LX, P_PERIODIC
-from ..state import (I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_LEADERS_OFF, I_NZONES,
-                     I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, REGULAR)
+from ..step.layout import (DIR_POLARITY, DIR_VELOCITY, I_DEMOTED, I_DEM_BEHIND, I_DEM_FRONT,
+                           I_LEADERS_OFF, I_NZONES, I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, P_LX,
+                           P_PERIODIC, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED, Q_G_RELAX,
+                           Q_LEADER, Q_MARGIN, Q_MAXLEAD, Q_MAX_FRONT, Q_MIN_BEHIND, Q_PULL,
+                           Q_P_SEL, Q_RLC, Q_RNEI_L, Q_START, REGULAR)
 from .grid import disk, min_image
-from .params import (DIR_POLARITY, DIR_VELOCITY, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED,
-                     Q_G_RELAX, Q_LEADER, Q_MARGIN, Q_MAX_FRONT, Q_MAXLEAD, Q_MIN_BEHIND,
-                     Q_P_SEL, Q_PULL, Q_RLC, Q_RNEI_L, Q_START)
 
 
 @njit(cache=True)

@@ -1,0 +1,135 @@
+"""The cell pass: the Euler update, fault checks, lengths and R_cc, velocity memory, motility
+switching (k_plus, k_minus) and the division flags of every cell.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .laws import rcc_of_length
+from .layout import (ERR_BOX, ERR_DISP, ERR_LENGTH, ERR_NAN, LEADER, P_CTRANS, P_DT, P_KMINUS0,
+                     P_LX, P_LY, P_MAXDISP, P_P_DIV, P_P_PLUS, P_PERIODIC, P_RANGE_GROW,
+                     P_RCC_F, P_RCC_MAX, P_RCC_MIN, P_RCONTR, P_RDIV_EXT, P_SKIN, P_TRELAX,
+                     chunks)
+
+
+@njit(cache=True)
+def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
+               rcc_ref, status, divflag, rng_buf, cursor):
+    """Integrate, check, update lengths and velocity memory, switch motility, flag divisions
+    of cells lo..hi-1.
+
+    Cell c reads uniforms rng_buf[cursor + 2c] (switching) and rng_buf[cursor + 2c + 1]
+    (division).  Returns (faults, divisions flagged, elements past half the skin).
+    """
+    dt = P[P_DT]
+    lx = P[P_LX]
+    ly = P[P_LY]
+    periodic = P[P_PERIODIC] > 0.5
+    maxd2 = P[P_MAXDISP] * P[P_MAXDISP]
+    half_skin2 = 0.25 * P[P_SKIN] * P[P_SKIN]
+    grow = P[P_RANGE_GROW]
+    r_contr = P[P_RCONTR]
+    rcc_f = P[P_RCC_F]
+    rcc_min = P[P_RCC_MIN]
+    rcc_max = P[P_RCC_MAX]
+    a_mem = dt / P[P_TRELAX]
+    p_plus = P[P_P_PLUS]
+    kminus0_dt = P[P_KMINUS0] * dt
+    ctrans = P[P_CTRANS]
+    # an upper bound of the switching probability (cos a >= -1, 1 - exp(-a) <= a), with a
+    # margin for the rounding of cos a
+    kminus_max = kminus0_dt * math.exp(ctrans) * (1.0 + 1e-6)
+    p_div = P[P_P_DIV]
+    rdiv_ext = P[P_RDIV_EXT]
+    nbad = 0
+    ndiv = 0
+    nfar = 0
+    for c in range(lo, hi):
+        code = 0
+        far = 0
+        for e in range(2 * c, 2 * c + 2):
+            ddx = v[e, 0] * dt
+            ddy = v[e, 1] * dt
+            if ddx * ddx + ddy * ddy > maxd2:
+                code = ERR_DISP
+            x[e, 0] += ddx
+            x[e, 1] += ddy
+            if not (math.isfinite(x[e, 0]) and math.isfinite(x[e, 1])):
+                code = ERR_NAN
+            if periodic:
+                x[e, 0] -= lx * math.floor(x[e, 0] / lx)
+            elif code == 0 and (x[e, 0] < 0.0 or x[e, 0] > lx):
+                code = ERR_BOX
+            if code == 0 and (x[e, 1] < 0.0 or x[e, 1] > ly):
+                code = ERR_BOX
+            rx = x[e, 0] - xref[e, 0]
+            if periodic:
+                rx -= lx * np.rint(rx / lx)
+            ry = x[e, 1] - xref[e, 1]
+            if rx * rx + ry * ry > half_skin2:
+                far = 1
+        f = 2 * c + front[c]
+        r = f ^ 1
+        px = x[f, 0] - x[r, 0]
+        if periodic:
+            px -= lx * np.rint(px / lx)
+        py = x[f, 1] - x[r, 1]
+        l = math.sqrt(px * px + py * py)
+        if code == 0 and not l < r_contr:
+            code = ERR_LENGTH
+        clen[c] = l
+        rcc[c] = rcc_of_length(l, rcc_f, rcc_min, rcc_max)
+        invrcc[c] = 1.0 / rcc[c]
+        if rcc[c] > rcc_ref[c] + grow:
+            far = 1
+        vm[c, 0] += a_mem * (0.5 * (v[2 * c, 0] + v[2 * c + 1, 0]) - vm[c, 0])
+        vm[c, 1] += a_mem * (0.5 * (v[2 * c, 1] + v[2 * c + 1, 1]) - vm[c, 1])
+        t = ctype[c]
+        u = rng_buf[cursor + 2 * c]
+        if t == LEADER:
+            motile[c] = 1
+        elif motile[c]:
+            if u < kminus_max:
+                # only then can u fall below p = 1 - exp(-k_-0 dt exp(-c cos a)) <= kminus_max:
+                # the same decisions, without two exponentials for most motile cells
+                vmx = vm[c, 0]
+                vmy = vm[c, 1]
+                vmn = math.sqrt(vmx * vmx + vmy * vmy)
+                cosa = (vmx * px + vmy * py) / (vmn * l) if vmn > 0.0 and l > 0.0 else 0.0
+                if u < -math.expm1(-kminus0_dt * math.exp(-ctrans * cosa)):
+                    motile[c] = 0
+        elif u < p_plus:
+            motile[c] = 1
+            front[c] = 0 if u < 0.5 * p_plus else 1
+        gc = 0.5 * (g[2 * c] + g[2 * c + 1])
+        if l > rdiv_t[t] + rdiv_ext * gc and rng_buf[cursor + 2 * c + 1] < p_div:
+            divflag[c] = 1
+            ndiv += 1
+        else:
+            divflag[c] = 0
+        status[c] = code
+        if code != 0:
+            nbad += 1
+        nfar += far
+    return nbad, ndiv, nfar
+
+
+def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
+               rcc_ref, status, divflag, rng_buf, cursor):
+    """The cell pass over all cells in chunks; returns (faults, divisions, far elements)."""
+    nch = chunks(n_cells)
+    nbad = 0
+    ndiv = 0
+    nfar = 0
+    for ch in prange(nch):
+        b, d, f = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x, v,
+                             xref, vm, ctype, motile, front, g, clen, rcc, invrcc, rcc_ref,
+                             status, divflag, rng_buf, cursor)
+        nbad += b
+        ndiv += d
+        nfar += f
+    return nbad, ndiv, nfar

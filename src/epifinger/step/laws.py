@@ -1,0 +1,72 @@
+"""The force laws of the model, one function each (paper SI, "Dynamics in our model").
+
+Scalar functions of a distance, inlined into the force pass; the energies are for the tests
+(F = -dU/dr) and the analysis.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# 3^(3/2) / 2: A = f_adh * 3^(3/2) / (2 (R_cc - R_rep)) puts the force minimum at exactly -f_adh.
+KA = 3.0 ** 1.5 / 2.0
+
+
+
+@njit(cache=True, inline="always")
+def pair_force(r, rcc, rrep_f, f_adh):
+    """Intercellular force magnitude along the unit vector from j to i (positive: repulsive).
+
+    F(r) = -A (B - r) + C (B - r)^3 for r < B, else 0, with B = R_cc,
+    A = f_adh 3^(3/2) / (2 (R_cc - R_rep)), C = A / (R_cc - R_rep)^2, R_rep = rrep_f R_cc
+    (paper SI, "Dynamics in our model").  Zero at R_rep and R_cc; minimum -f_adh at
+    R_cc - (R_cc - R_rep)/sqrt(3).
+    """
+    if r >= rcc:
+        return 0.0
+    w = (1.0 - rrep_f) * rcc
+    d = rcc - r
+    a = f_adh * KA / w
+    return a * d * (d * d / (w * w) - 1.0)
+
+
+@njit(cache=True, inline="always")
+def pair_energy(r, rcc, rrep_f, f_adh):
+    """The potential U(r) with F = -dU/dr, U(R_cc) = 0 (for tests and analysis)."""
+    if r >= rcc:
+        return 0.0
+    w = (1.0 - rrep_f) * rcc
+    d = rcc - r
+    a = f_adh * KA / w
+    return -a * d * d / 2.0 + a * d ** 4 / (4.0 * w * w)
+
+
+@njit(cache=True, inline="always")
+def intracellular_force(l, f_contr, r_contr, f_exp, l_cap):
+    """Intracellular force on the front element along r_hat = (x_f - x_r)/l (negative: contractile).
+
+    F(l) = -f_contr l / (R_contr - l) + f_exp / l (paper SI), evaluated at min(l, l_cap) so that
+    it stays finite; the engine stops a run whose cell reaches R_contr.
+    """
+    le = min(l, l_cap)
+    return -f_contr * le / (r_contr - le) + f_exp / le
+
+
+@njit(cache=True, inline="always")
+def intracellular_energy(l, f_contr, r_contr, f_exp):
+    """U(l) with F = -dU/dl for l < R_contr (uncapped)."""
+    return -f_contr * (r_contr * math.log(r_contr - l) + l) - f_exp * math.log(l)
+
+
+@njit(cache=True, inline="always")
+def wall_force(d, k, rng):
+    """Soft wall: F = k (range - d) at distance d < range from a wall, pointing away from it."""
+    return k * (rng - d) if d < rng else 0.0
+
+
+@njit(cache=True, inline="always")
+def rcc_of_length(l, f, rmin, rmax):
+    """R_cc = clamp(f l, R_cc_min, R_cc_max) of a cell of length l."""
+    return min(max(f * l, rmin), rmax)
