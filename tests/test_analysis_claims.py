@@ -90,15 +90,21 @@ def test_tip_speed_ratio_sees_a_growing_finger(run):
 
 def test_ablation_orientations_follow_the_finger_cells(run):
     with open_trajectory(run) as traj:
-        res = claims.ablation_orientations(traj, 500.0, delays=(0.0, 50.0))
+        # the synthetic cells do not move (their ids change as the finger grows): the stored
+        # velocities (window 0), not displacements
+        res = claims.ablation_orientations(traj, 500.0, delays=(0.0, 50.0), window=0.0)
+        moved = claims.ablation_orientations(traj, 500.0, delays=(50.0,))
     assert [r["delay"] for r in res] == [0.0, 50.0]
+    assert moved[0]["f30"] != 1.0  # the default measures displacements, not the stored v
     for r in res:
         assert r["f30"] == 1.0  # velocities point up the axis
         assert np.isfinite(r["length"])  # re-detected from the leader history
 
 
 def test_analyze_json_keys_and_values(run, capsys):
-    assert main(["analyze", str(run), "--json", "--time", "400"]) == 0
+    # the synthetic cells keep their places (their ids move as the finger grows): the stored
+    # velocities (--window 0); the default measures displacements over 10 t0 (none here)
+    assert main(["analyze", str(run), "--json", "--time", "400", "--window", "0"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["time"] == 400.0
     assert {"time", "fingers", "front_std"} <= set(res)

@@ -305,3 +305,18 @@ def test_a_leaders_finger_on_a_plateau_just_above_the_baseline_is_a_finger():
     # and the baseline is the median of the whole front, on the plateau
     lone = analyze_front(fr, require_leader=False)
     assert lone.fingers == [] and lone.baseline == pytest.approx(21.0, abs=0.6)
+
+
+def test_a_leaders_finger_whose_skirt_reaches_the_wall_margin_is_a_finger():
+    """The demo's finger at t = 450: a leader at x = 12, its core's flank reaching into the 5 l0
+    margin of the side wall.  Without a leader the same bump is the cells climbing the wall;
+    with one it is a finger, measured outside the margin."""
+    h = gaussian_front(18.0, [(11.0, 12.0, 4.0)])  # its core (3 l0 up) spans x = 4.3-17.7
+    with_leader = lattice_sheet(60.0, 40.0, h, leaders_at=[(11.0, 29.5)])
+    fa = analyze_front(with_leader)
+    assert len(fa.fingers) == 1
+    assert fa.fingers[0].length == pytest.approx(12.0, abs=1.0)
+    assert analyze_front(with_leader, require_leader=False).fingers == []
+    # a leader inside the margin does not make wall-climbing a finger
+    h2 = gaussian_front(18.0, [(3.0, 12.0, 3.0)])
+    assert analyze_front(lattice_sheet(60.0, 40.0, h2, leaders_at=[(3.0, 29.5)])).fingers == []

@@ -147,15 +147,16 @@ def _frame(time, step, order=None):
     fr = frame_from_arrays(p1, p2, 12.0, 8.0, time=time, step=step, vel=vel, traction=tra,
                            cell_type=ctype, g=g, cell_id=tags)
     fr.motile[:] = np.repeat(ctype == 2, 2)
-    fr.front[:] = fr.motile & np.tile([True, False], 3)
+    fr.front_element[:] = fr.motile & np.tile([True, False], 3)
     return fr
 
 
 def test_frame_to_dataframe_per_element():
     fr = _frame(2.0, 40)
     df = fr.to_dataframe()
-    assert list(df.columns) == ["time", "step", "element", "cell", "tag", "type", "typeid", "x",
-                                "y", "vx", "vy", "Tx", "Ty", "g", "front", "motile"]
+    assert list(df.columns) == ["time", "step", "element", "cell", "tag", "parent", "type",
+                                "typeid", "x", "y", "vx", "vy", "Tx", "Ty", "g",
+                                "front_element", "motile"]
     assert len(df) == 6
     np.testing.assert_array_equal(df[["x", "y"]].to_numpy(), fr.pos)
     np.testing.assert_array_equal(df[["vx", "vy"]].to_numpy(), fr.vel)
@@ -165,15 +166,17 @@ def test_frame_to_dataframe_per_element():
     assert df.cell.tolist() == [0, 0, 1, 1, 2, 2]
     assert df.type.tolist() == ["regular"] * 2 + ["boundary"] * 2 + ["leader"] * 2
     assert df.motile.tolist() == [False] * 4 + [True] * 2
-    assert df.front.tolist() == [False] * 4 + [True, False]
+    assert df.front_element.tolist() == [False] * 4 + [True, False]
+    assert fr.front is fr.front_element  # the old name of the flag still reads it
+    assert (df.parent == -1).all()  # frame_from_arrays without parents: none
     assert (df.time == 2.0).all() and (df.step == 40).all()
 
 
 def test_frame_to_dataframe_per_cell():
     fr = _frame(0.0, 0)
     df = fr.to_dataframe("cell")
-    assert list(df.columns) == ["time", "step", "cell", "tag", "type", "typeid", "x", "y", "vx",
-                                "vy", "Tx", "Ty", "g", "motile", "length"]
+    assert list(df.columns) == ["time", "step", "cell", "tag", "parent", "type", "typeid", "x",
+                                "y", "vx", "vy", "Tx", "Ty", "g", "motile", "length"]
     assert df.tag.tolist() == [10, 11, 12]
     assert df.type.tolist() == ["regular", "boundary", "leader"]
     np.testing.assert_allclose(df[["x", "y"]].to_numpy(), 0.5 * (fr.pos[0::2] + fr.pos[1::2]))
@@ -209,6 +212,116 @@ def test_trajectory_table_and_follow_by_tag(tmp_path):
         assert el.element.tolist() == [4, 5, 0, 1] and (el.tag == 11).all()
         with pytest.raises(KeyError, match="99"):
             traj.follow(99)
+
+
+def _family_frames():
+    """Cells 10 and 11; 10 divides (daughter 12), then 12 (13) and 11 (15), then 10 again (14)."""
+    tags = [[10, 11], [10, 11, 12], [10, 11, 12, 13, 15], [10, 11, 12, 13, 15, 14]]
+    parents = {10: -1, 11: -1, 12: 10, 13: 12, 15: 11, 14: 10}
+    births = [[], [(10, 12)], [(12, 13), (11, 15)], [(10, 14)]]
+    frames = []
+    for k, (tg, bs) in enumerate(zip(tags, births)):
+        c = len(tg)
+        p1 = np.c_[2.0 + 2.0 * np.arange(c), np.full(c, 3.0 + k)]
+        fr = frame_from_arrays(p1, p1 + [0.5, 0.0], 20.0, 10.0, time=float(k), step=10 * k,
+                               cell_id=tg[::-1], parent=[parents[t] for t in tg[::-1]],
+                               divisions=np.full((len(bs), 2), 5.0))
+        fr.division_mother[:] = [m for m, _ in bs]
+        fr.division_daughter[:] = [d for _, d in bs]
+        frames.append(fr)
+    return frames
+
+
+def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
+    path = write_trajectory(tmp_path / "fam.gsd", _family_frames())
+    with epifinger.open(path) as traj:
+        assert traj[2].division_mother.tolist() == [12, 11]
+        assert traj[2].division_daughter.tolist() == [13, 15]
+        df = traj.to_dataframe()
+        assert dict(zip(df.tag, df.parent)) == {10: -1, 11: -1, 12: 10, 13: 12, 15: 11, 14: 10}
+        assert (traj.to_dataframe("element").groupby("tag").parent.nunique() == 1).all()
+        tree = traj.lineage().set_index("tag")
+        assert tree.loc[[10, 12, 13, 14], "first_frame"].tolist() == [0, 1, 2, 3]
+        assert tree.loc[[10, 11, 12, 13], "daughters"].tolist() == [2, 1, 1, 0]
+        assert tree.born.tolist() == [False, False, True, True, True, True]
+        assert tree.first_time.loc[14] == 3.0
+
+        # the cell alone: its tag goes on through its divisions, and each row says so
+        tr = traj.follow(10)
+        assert tr.frame.tolist() == [0, 1, 2, 3] and (tr.tag == 10).all()
+        assert tr.divided.tolist() == [0, 1, 0, 1] and not tr.born.any()
+        assert "generation" not in tr
+        assert traj.follow(10, every=2).divided.tolist() == [0, 1]  # 12 born in (0, 2]
+        assert traj.follow(10, frames=[3]).divided.tolist() == [1]
+        assert traj.follow(12).born.tolist() == [True, False, False]
+
+        # the line through the cell: itself and every descendant, not its sister's branch
+        tr = traj.follow(10, lineage=True)
+        assert [tuple(g.tag) for _, g in tr.groupby("frame")] == [
+            (10,), (10, 12), (10, 12, 13), (10, 12, 14, 13)]
+        assert dict(zip(tr.tag, tr.generation)) == {10: 0, 12: 1, 14: 1, 13: 2}
+        assert tr[tr.born].tag.tolist() == [12, 13, 14]
+        assert tr[tr.divided > 0][["frame", "tag"]].values.tolist() == [[1, 10], [2, 12],
+                                                                         [3, 10]]
+        # ... and its ancestors' track up to its birth
+        tr = traj.follow(13, lineage=True)
+        assert tr[["frame", "tag", "generation"]].values.tolist() == [
+            [0, 10, -2], [1, 12, -1], [2, 13, 0], [3, 13, 0]]
+        assert tr.born.tolist() == [False, True, True, False]
+        el = traj.follow(13, "element", lineage=True)
+        assert len(el) == 8 and el.generation.tolist()[:2] == [-2, -2]
+
+
+def test_the_reported_g_of_a_leader_is_one_and_the_state_keeps_zero(tmp_path):
+    import gsd.hoomd
+
+    from epifinger.io.trajectory import make_frame
+    from epifinger.state import LEADER, State
+
+    s = State.from_cells(np.array([[1.0, 1.0], [4.0, 1.0], [7.0, 1.0]]),
+                         np.array([[1.5, 1.0], [4.5, 1.0], [7.5, 1.0]]))
+    s.ctype[2] = LEADER
+    s.g[:6] = [0.0, 0.0, 0.4, 0.6, 0.0, 0.0]
+    with gsd.hoomd.open(str(tmp_path / "g.gsd"), "w") as f:
+        f.append(make_frame(s, (10.0, 5.0), 0.0, np.zeros((0, 4)), False))
+    assert s.g[4] == s.g[5] == 0.0  # the engine's own g of a leader is untouched
+    with epifinger.open(tmp_path / "g.gsd") as traj:
+        fr = traj[0]
+        np.testing.assert_allclose(fr.g, [0.0, 0.0, 0.4, 0.6, 1.0, 1.0], atol=1e-7)
+        np.testing.assert_allclose(fr.to_dataframe("cell").g, [0.0, 0.5, 1.0], atol=1e-7)
+        np.testing.assert_allclose(traj.to_dataframe().g, [0.0, 0.5, 1.0], atol=1e-7)
+
+
+def test_the_analysis_modules_import_one_way():
+    """No circle among the analysis modules (issue 18): every import, lazy or for typing only,
+    of one module of ``analysis/`` by another, as an arrow; the arrows have no loop."""
+    import ast
+
+    pkg = ROOT / "src" / "epifinger" / "analysis"
+    names = {p.stem for p in pkg.glob("*.py")} - {"__init__"}
+    arrows = {}
+    for name in names:
+        tree = ast.parse((pkg / f"{name}.py").read_text())
+        arrows[name] = {n.module for n in ast.walk(tree)
+                        if isinstance(n, ast.ImportFrom) and n.level == 1 and n.module in names}
+        arrows[name] |= {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                         and n.level == 1 and n.module is None for a in n.names
+                         if a.name in names}
+    state = {}
+
+    def visit(m, path):
+        state[m] = "open"
+        for k in sorted(arrows[m]):
+            assert state.get(k) != "open", " -> ".join([*path, m, k])
+            if k not in state:
+                visit(k, [*path, m])
+        state[m] = "done"
+
+    for m in sorted(names):
+        if m not in state:
+            visit(m, [])
+    assert "series" in arrows["frames"] and "frames" not in arrows["series"]
+    assert arrows["frame"] == set()  # the floor
 
 
 def _sheet_frames():

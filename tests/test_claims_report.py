@@ -123,7 +123,10 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
     capsys.readouterr()
     assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0
     assert {p: p.stat().st_mtime_ns for p in runs} == stamps
-    assert "C12" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "C12" in printed
+    # the terminal says, next to the verdicts, that a tiny report cannot pass them
+    assert printed.index("note: --scale tiny is a plumbing check") < printed.index("C1 ")
     assert not math.isnan(records[0]["pass_fraction"])
     # a run's cached measurements are reused only if the analysis that made them is today's
     cache = next(out.glob("sweeps/s1/runs/*/claims.json"))
@@ -143,3 +146,43 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
 def test_claims_refuses_bad_input(tmp_path, capsys):
     assert main(["claims", "--seeds", "0", "-o", str(tmp_path / "r")]) == 2
     assert "--seeds 0" in capsys.readouterr().err
+
+
+def _fake_records(verdict="fail"):
+    return [{"id": c, "verdict": verdict, "pass_fraction": 0.0, "claim": CLAIMS[c][0]}
+            for c in IDS]
+
+
+def test_tiny_verdicts_come_with_a_warning_and_paper_ones_without():
+    from epifinger.report.cli import verdict_lines
+
+    tiny = verdict_lines(_fake_records(), "tiny")
+    assert len(tiny) == 13 and tiny[0].startswith("note: --scale tiny is a plumbing check")
+    assert "say nothing" in tiny[0] and "--scale demo or paper" in tiny[0]
+    assert [line.split()[:2] for line in tiny[1:]] == [[c, "fail"] for c in IDS]
+    for scale in ("demo", "paper"):
+        lines = verdict_lines(_fake_records("pass"), scale)
+        assert len(lines) == 12 and not any("note:" in line for line in lines)
+
+
+def test_claims_prints_the_warning_next_to_the_verdicts(tmp_path, capsys, monkeypatch):
+    import epifinger.report.report as rep
+
+    seen = {}
+
+    def fake_report(out, seeds, scale, **kw):
+        seen["scale"] = scale
+        return _fake_records()
+
+    monkeypatch.setattr(rep, "claims_report", fake_report)
+    assert main(["claims", "--scale", "tiny", "--seeds", "1", "-o", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert seen["scale"] == "tiny"
+    assert out[0].startswith("note: --scale tiny") and out[1].startswith("C1   fail")
+
+
+def test_claims_refuses_zero_workers_before_any_folder(tmp_path, capsys):
+    assert main(["claims", "--workers", "0", "-o", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--workers 0" in err[0] and ">= 1" in err[0]
+    assert not (tmp_path / "r").exists()

@@ -132,7 +132,23 @@ def leaderless(tmp_path_factory):
 def test_analyze_says_why_there_is_no_finger_and_any_bump_finds_it(leaderless, capsys):
     assert analysis_main(["analyze", str(leaderless)]) == 0
     out = capsys.readouterr().out
-    assert "no finger: no leader in this run" in out
+    # the run may just have stopped before its first leader: it says when it looked
+    assert ("no finger: no leader selected yet at t = 10 t0 (a finger must hold, or have "
+            "held, a leader)") in out
+    assert analysis_main(["analyze", str(leaderless), "--time", "0"]) == 0
+    assert ("no leader selected yet at t = 0 t0, nor up to the last frame at t = 10 t0"
+            in capsys.readouterr().out)
+    # what the run's config says: leaders off, or a selection that starts after the last frame
+    for toml, words in [("[leader]\nenabled = false\n", "the leaders are off in this run "
+                         "(leader.enabled = false"),
+                        ("[leader]\nenabled = true\nstart_time = 50.0\n",
+                         "yet at t = 10 t0; the selection starts at leader.start_time = 50 t0")]:
+        (leaderless / "config.toml").write_text(toml)
+        try:
+            assert analysis_main(["analyze", str(leaderless)]) == 0
+            assert words in capsys.readouterr().out
+        finally:
+            (leaderless / "config.toml").unlink()
     assert analysis_main(["analyze", str(leaderless), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["fingers"] == [] and "no_finger" not in d  # the JSON keys stay the contract's
@@ -176,7 +192,7 @@ def test_figures_name_files_by_time_and_say_what_was_skipped(leaderless, tmp_pat
         assert f"wrote   front_t{t}" in out and f"wrote   divisions_t{t}" in out
         assert ("skipped voronoi_finger, velocity_field, speed_profile, orientation, "
                 "traction_pattern, traction_longitudinal, traction_transverse: no finger: "
-                "no leader in this run") in out
+                f"no leader selected yet at t = {t} t0") in out
         assert "skipped orientation_ablation: not an ablation run" in out
     names = sorted(p.name for p in (leaderless / "figures").iterdir())
     # both times are there: --time 10 did not overwrite the panels of t = 0
@@ -269,3 +285,70 @@ def test_time_label_is_one_format():
     assert time_label(0.30000000000000004) == "t = 0.3 t0"
     assert time_label(-5.0) == "t = -5 t0" and time_label(-0.001) == "t = 0 t0"
     assert math.isclose(float(time_label(610.25).split()[2]), 610.25)
+
+
+# ------------------------------------------------------------------------ edges (issue 20)
+def test_a_refused_argument_leaves_no_folder_behind(tmp_path, capsys):
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    out = tmp_path / "o"
+    for cmd in (["run", "demo"], ["prepare", "demo"], ["demo"]):
+        for bad in ("0", str(most + 6)):
+            rc = main([*cmd, "-o", str(out), "--threads", bad, "--quiet"])
+            _one_line_error(capsys, rc, f"--threads {bad}", f"NUMBA_NUM_THREADS = {most}")
+            assert not out.exists(), (cmd, bad)
+    for argv, words in [(["--set", "cell.xi=-1.0"], ["cell.xi"]),
+                        (["--set", "run.nonsense=1"], ["run.nonsense", "allowed keys"]),
+                        (["--until", "-5"], ["run.until"]),
+                        (["--from", str(tmp_path / "none")], ["--from", "strip.npz"])]:
+        rc = main(["run", "demo", "-o", str(out), "--quiet", *argv])
+        _one_line_error(capsys, rc, *words)
+        assert not out.exists(), argv
+    # the retry with a good value is not refused for a folder the bad one left
+    assert main(["run", "demo", "-o", str(out), "--threads", "0"]) == 2
+    capsys.readouterr()
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["run", "prepare"])
+def test_resume_of_a_folder_without_a_checkpoint_says_so(tmp_path, capsys, kind):
+    folder = tmp_path / "cut"
+    folder.mkdir()
+    (folder / "config.toml").write_text(to_toml(load("demo", TINY)))
+    (folder / "folder.json").write_text(json.dumps({"kind": kind}))
+    rc = main(["resume", str(folder), "--quiet"])
+    line = _one_line_error(capsys, rc, "no checkpoint to resume from", "--force", str(folder))
+    assert f"epifinger {kind} CONFIG -o" in line
+    assert sorted(p.name for p in folder.iterdir()) == ["config.toml", "folder.json"]
+    rc = main(["resume", str(folder), "--threads", "0"])  # checked before anything else
+    _one_line_error(capsys, rc, "--threads 0")
+
+
+def test_blow_up_is_said_once(tmp_path, capsys, monkeypatch):
+    from epifinger import runner
+    from epifinger.engine import SimulationError
+
+    def blows_up(*a, **kw):
+        raise SimulationError("blow-up at step 7 (t = 0.035 t0 since the release): cell 3 ...")
+
+    monkeypatch.setattr(runner, "run", blows_up)
+    assert main(["run", "demo", "-o", str(tmp_path / "o"), "--quiet"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["epifinger: blow-up at step 7 (t = 0.035 t0 since the release): cell 3 ..."]
+
+
+def test_commands_have_a_description_and_demo_takes_threads(capsys):
+    for cmd in ("run", "prepare", "resume", "presets", "bench", "demo"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        text = capsys.readouterr().out
+        under_usage = text.split("\n\n")[1]  # argparse: usage, description, arguments
+        assert not under_usage.startswith(("positional arguments", "options")), cmd
+        words = " ".join(under_usage.split())
+        assert len(words) > 60 and words[-1] in ".)", (cmd, words)
+    ap = build_parser()
+    assert ap.parse_args(["demo"]).threads is None
+    assert ap.parse_args(["demo", "--threads", "2"]).threads == 2
+    sub = dict(_walk(ap))
+    assert "NUMBA_NUM_THREADS" in " ".join(sub[("demo",)].format_help().split())

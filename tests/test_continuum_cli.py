@@ -110,3 +110,33 @@ def test_help_gives_units(capsys):
         text = " ".join(capsys.readouterr().out.split())
         for u in units:
             assert u in text, (argv, u)
+
+
+@pytest.mark.parametrize("L", ["50", "100"])
+def test_strip_threshold_is_long_wave_for_both_widths(capsys, L):
+    """A grid point a hair below the q -> 0 plateau is not a finite wavelength (L = 50 said
+    "first at q = 1.4e-6 1/um (wavelength 4.5e6 um)" while L = 100 said "as q -> 0")."""
+    rc, out, _ = run(capsys, "threshold", "--geometry", "strip", "--L", L)
+    assert rc == 0 and "as q -> 0 (long waves)" in out and "first at q" not in out
+    rc, out, _ = run(capsys, "threshold", "--geometry", "strip", "--L", L, "--json")
+    d = json.loads(out)
+    assert d["q_limit"] == 0.0 and d["a1_critical"] > a1_critical_longwave(FrontParams())
+
+
+def test_help_shows_the_default_parameters(capsys):
+    from epifinger.continuum.cli import UNITS, _g
+
+    defaults = FrontParams().to_dict()
+    for argv in (["--help"], ["omega", "--help"], ["threshold", "--help"],
+                 ["most-unstable", "--help"], ["figures", "--help"]):
+        with pytest.raises(SystemExit):
+            main(["stability", *argv])
+        text = " ".join(capsys.readouterr().out.split())
+        assert "default parameters" in text, argv
+        for k, u in UNITS.items():
+            assert f"{k} = {_g(defaults[k])} {u}" in text, (argv, k)
+    with pytest.raises(SystemExit):
+        main(["stability", "threshold", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: semi-infinite)" in text and "(default: zero)" in text
+    assert "mu [Pa s] (default: 1e+04)" in text and "(default: 100)" in text

@@ -139,3 +139,50 @@ def test_division_geometry_and_inheritance():
     np.testing.assert_array_equal(s.vm[1], s.vm[0])
     assert list(s.tag[:2]) == [0, 1]
     np.testing.assert_allclose(sim.pending_divisions(), [[10.6, 10.0]], atol=0.05)
+
+
+def test_a_division_records_the_mother_in_the_state_the_log_and_the_frame():
+    """The daughter's parent is the mother's tag; the log row and the GSD frame say so too."""
+    from epifinger.io.trajectory import make_frame
+    from epifinger.state import DL_WIDTH, State
+
+    f, r = np.array([[10.0, 10.0], [5.0, 5.0]]), np.array([[11.2, 10.0], [5.5, 5.0]])
+    cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
+                 cell={"k_div": 1e6, "k_plus": 0.0, "division_radius": 0.1})
+    sim = make_sim(cfg, f, r, seed=2)
+    sim.state.tag[:2] = [7, 3]  # the first cell (tag 7) is long enough to divide
+    sim.state.ints[2] = 8  # I_NEXT_TAG
+    sim.advance(1)
+    s = sim.state
+    assert sim.n_cells == 3
+    parent = dict(zip(s.tag[:3].tolist(), s.parent[:3].tolist()))  # rows are sorted in space
+    assert parent == {7: -1, 3: -1, 8: 7}
+    log = s.divlog[: s.ints[5]].copy()  # I_NDIVLOG
+    fr = make_frame(s, (20.0, 20.0), 0.0, log, False)
+    cell, par = fr.log["particles/cell"], fr.log["particles/parent"]
+    assert dict(zip(cell.tolist(), par.tolist())) == parent and len(par) == 6
+    assert fr.log["divisions/mother"].tolist() == [7]
+    assert fr.log["divisions/daughter"].tolist() == [8]
+    assert fr.log["divisions/mother"].dtype == fr.log["particles/cell"].dtype == np.int32
+    np.testing.assert_allclose(fr.log["divisions"], [[10.6, 10.0]], atol=0.05)
+    rec = sim.pop_divisions()
+    assert rec.shape == (1, DL_WIDTH) and rec[0, 2:].tolist() == [7.0, 8.0]
+    assert sim.pending_divisions().shape == (0, 2)
+    # a frame of a centres-only log: tags unknown (-1)
+    fr = make_frame(s, (20.0, 20.0), 0.0, rec[:, :2], False)
+    assert fr.log["divisions/mother"].tolist() == [-1]
+    # the parent goes through a checkpoint and a spatial sort; an older checkpoint (no parent,
+    # a (D, 2) division log) loads with parents and tags unknown
+    a = s.to_arrays()
+    a["divlog"] = rec
+    back = State.from_arrays(a)
+    assert dict(zip(back.tag[:3].tolist(), back.parent[:3].tolist())) == parent
+    assert back.divlog[0, 2:].tolist() == [7.0, 8.0]
+    back.permute_cells(np.array([2, 0, 1]))
+    assert dict(zip(back.tag[:3].tolist(), back.parent[:3].tolist())) == parent
+    del a["parent"]
+    a["divlog"] = rec[:, :2]
+    old = State.from_arrays(a)
+    assert (old.parent == -1).all() and old.divlog[0].tolist() == [*rec[0, :2], -1.0, -1.0]
+    old.grow(old.capacity + 10)
+    assert (old.parent == -1).all()

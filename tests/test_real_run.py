@@ -117,7 +117,7 @@ def test_figures_of_a_leaderless_run(real_run, capsys):
     assert (names & FINGER_PANELS) == (FINGER_PANELS if d["fingers"] else set())
     assert "orientation_ablation" not in names
     if not d["fingers"]:  # and it says why
-        assert "no finger: no leader in this run" in printed
+        assert "no finger: the leaders are off in this run (leader.enabled = false" in printed
     for n in names:
         png, pdf, cv = (folder / f"{n}_t6.{ext}" for ext in ("png", "pdf", "csv"))
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png

@@ -156,7 +156,21 @@ def test_figures_for_a_short_run(run, tmp_path):
     assert header.split(",") == ["finger", "s", "T_t", "count", "sem", "T_in"]
     rows = (tmp_path / "fig" / "speed_profile_t400.csv").read_text().splitlines()
     assert len(rows) == 11  # header + 10 bins for the one finger
+    # the division panel at t = 400 counts the divisions up to t = 400 (2 per frame after the
+    # first), not those of the whole run
+    rows = (tmp_path / "fig" / "divisions_t400.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4
 
+
+def test_division_histogram_covers_the_frames_up_to_the_panel(run):
+    from epifinger.render.figures import division_histogram
+
+    with open_trajectory(run) as traj:
+        whole = division_histogram(traj)
+        upto = division_histogram(traj, upto=2)
+    assert whole["counts"].sum() == 12 and whole["t_range"] == (300.0, 600.0)
+    assert upto["counts"].sum() == 4 and upto["t_range"] == (300.0, 400.0)
+    assert upto["bin_size"] == 2.0 and upto["Lx"] == 60.0 and not upto["periodic_x"]
 
 
 def test_plot_functions_take_ax_and_return_it(run):

@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ import pytest
 
 from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
+from epifinger.params import ConfigError
 from epifinger.runner import prepare, resume, run
 from epifinger.state import I_REBUILD, I_SORTED, I_STEP
 
@@ -292,18 +294,37 @@ def test_fill_killed_in_its_steady_windows_resumes_to_the_same_strip(tmp_path, m
 
 
 @pytest.mark.parametrize("kind", ["prepare", "run"])
-def test_folder_killed_before_its_first_checkpoint_starts_again(tmp_path, kind):
+def test_folder_killed_before_its_first_checkpoint_is_refused_by_resume(tmp_path, kind):
+    """Nothing to go on from: resume says so (it used to start afresh without a word)."""
     cfg = small_cfg()
-    ref, cut = tmp_path / "ref", tmp_path / "cut"
-    (prepare if kind == "prepare" else run)(cfg, ref, quiet=True)
+    cut = tmp_path / "cut"
     (prepare if kind == "prepare" else run)(cfg, cut, quiet=True)
     # what a kill -9 during the overlap removal leaves: the folder, its kind and its config
     for p in sorted(cut.rglob("*"), reverse=True):
         if p.name not in ("config.toml", "folder.json") or "strip" in p.relative_to(cut).parts:
             p.rmdir() if p.is_dir() else p.unlink()
     assert sorted(p.name for p in cut.iterdir()) == ["config.toml", "folder.json"]
-    assert resume(cut, quiet=True).exit_reason == "completed"
-    assert_same_state(ref, cut)
+    with pytest.raises(ConfigError, match=f"has no checkpoint to resume from .*epifinger {kind} "
+                                          r"CONFIG -o .* --force"):
+        resume(cut, quiet=True)
+    assert sorted(p.name for p in cut.iterdir()) == ["config.toml", "folder.json"]
+
+
+def test_run_killed_before_its_first_checkpoint_goes_on_from_its_strip(tmp_path):
+    """A run folder whose strip is done (prepared there) but whose run has no checkpoint yet
+    releases that strip: the same run as one never killed."""
+    cfg = small_cfg()
+    ref, cut, cut_from = tmp_path / "ref", tmp_path / "cut", tmp_path / "cut_from"
+    run(cfg, ref, quiet=True)
+    run(cfg, cut, quiet=True)
+    run(cfg, cut_from, from_dir=ref, quiet=True)  # its strip/ is a copy: no checkpoint there
+    for folder in (cut, cut_from):
+        for p in list(folder.iterdir()):
+            if p.name not in ("config.toml", "folder.json", "strip"):
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+        assert resume(folder, quiet=True).exit_reason == "completed"
+        assert_same_state(ref, folder)
+    assert not checkpoint_path(cut_from / "strip").exists()  # the copied strip, not prepared
 
 
 # --------------------------------------------------------------------------- phenotype rules

@@ -77,7 +77,7 @@ def test_tiny_sweep_gives_one_row_per_point_and_seed_and_reruns_nothing(strip, c
     assert back["seed"].tolist() == df["seed"].tolist()
     ds = xr.open_dataset(tmp_path / "sw" / "results.nc")
     assert dict(ds.sizes) == {"leader.m_max": 2, "replicate": 2, "time": 1}
-    np.testing.assert_allclose(ds["cells"].values.ravel(), df["cells"].values)
+    np.testing.assert_allclose(ds["cells"].values.ravel(), df["cells"].to_numpy(float))
     ds.close()
     # every run folder is an ordinary run folder
     run0 = tmp_path / "sw" / "runs" / df["key"][0] / "run"
@@ -199,6 +199,8 @@ def test_a_rerun_with_another_metric_measures_again_without_running(reference, c
 
 
 def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
+    import pandas as pd
+
     d = spec_dict(strip, until=2.0, times=[2.0], replicates=1)
     del d["grid"]  # with boundary cells, dt = 0.1 blows up within a few steps
     d["points"] = [{"run.dt": 0.01}, {"run.dt": 0.1, "boundary.enabled": True}]
@@ -206,7 +208,7 @@ def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
     df = res.table
     assert len(df) == 2 and res.failed == 1
     bad = df[df["run.dt"] == 0.1].iloc[0]
-    assert bad["error"].startswith("blow-up") and np.isnan(bad["cells"])
+    assert bad["error"].startswith("blow-up") and pd.isna(bad["cells"])  # a count: <NA>
     good = df[df["run.dt"] == 0.01].iloc[0]
     assert good["error"] == "" and good["cells"] > 50
 
@@ -310,3 +312,145 @@ def test_the_study_specs_are_valid(name, grid):
     for p in spec.points:  # every point resolves to a valid config
         sets = list(spec.sets) + [f"{k}={v!r}" for k, v in p.items()]
         load(spec.base, sets)
+
+
+# --------------------------------------------------------------------------- edges (issue 20)
+def _fake_strip(folder: Path) -> Path:
+    """A folder that passes for a prepared strip (``from`` only needs its strip.npz)."""
+    folder.mkdir(parents=True)
+    (folder / "strip.npz").write_bytes(b"not a real strip")
+    return folder
+
+
+def test_a_relative_from_is_relative_to_the_spec_file(tmp_path, monkeypatch):
+    strip = _fake_strip(tmp_path / "studies" / "out" / "strip")
+    spec = tmp_path / "studies" / "s.toml"
+    spec.write_text('base = "demo"\nfrom = "out/strip"\nroot_seed = 1\nmetrics = ["cells"]\n')
+    for cwd in (tmp_path, tmp_path / "studies", strip):  # wherever the command runs
+        monkeypatch.chdir(cwd)
+        s = load_spec(os.path.relpath(spec, cwd))
+        assert Path(s.from_dir).resolve() == strip
+        (task,) = s.tasks(tmp_path / "sw")
+        assert task.from_dir == str(strip)
+    # an absolute from stays as it is; a dict spec (the API) keeps the current folder
+    spec.write_text(f'base = "demo"\nfrom = "{strip}"\nroot_seed = 1\nmetrics = ["cells"]\n')
+    assert load_spec(spec).from_dir == str(strip)
+    monkeypatch.chdir(tmp_path / "studies")
+    d = {"base": "demo", "from": "out/strip", "root_seed": 1, "metrics": ["cells"]}
+    assert parse_spec(d).tasks(tmp_path / "sw")[0].from_dir == str(strip)
+
+
+@pytest.mark.parametrize("name", ["dt_convergence", "phase_diagram", "phase_diagram_demo",
+                                  "demo_seeds"])
+def test_the_study_specs_start_from_the_strip_their_comment_prepares(name, tmp_path,
+                                                                     monkeypatch):
+    root = Path(__file__).resolve().parents[1]
+    path = root / "studies" / f"{name}.toml"
+    monkeypatch.chdir(tmp_path)  # not the repository root: the spec's folder counts
+    spec = load_spec(path)
+    prep = next(line for line in path.read_text().splitlines()
+                if line.startswith("#") and "epifinger prepare" in line)
+    target = prep.split(" -o ")[1].split()[0]  # the README/comment runs it at the repo root
+    assert Path(spec.from_dir) == root / target
+
+
+def test_a_misspelt_slurm_key_is_one_line_naming_it(tmp_path, capsys):
+    d = {"base": "demo", "root_seed": 1, "metrics": ["cells"],
+         "slurm": {"queu": "short", "jobs": 2}}
+    with pytest.raises(ConfigError) as e:
+        parse_spec(d, source="s.toml")
+    msg = str(e.value)
+    assert "\n" not in msg and "'queu'" in msg and "did you mean 'queue'" in msg
+    assert "allowed: " in msg and "walltime" in msg and "jobs" in msg
+    assert "job_kwargs" not in msg and "job_cls" not in msg  # no internal arguments
+    d["slurm"] = {"queue": "short", "account": "me", "job_script_prologue": [], "jobs": 2}
+    parse_spec(d)  # the real keywords pass
+    spec = tmp_path / "s.toml"
+    spec.write_text('base = "demo"\nroot_seed = 1\nmetrics = ["cells"]\n'
+                    '[slurm]\nwaltime = "01:00:00"\n')
+    for argv in (["--slurm", "--dry-run"], ["--slurm", "-o", str(tmp_path / "sw")]):
+        assert main(["sweep", str(spec), *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("epifinger: error: ")
+        assert "'waltime'" in err[0] and "'walltime'" in err[0]
+    assert not (tmp_path / "sw").exists()
+
+
+# ------------------------------------------------------------ the tables' columns (issue 20)
+def test_the_tables_have_integer_counts_units_and_documented_columns(strip, cluster, tmp_path):
+    import pandas as pd
+    import pyarrow.parquet as pq
+    import xarray as xr
+
+    from epifinger.sweep.driver import _dataset
+
+    d = spec_dict(strip, until=2.0, times=[2.0], replicates=1,
+                  metrics=["front_std", "cells", "leaders", "mean_speed"])
+    del d["grid"]  # with boundary cells, dt = 0.1 blows up within a few steps
+    d["points"] = [{"run.dt": 0.01}, {"run.dt": 0.1, "boundary.enabled": True}]
+    spec = parse_spec(d)
+    df = run_sweep(spec, tmp_path / "sw", client=cluster, quiet=True).table
+    ints = ["point", "replicate", "seed"]
+    assert all(df[c].dtype == np.int64 for c in ints)
+    assert str(df["cells"].dtype) == str(df["leaders"].dtype) == "Int64"
+    assert df["front_std"].dtype == df["frame_time"].dtype == np.float64
+    good, bad = df.iloc[0], df.iloc[1]
+    assert good["cells"] > 50 and good["leaders"] == 0 and pd.isna(bad["cells"])
+    assert good["frame_time"] == 2.0
+
+    # csv: integers without a decimal point, an empty field where a failed run gave none
+    csv = (tmp_path / "sw" / "results.csv").read_text().splitlines()
+    head = csv[0].split(",")
+    row0, row1 = (dict(zip(head, line.split(","))) for line in csv[1:3])
+    assert row0["cells"] == str(good["cells"]) and "." not in row0["cells"]
+    assert row0["seed"] == str(good["seed"]) and row1["cells"] == ""
+    # parquet: int64 columns (nullable), read back as they were
+    schema = pq.read_schema(tmp_path / "sw" / "results.parquet")
+    assert all(str(schema.field(c).type) == "int64" for c in [*ints, "cells", "leaders"])
+    assert str(schema.field("front_std").type) == "double"
+    cols = [*ints, "time", "frame_time", *spec.metrics]
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "sw" / "results.parquet")[cols],
+                                  df[cols])
+    # netcdf: every metric with its unit; a count is int32 on disk, -1 its fill value
+    with xr.open_dataset(tmp_path / "sw" / "results.nc", mask_and_scale=False) as raw:
+        assert raw["cells"].dtype == np.int32 and raw["cells"].attrs["_FillValue"] == -1
+        assert raw["cells"].values.ravel().tolist() == [good["cells"], -1]
+    with xr.open_dataset(tmp_path / "sw" / "results.nc") as ds:
+        units = {m: ds[m].attrs["units"] for m in spec.metrics}
+        assert units == {m: METRICS[m].unit for m in spec.metrics}
+        assert units == {"front_std": "l0", "cells": "1", "leaders": "1", "mean_speed": "l0/t0"}
+        assert all(ds[m].attrs["long_name"] == METRICS[m].line for m in spec.metrics)
+        assert np.isnan(ds["cells"].values.ravel()[1])  # the fill reads as NaN
+        assert ds["frame_time"].attrs["units"] == ds["time"].attrs["units"] == "t0"
+        assert ds["frame_time"].values.ravel()[0] == 2.0
+        assert ds["run.dt"].attrs["units"] == "t0" and ds["seed"].dtype.kind == "i"
+    # without a missing count (the good point alone), the count reads back as an integer
+    one = parse_spec(dict(d, points=d["points"][:1]))
+    _dataset(one, df.iloc[:1]).to_netcdf(tmp_path / "ok.nc", engine="scipy")
+    with xr.open_dataset(tmp_path / "ok.nc") as ds:
+        assert ds["cells"].dtype == np.int32 and ds["leaders"].dtype == np.int32
+    # every column and every metric's unit are in docs/SWEEPS.md
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "SWEEPS.md").read_text()
+    for c in df.columns:
+        if c not in spec.metrics and c not in ("run.dt", "boundary.enabled"):
+            assert f"| `{c}`" in doc, c
+    for name, m in METRICS.items():
+        assert f"`{name}`" in doc and (m.unit == "1" or f"[{m.unit}]" in doc), name
+    assert all(METRICS[m].integer for m in ("n_fingers", "bumps", "cells", "leaders",
+                                             "leader_demotions", "detachments"))
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again_in_a_sweep(tmp_path):
+    """`resume` refuses a folder with nothing to go on from; the sweep's worker, which owns its
+    run folders, starts such a run again instead of storing that refusal as the run's row."""
+    from epifinger.sweep.worker import _advance
+
+    d = {"base": "demo", "until": 2.0, "root_seed": 1, "metrics": ["cells"], "set": SMALL}
+    (task,) = parse_spec(d).tasks(tmp_path / "sw")
+    run = Path(task.folder) / "run"
+    for folder, kind in ((run, "run"), (run / "strip", "prepare")):  # what a kill -9 leaves
+        folder.mkdir(parents=True)
+        (folder / "config.toml").write_text(task.config_toml)
+        (folder / "folder.json").write_text(json.dumps({"kind": kind}))
+    assert _advance(task, run)["exit_reason"] == "completed"
+    assert (run / "trajectory.gsd").is_file()

@@ -112,7 +112,7 @@ def cmd_bench(args) -> int:
 
 def cmd_demo(args) -> int:
     from .demo import demo
-    return demo(args.output, force=args.force, quiet=args.quiet)
+    return demo(args.output, force=args.force, quiet=args.quiet, threads=args.threads)
 
 
 def _common_run_args(p, config=True):
@@ -125,9 +125,28 @@ def _common_run_args(p, config=True):
                    help="how the strip is prepared (overrides prepare.protocol)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
     p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
-    p.add_argument("--threads", type=int, default=None,
-                   help="threads (default: NUMBA_NUM_THREADS); results do not depend on it")
+    p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
 
+
+THREADS_HELP = "threads (default: NUMBA_NUM_THREADS); results do not depend on it"
+
+#: the one-line description of each command, shown under its usage by `COMMAND --help`
+RUN_DESCRIPTION = ("Release a walled strip (prepared here first, or taken from --from) with "
+                   "the config's leader, follower and cable rules and run it to run.until, "
+                   "writing trajectory.gsd, checkpoints and summary.json into the output folder.")
+PREPARE_DESCRIPTION = ("Prepare a walled strip of cells once (prepare.protocol: fill or "
+                       "proliferate, until the cell count is steady) into a folder that runs "
+                       "start from with `epifinger run ... --from FOLDER`.")
+RESUME_DESCRIPTION = ("Continue a run or prepare folder from its last checkpoint (after "
+                      "Ctrl-C or a kill, or with --until to run it longer); a folder with no "
+                      "checkpoint yet is refused, not started afresh.")
+PRESETS_DESCRIPTION = ("List the built-in presets (s1 ... s7, paper, demo, ...) with one line "
+                       "each; `epifinger config NAME` prints one in full.")
+BENCH_DESCRIPTION = ("Measure the throughput of the compiled step (particle-steps per second) "
+                     "on a walled tissue at the paper's density, for one or more sizes.")
+DEMO_DESCRIPTION = ("The quick fingering demo: prepare the demo's small strip, release it with "
+                    "a leader, graded followers and the cable, run it, and write the trajectory, "
+                    "a snapshot, a movie and figures into the output folder (a few minutes).")
 
 CONFIG_DESCRIPTION = ("Print the fully resolved configuration of a preset or a TOML file, "
                       "with every key's meaning, unit and allowed range as comments: a "
@@ -141,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)")
+    p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)",
+                       description=RUN_DESCRIPTION)
     _common_run_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
@@ -149,21 +169,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start from the strip prepared in this folder (`epifinger prepare`)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from")
+    p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from",
+                       description=PREPARE_DESCRIPTION)
     _common_run_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
     p.set_defaults(func=cmd_prepare, until=None)
 
-    p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint")
+    p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint",
+                       description=RESUME_DESCRIPTION)
     p.add_argument("folder", type=Path, metavar="FOLDER",
                    help="a run or prepare folder (after Ctrl-C, kill, or to run it longer)")
     p.add_argument("--until", type=float, help="new end time, t0 since release")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
-    p.add_argument("--threads", type=int, default=None,
-                   help="threads (default: NUMBA_NUM_THREADS); results do not depend on it")
+    p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_resume)
 
-    p = sub.add_parser("presets", help="list the built-in presets")
+    p = sub.add_parser("presets", help="list the built-in presets",
+                       description=PRESETS_DESCRIPTION)
     p.set_defaults(func=cmd_presets)
 
     from .io.config import BASE_HELP
@@ -175,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override one key; repeatable (e.g. --set run.seed=3)")
     p.set_defaults(func=cmd_config, until=None, protocol=None)
 
-    p = sub.add_parser("bench", help="throughput of the step at the paper's density")
+    p = sub.add_parser("bench", help="throughput of the step at the paper's density",
+                       description=BENCH_DESCRIPTION)
     p.add_argument("--n", type=int, nargs="+", default=[10000, 50000],
                    help="numbers of particles (elements), one or more")
     p.add_argument("--threads", type=int, default=None,
@@ -185,11 +208,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object per size")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures")
+    p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures",
+                       description=DEMO_DESCRIPTION)
     p.add_argument("-o", "--output", type=Path, default=Path("demo_out"),
                    help="output folder (default: demo_out)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_demo)
 
     from .analysis.cli import add_parsers as add_analysis
@@ -212,8 +237,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"epifinger: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except SimulationError as e:
-        print(f"epifinger: blow-up: {e}", file=sys.stderr)
+    except SimulationError as e:  # its text says what happened ("blow-up at step ...")
+        print(f"epifinger: {e}", file=sys.stderr)
         return EXIT_BLOWUP
     except KeyboardInterrupt:
         print("epifinger: interrupted", file=sys.stderr)

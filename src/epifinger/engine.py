@@ -31,8 +31,9 @@ from .state import (
     I_STEP, I_WALL_TOP, LEADER, MAX_LINKS, REGULAR, State,
 )
 
-__all__ = ["Simulation", "SimulationError", "build_parameters", "build_phenotype_parameters",
-           "check_threads", "division_probability", "phenotypes_enabled"]
+__all__ = ["Simulation", "SimulationError", "blowup_cause", "build_parameters",
+           "build_phenotype_parameters", "check_threads", "division_probability",
+           "phenotypes_enabled"]
 
 
 SERIAL_BELOW = 6000  # elements; measured crossover of the serial and 2-thread kernels
@@ -50,6 +51,82 @@ def check_threads(threads: int | None) -> int:
 
 class SimulationError(RuntimeError):
     """The model blew up; the message names the cell, the step and the cause."""
+
+
+#: the keys of the forces that a blow-up diagnosis compares with their defaults
+_FORCE_KEYS = ("cell.m_front_motile", "cell.m_front_nonmotile", "cell.m_rear", "cell.f_contr",
+               "cell.f_exp", "adhesion.f_adh_rr", "adhesion.f_adh_rb", "adhesion.f_adh_bb",
+               "adhesion.f_adh_leader", "leader.m_max", "leader.f_contr", "boundary.f_contr",
+               "graded.f_adh_ext", "graded.f_contr_ext", "cable.f_contr", "wall.stiffness")
+#: the friction key of each cell type
+_XI_KEYS = {REGULAR: "cell.xi", BOUNDARY: "boundary.xi", LEADER: "leader.xi"}
+_FAR_OFF = 2.0  # a value this many times off its default is a suspect
+
+
+def _value(cfg: Config, key: str):
+    sec, name = key.split(".")
+    return getattr(getattr(cfg, sec), name)
+
+
+def blowup_cause(cfg: Config, speed: float, xi: float, types=(REGULAR,)) -> str:
+    """The likely cause of an unstable step, in words, for a blow-up message.
+
+    An element moves ``v dt`` per step with ``v = F / xi``, so a step overshoots when the
+    friction ``xi`` is tiny, the time step ``run.dt`` is big, or the forces ``F`` (propulsion,
+    adhesion, contraction) are set high.  The suspect is the one of these three that lies the
+    most times away from its built-in default (at least ``_FAR_OFF`` times); the frictions
+    looked at are those of the cell types in ``types``.
+
+    Parameters
+    ----------
+    cfg : Config
+        The configuration the step ran with (``run.dt`` is its time step).
+    speed : float
+        Speed of the element that overshot [l0/t0] (not finite: unknown).
+    xi : float
+        Friction of that element [F0 t0/l0].
+    types : iterable of int
+        Cell types present in the state (whose frictions count).
+
+    Returns
+    -------
+    str
+        One clause: what the element did, and ``likely cause: ...`` with the key to change.
+    """
+    defaults = Config()
+    dt = cfg.run.dt
+    dt_key = "run.dt"
+    if cfg.prepare.dt > 0 and cfg.prepare.dt == dt:
+        dt_key = "run.dt (prepare.dt in a preparation)"
+    if math.isfinite(speed):
+        what = (f"it moved {speed * dt:.3g} l0 (max {cfg.engine.max_displacement:g}) at "
+                f"v = F/xi = {speed:.3g} l0/t0, F = {xi * speed:.3g} F0, xi = {xi:.3g} F0 t0/l0, "
+                f"dt = {dt:g} t0")
+    else:
+        what = f"its velocity F/xi is not finite (xi = {xi:.3g} F0 t0/l0, dt = {dt:g} t0)"
+    suspects = []  # (times off the default, text)
+    for t in sorted(set(types)):
+        key = _XI_KEYS.get(int(t))
+        if key is None:
+            continue
+        v, d = _value(cfg, key), _value(defaults, key)
+        suspects.append((d / v, f"the friction {key} = {v:g} F0 t0/l0 is {d / v:.3g} times "
+                                f"below its default {d:g}: a tiny friction makes v = F/xi huge; "
+                                f"raise {key}"))
+    d_dt = defaults.run.dt
+    suspects.append((dt / d_dt, f"the time step {dt_key} = {dt:g} t0 is {dt / d_dt:.3g} times "
+                                f"its default {d_dt:g}: the explicit step overshoots; reduce it"))
+    forces = [(_value(cfg, k) / _value(defaults, k), k) for k in _FORCE_KEYS
+              if _value(defaults, k) > 0]
+    r, k = max(forces)
+    suspects.append((r, f"the force {k} = {_value(cfg, k):g} F0 is {r:.3g} times its default "
+                        f"{_value(defaults, k):g}: forces that strong need a smaller run.dt "
+                        f"or lower {k}"))
+    factor, text = max(suspects, key=lambda s: s[0])
+    if factor < _FAR_OFF:
+        text = (f"no friction, time step or force is far from its default; the step is "
+                f"unstable for these parameters: reduce {dt_key}")
+    return f"{what}; likely cause: {text}"
 
 
 def division_probability(k_div: float, dt: float) -> float:
@@ -314,8 +391,8 @@ class Simulation:
                     self.P, self.Q, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
                     t["gadh"], t["rdiv"], s.ints, stop - self.step,
                     s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
-                    s.ctype, s.motile, s.front, s.vm, s.tag, s.clen, s.rcc, s.invrcc, s.rcc_ref,
-                    s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
+                    s.ctype, s.motile, s.front, s.vm, s.tag, s.parent, s.clen, s.rcc, s.invrcc,
+                    s.rcc_ref, s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
                     self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
                     *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
                     self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj, self.sx,
@@ -350,6 +427,12 @@ class Simulation:
         elems = (2 * c, 2 * c + 1)
         where = ", ".join(f"({s.x[e, 0]:.3f}, {s.x[e, 1]:.3f})" for e in elems)
         cause = lay.ERROR_TEXT.get(code, str(code))
+        if code in (lay.ERR_DISP, lay.ERR_NAN):  # an unstable step: name the likely cause
+            e = max(elems, key=lambda e: np.nan_to_num(np.hypot(*s.v[e]), nan=np.inf))
+            # the element's friction as the force pass has it: its type's, plus xi_ext g
+            xi = float(self.tables["xi"][int(s.ctype[c])] + self.P[lay.P_XI_EXT] * s.g[e])
+            present = np.unique(s.ctype[: s.n_cells])
+            cause += ": " + blowup_cause(self.cfg, float(np.hypot(*s.v[e])), xi, present)
         if code == lay.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
             cause += (f" through the top (box.height = {self.cfg.box.height}): the box is too "
                       "small for this run")
@@ -456,7 +539,15 @@ class Simulation:
 
     # ------------------------------------------------------------------ observables
     def pending_divisions(self) -> np.ndarray:
-        """Division centres since the last call, shape (K, 2); clears the log."""
+        """Division centres since the last call, shape (K, 2) [l0]; clears the log."""
+        return self.pop_divisions()[:, :2]
+
+    def pop_divisions(self) -> np.ndarray:
+        """The divisions since the last call, shape (K, 4); clears the log.
+
+        Columns (``step.layout.DL_*``): the centre x, y [l0], the tag of the mother (the cell
+        that keeps its tag) and the tag of its new daughter (exact integers in float64).
+        """
         s = self.state
         k = int(s.ints[I_NDIVLOG])
         out = s.divlog[:k].copy()

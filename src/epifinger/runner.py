@@ -28,7 +28,7 @@ import numpy as np
 
 from ._notebook import in_notebook as _in_notebook
 from . import __version__
-from .engine import Simulation, SimulationError, division_probability
+from .engine import Simulation, SimulationError, check_threads, division_probability
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
@@ -202,7 +202,7 @@ class _Driver:
             self.meta["detached_leaders"] = sorted(tags)
         b = self.cfg.box
         self.writer.write(make_frame(s.state, (b.width, b.height), self.time(),
-                                     s.pending_divisions(), b.periodic_x))
+                                     s.pop_divisions(), b.periodic_x))
 
     def checkpoint(self, reason: str = "running") -> None:
         self.meta["rng"] = _rng_state(self.sim.rng)
@@ -498,8 +498,12 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     with faster divisions to ``prepare.density``, relaxes it for ``prepare.relax_time`` and
     goes on until the cell count is steady; proliferate grows a seeded block in the centre
     until the cell count is steady.
+
+    Every argument is checked before ``out`` is created: a bad one raises ConfigError and
+    leaves no folder behind.
     """
     out = Path(out)
+    check_threads(threads)  # before the folder: a refused --threads leaves nothing behind
     _new_folder(out, force, "prepare")
     (out / "config.toml").write_text(to_toml(cfg))
     cfg = preparation_config(cfg)
@@ -557,9 +561,12 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
 
     With ``from_dir`` (a finished prepare folder, or a run folder: its ``strip/``) the strip is
     copied into ``out/strip``;
-    otherwise it is prepared there first by ``cfg.prepare``.
+    otherwise it is prepared there first by ``cfg.prepare``.  Every argument (``threads``,
+    ``from_dir`` and its box) is checked before ``out`` is created: a bad one raises
+    ConfigError and leaves no folder behind.
     """
     out = Path(out)
+    check_threads(threads)
     if from_dir is not None:
         from_dir = Path(from_dir)
         if not (from_dir / STRIP_FILE).is_file() and (from_dir / "strip" / STRIP_FILE).is_file():
@@ -600,10 +607,14 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
            threads: int | None = None) -> RunResult:
     """Continue a prepare or run folder from its last checkpoint (optionally to a new end).
 
-    A preparation killed before its first checkpoint starts again (it is a pure function of
-    its config); a run folder first finishes its strip, then runs.
+    A run folder whose run has no checkpoint yet goes on from its strip: it resumes the strip's
+    preparation (or takes the finished strip), then releases it.  A folder with nothing to go
+    on from (no checkpoint, and for a run folder no strip with one either: the command stopped
+    before its first checkpoint, or was refused) raises ConfigError saying so; it is not
+    started afresh behind the user's back.
     """
     out = Path(out)
+    check_threads(threads)
     if not (out / "config.toml").is_file():
         raise ConfigError(f"{str(out)!r} is not a run folder (no config.toml)")
     cfg = load_config(out)
@@ -612,17 +623,16 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
     kind = _folder_kind(out)
     ck = checkpoint_path(out)
     if not ck.is_file():
-        if kind == "prepare":
-            return prepare(cfg, out, force=True, quiet=quiet, threads=threads)
         strip = out / "strip"
-        if strip.is_dir() and (strip / "config.toml").is_file():
-            res = resume(strip, quiet=quiet, threads=threads)
+        if kind == "run" and checkpoint_path(strip).is_file():
+            res = resume(strip, quiet=quiet, threads=threads)  # the preparation goes on
             if res.exit_reason != "completed":
                 return res
-        else:
-            res = prepare(cfg, strip, force=True, quiet=quiet, threads=threads)
-            if res.exit_reason != "completed":
-                return res
+        elif not (kind == "run" and (strip / STRIP_FILE).is_file()):  # (else: a copied strip)
+            cmd = "run CONFIG" if kind == "run" else "prepare CONFIG"
+            raise ConfigError(f"{str(out)!r} has no checkpoint to resume from (it stopped "
+                              "before its first one); start it again with `epifinger "
+                              f"{cmd} -o {out} --force`")
         (out / "config.toml").write_text(to_toml(cfg))
         return _start_run(out, cfg, quiet, threads)
     state, meta = load_state(ck)

@@ -15,16 +15,18 @@ import numpy as np
 
 # The cell types and the indices of State.ints are the step's layout (step/layout.py).
 from .step.layout import (  # noqa: F401  (re-exported: the engine reads them from here)
-    BOUNDARY, I_BOUNDARY_OFF, I_CABLE_OFF, I_CAB_BROKEN, I_CURSOR, I_DEFERRED, I_DEMOTED,
-    I_DEM_BEHIND, I_DEM_FRONT, I_ERR_CELL, I_ERR_CODE, I_LEADERS_OFF, I_NBR_NEED, I_NBUILDS,
-    I_NCAP, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, I_NLINKS, I_NZONES, I_PHENO, I_PHENO_STEP,
-    I_REBUILD, I_REMOVED, I_SELECTED, I_SORTED, I_STEP, I_WALL_TOP, LEADER, MAX_LINKS,
-    MAX_ZONES, N_INTS, REGULAR, TYPE_NAMES,
+    BOUNDARY, DL_WIDTH, I_BOUNDARY_OFF, I_CABLE_OFF, I_CAB_BROKEN, I_CURSOR, I_DEFERRED,
+    I_DEMOTED, I_DEM_BEHIND, I_DEM_FRONT, I_ERR_CELL, I_ERR_CODE, I_LEADERS_OFF, I_NBR_NEED,
+    I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, I_NLINKS, I_NZONES, I_PHENO,
+    I_PHENO_STEP, I_REBUILD, I_REMOVED, I_SELECTED, I_SORTED, I_STEP, I_WALL_TOP, LEADER,
+    MAX_LINKS, MAX_ZONES, N_INTS, REGULAR, TYPE_NAMES,
 )
 
 PER_ELEMENT = ("x", "v", "m", "T", "g", "mext", "xref", "links")
-PER_CELL = ("ctype", "motile", "front", "vm", "tag", "clen", "rcc", "invrcc", "rcc_ref",
-            "status", "divflag")
+PER_CELL = ("ctype", "motile", "front", "vm", "tag", "parent", "clen", "rcc", "invrcc",
+            "rcc_ref", "status", "divflag")
+#: the fill value of new rows (0 for the others): no link, no parent
+_FILL = {"links": -1, "parent": -1}
 
 
 @dataclass
@@ -47,6 +49,8 @@ class State:
     front : (C,) uint8, which slot (0 or 1) holds the front element
     vm : (C, 2) float64, velocity memory (moving average of the centre velocity) [l0/t0]
     tag : (C,) int64, unique cell id (a daughter gets a new one)
+    parent : (C,) int64, the tag of the cell a daughter was born from (-1: a cell of the initial
+        tissue, or of a checkpoint written before the lineage was kept)
     clen : (C,) float64, cell length l [l0]
     rcc : (C,) float64, the cell's interaction range clamp(R_cc_factor l, R_cc_min, R_cc_max) [l0]
     invrcc : (C,) float64, 1 / rcc (both are kept: the pair loop needs both, divisions cost)
@@ -55,7 +59,8 @@ class State:
     divflag : (C,) uint8, 1 if the cell divides in this step
     ints : (N_INTS,) int64, kernel-updated scalars (I_* indices)
     rng_buf : (B,) float64, uniforms drawn from the run's Generator, consumed by the step
-    divlog : (D, 2) float64, centres of divisions not yet written to the trajectory [l0]
+    divlog : (D, 4) float64, divisions not yet written to the trajectory: centre x, y [l0],
+        the mother's tag and the daughter's tag (columns ``DL_*`` of step/layout.py)
     nbr : (E, K) int32, neighbour list (other cells' elements within R_cc_max + skin)
     nn : (E,) int32, neighbour counts
     zones : (MAX_ZONES, 3) float64, disks (x, y, radius) where no new leader may be selected;
@@ -75,6 +80,7 @@ class State:
     front: np.ndarray
     vm: np.ndarray
     tag: np.ndarray
+    parent: np.ndarray
     clen: np.ndarray
     rcc: np.ndarray
     invrcc: np.ndarray
@@ -99,10 +105,11 @@ class State:
             links=np.full((E, MAX_LINKS), -1, np.int32),
             ctype=np.zeros(C, np.int32), motile=np.zeros(C, np.uint8),
             front=np.zeros(C, np.uint8), vm=z2(C), tag=np.zeros(C, np.int64),
+            parent=np.full(C, -1, np.int64),
             clen=np.zeros(C), rcc=np.ones(C), invrcc=np.ones(C), rcc_ref=np.ones(C),
             status=np.zeros(C, np.int32),
             divflag=np.zeros(C, np.uint8), ints=np.zeros(N_INTS, np.int64),
-            rng_buf=np.zeros(rng_size), divlog=z2(divlog_size),
+            rng_buf=np.zeros(rng_size), divlog=np.zeros((divlog_size, DL_WIDTH)),
             nbr=np.zeros((E, nbr_width), np.int32), nn=np.zeros(E, np.int32),
             zones=np.zeros((MAX_ZONES, 3)),
         )
@@ -149,7 +156,7 @@ class State:
         for name in PER_ELEMENT + PER_CELL:
             a = getattr(self, name)
             rows = 2 * capacity if name in PER_ELEMENT else capacity
-            b = np.full((rows,) + a.shape[1:], -1 if name == "links" else 0, a.dtype)
+            b = np.full((rows,) + a.shape[1:], _FILL.get(name, 0), a.dtype)
             b[: len(a)] = a
             setattr(self, name, b)
         nbr = np.zeros((2 * capacity, self.nbr.shape[1]), np.int32)
@@ -165,7 +172,7 @@ class State:
         self.ints[I_REBUILD] = 1
 
     def grow_divlog(self, size: int) -> None:
-        d = np.zeros((size, 2))
+        d = np.zeros((size, DL_WIDTH))
         d[: len(self.divlog)] = self.divlog
         self.divlog = d
 
@@ -190,13 +197,15 @@ class State:
                       divlog_size=max(1024, 2 * len(a["divlog"])),
                       nbr_width=int(a["nbr_width"][0]))
         for name in PER_ELEMENT + PER_CELL:
-            if name in a:  # older files have no cable links: none
+            if name in a:  # older files have no cable links, no parents: none (-1)
                 getattr(s, name)[: len(a[name])] = a[name]
         s.ints[: len(a["ints"])] = a["ints"]
         if "zones" in a:
             s.zones[: len(a["zones"])] = a["zones"]
         s.rng_buf[:] = a["rng_buf"]
-        s.divlog[: len(a["divlog"])] = a["divlog"]
+        old = np.asarray(a["divlog"])
+        s.divlog[: len(old), : old.shape[1]] = old
+        s.divlog[: len(old), old.shape[1]:] = -1  # an older (D, 2) log: tags unknown
         return s
 
     def permute_cells(self, perm: np.ndarray) -> None:

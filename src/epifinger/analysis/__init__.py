@@ -18,9 +18,10 @@ from .frames import (
 )
 from .front import FrontAnalysis, Finger, analyze_front
 from .voronoi import VoronoiImage, voronoi, voronoi_arrays
+from .window import DEFAULT_WINDOW, windowed_frame
 
 #: bumped whenever a measured quantity's definition changes (see the module docstring)
-ANALYSIS_VERSION = 2
+ANALYSIS_VERSION = 3  # 3: velocities from displacements over 10 t0, tractions averaged
 
 __all__ = [
     "ANALYSIS_VERSION",
@@ -33,6 +34,8 @@ __all__ = [
     "VoronoiImage",
     "voronoi",
     "voronoi_arrays",
+    "DEFAULT_WINDOW",
+    "windowed_frame",
     "FrontAnalysis",
     "Finger",
     "analyze_front",

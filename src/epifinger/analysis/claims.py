@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from .frames import TYPE_LEADER, Frame, Trajectory
+from .frame import _typeid_cells
+from .frames import Frame, Trajectory
 from .front import FrontAnalysis, Finger, analyze_front, front_roughness
 from .profiles import (
     Profile,
@@ -21,6 +22,7 @@ from .profiles import (
     traction_transverse,
 )
 from .voronoi import VoronoiImage
+from .window import DEFAULT_WINDOW, windowed_frame
 
 __all__ = [
     "finger_length",
@@ -88,7 +90,7 @@ def _nonempty(p: Profile):
 def speed_spearman(profile: Profile) -> float:
     """Spearman rho between the binned speed and d (C5: <= -0.7). Uses non-empty bins."""
     d, v = _nonempty(profile)
-    if d.size < 3:
+    if d.size < 3 or np.ptp(v) == 0:  # a constant profile has no rank correlation
         return float("nan")
     return float(stats.spearmanr(d, v).statistic)
 
@@ -161,28 +163,6 @@ def T_in_centre(frame: Frame, finger: Finger, vimg: VoronoiImage, s_max: float =
 def protrusions_per_100(fa: FrontAnalysis) -> float:
     """One-cell-wide protrusions (width <= 1.5 l0, length >= 3 l0) per 100 l0 of front (C4d)."""
     return fa.protrusions_per_100()
-
-
-def _typeid_cells(traj: Trajectory):
-    """Yield (time, cell ids, is-leader per cell) per frame, reading only three chunks."""
-    import gsd.fl
-
-    names = ("particles/typeid", "log/particles/cell", "particles/N")
-    with gsd.fl.open(str(traj.path), "r") as f:
-        # HOOMD schema: a chunk absent from frame k takes its value from frame 0
-        first = {n: (np.asarray(f.read_chunk(0, n)) if f.chunk_exists(0, n) else None)
-                 for n in names}
-        for k in range(f.nframes):
-            row = {n: (np.asarray(f.read_chunk(k, n)) if f.chunk_exists(k, n) else first[n])
-                   for n in names}
-            tid = row["particles/typeid"]
-            if tid is None:  # all regular: the writer may leave the default out
-                tid = np.zeros(int(np.asarray(row["particles/N"]).reshape(-1)[0]), np.int64)
-            cid = row["log/particles/cell"]
-            if cid is None:
-                cid = np.arange(tid.size) // 2
-            lead = np.maximum(tid[0::2], tid[1::2]) == TYPE_LEADER
-            yield traj.times[k], np.asarray(cid[0::2], np.int64), lead
 
 
 def leader_history(traj: Trajectory, upto: int | None = None) -> set:
@@ -287,6 +267,12 @@ def tip_speed_ratio(
     return out
 
 
+def _finite_mean(v: np.ndarray) -> float:
+    """Mean of the finite values (nan if none: e.g. every cell born inside the window)."""
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
 def finger_metrics(frame: Frame, finger: Finger, vimg: VoronoiImage, n_bins: int = 10) -> dict:
     """All single-frame numbers of one finger (the rows of ``epifinger analyze``)."""
     sp = speed_profile(frame, finger, vimg, n_bins)
@@ -306,9 +292,7 @@ def finger_metrics(frame: Frame, finger: Finger, vimg: VoronoiImage, n_bins: int
         "n_cells": int(finger.cells.size),
         "n_elements": int(finger.elements.size),
         "leaders": int(finger.leaders.size),
-        "mean_speed": float(np.nanmean(np.hypot(*frame.vel[finger.elements].T)))
-        if finger.elements.size
-        else float("nan"),
+        "mean_speed": _finite_mean(np.hypot(*frame.vel[finger.elements].T)),
         "speed_spearman": speed_spearman(sp),
         "tip_base_speed_ratio": tip_base_speed_ratio(sp),
         "T_l_tip": c7["tip"],
@@ -359,15 +343,18 @@ def removal_time(traj: Trajectory) -> float | None:
 
 
 def ablation_orientations(
-    traj: Trajectory, t_r: float, delays=(50.0, 100.0), **front_kw
+    traj: Trajectory, t_r: float, delays=(50.0, 100.0), window: float = DEFAULT_WINDOW,
+    **front_kw
 ) -> list[dict]:
     """Orientation of the finger's cells at t_r + delay (Fig 4; C9, C10).
 
     The fingers are those of the last frame before t_r (holding the leader). Their cells are
     followed by cell id (the finger may dissolve, so it is not re-detected), and their velocities
-    are measured against that frame's axis. Returns one dict per (finger, delay) with ``finger``,
-    ``delay``, ``time``, ``orientation`` (:class:`Orientation`), ``f30``, ``sideways``, and
-    ``length`` (L_f of the finger re-detected at that time, nan if none within 10 l0).
+    are measured against that frame's axis, as displacements over ``window`` t0 ending at each
+    time (:mod:`.window`; 0: the stored instantaneous velocities). Returns one dict per
+    (finger, delay) with ``finger``, ``delay``, ``time``, ``orientation``
+    (:class:`Orientation`), ``f30``, ``sideways``, and ``length`` (L_f of the finger
+    re-detected at that time, nan if none within 10 l0).
     """
     from .profiles import orientation_of
 
@@ -387,7 +374,7 @@ def ablation_orientations(
             if t > times.max() + 1e-9:
                 continue
             k = int(np.argmin(np.abs(times - t)))
-            fr = traj[k]
+            fr = windowed_frame(traj, k, window)
             el = np.flatnonzero(np.isin(fr.cell_id, ids))
             o = orientation_of(fr.vel[el], f.axis)
             fa = analyze_front(fr, leader_ids=hist, **front_kw)

@@ -13,29 +13,16 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["add_parsers", "main", "analyze_run", "no_finger_reason", "run_d_max",
-           "write_demo_outputs"]
+# (both live in .runinfo, below render, which uses them too; run_d_max stays importable here)
+from .runinfo import no_finger_reason, run_d_max
+from .window import DEFAULT_WINDOW, check_window, windowed_frame
 
-D_MAX_DEFAULT = 0.75
+__all__ = ["add_parsers", "main", "analyze_run", "fields_run", "run_d_max",
+           "write_demo_outputs"]
 
 
 class _BadInput(Exception):
     pass
-
-
-def run_d_max(path) -> float:
-    """``analysis.D_max`` [l0] of the run: read from the ``config.toml`` next to the trajectory
-    (``path``: a run or prepare folder, or its GSD file); 0.75 (Table S1) when there is none."""
-    import tomllib
-
-    p = Path(path)
-    cfg = (p if p.is_dir() else p.parent) / "config.toml"
-    try:
-        v = tomllib.loads(cfg.read_text()).get("analysis", {}).get("D_max", D_MAX_DEFAULT)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError):
-        return D_MAX_DEFAULT
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-    return float(v) if ok else D_MAX_DEFAULT
 
 
 def _fail(msg: str) -> int:
@@ -86,36 +73,9 @@ def _clean(v, key: str | None = None):
     return v
 
 
-def no_finger_reason(traj, k: int, fa, hist: set, require_leader: bool = True) -> str:
-    """Why frame ``k`` has no finger, in words (``fa``: its :class:`FrontAnalysis`)."""
-    import numpy as np
-
-    from . import claims
-
-    fr = traj[k]
-    if not fa.front.valid.any():
-        return "no finger: no sheet front to measure (empty frame or no valid column)"
-    rise = "rises 3 l0 above the baseline"
-    yb = f"y_b = {fa.baseline:.2f} l0" if math.isfinite(fa.baseline) else "no baseline"
-    if not require_leader:
-        return f"no finger: no bump of the front {rise} ({yb})"
-    if fr.leader_cells.size == 0 and not hist:
-        later = [t for t, _, lead in claims._typeid_cells(traj) if t > fr.time and lead.any()]
-        if later:
-            return (f"no finger: no leader yet at t = {fr.time:g} t0 (the first is seen at "
-                    f"t = {later[0]:g} t0)")
-        return "no finger: no leader in this run (a finger must hold, or have held, a leader)"
-    parts = fa.parts
-    if fr.leader_cells.size and any(c.kind == "cluster" and c.has_leader
-                                    for c in parts.components):
-        if not np.isin(fr.leader_cells, parts.sheet_cells).any():
-            return "no finger: the leaders are in clusters detached from the sheet"
-    return (f"no finger: no bump of the front that holds a current or past leader {rise} "
-            f"({yb}; `--any-bump` counts bumps without a leader)")
-
-
 def analyze_run(out: str, time: float | None = None, *, require_leader: bool = True,
-                d_max: float | None = None, explain: bool = False) -> dict:
+                d_max: float | None = None, explain: bool = False,
+                window: float = DEFAULT_WINDOW) -> dict:
     """The metrics of every finger at ``time`` (default: the last frame) as a plain dict.
 
     Keys: ``time``, ``step``, ``fingers`` (list of :func:`claims.finger_metrics` dicts: ``length``,
@@ -125,8 +85,10 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     lengths and positions are rounded to 0.001 l0, other floats to 4 significant digits.
     ``require_leader=False`` counts bumps without a leader as fingers (``--any-bump``);
     ``d_max`` defaults to the run's ``analysis.D_max``. With ``explain``, a frame without a
-    finger adds ``no_finger`` (why, in words). Raises ``_BadInput`` for a missing run or a time
-    outside the run.
+    finger adds ``no_finger`` (why, in words). Speeds and orientations are those of the cells'
+    displacements over ``window`` t0 before the time, tractions the mean over the same frames
+    (:mod:`.window`; 0: the frame's instantaneous values). Raises ``_BadInput`` for a missing
+    run, a time outside the run or a negative window.
     """
     from . import claims
     from .front import analyze_front
@@ -140,7 +102,10 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
         except ValueError as e:
             raise _BadInput(str(e)) from None
         hist = claims.leader_history(traj, k)
-        fr = traj[k]
+        try:
+            fr = windowed_frame(traj, k, window)
+        except ValueError as e:
+            raise _BadInput(f"--window: {e}") from None
         fa = analyze_front(fr, leader_ids=hist, require_leader=require_leader, d_max=d_max)
         why = (no_finger_reason(traj, k, fa, hist, require_leader)
                if explain and not fa.fingers else None)
@@ -172,7 +137,7 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
 def _cmd_analyze(args) -> int:
     try:
         res = analyze_run(args.out, args.time, require_leader=not args.any_bump,
-                          explain=not args.json)
+                          explain=not args.json, window=args.window)
     except _BadInput as e:
         return _fail(str(e))
     if args.json:
@@ -260,10 +225,87 @@ def _cmd_movie(args) -> int:
     return 0
 
 
+def _nonnegative_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if not (v >= 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {s}")
+    return v
+
+
+def _one_line_errors(p) -> None:
+    """Bad arguments of this command: one line naming them (no usage block), exit 2."""
+    def error(message):
+        print(f"epifinger: error: {p.prog.split()[-1]}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+    p.error = error
+
+
+def _window_option(p) -> None:
+    p.add_argument("--window", type=_nonnegative_float, default=DEFAULT_WINDOW, metavar="W",
+                   help="velocities as cell displacements over the W t0 before the time, "
+                   "tractions averaged over those frames (docs/ANALYSIS.md); 0: the frame's "
+                   f"instantaneous values (default {DEFAULT_WINDOW:g})")
+
+
+def fields_run(out: str, time: float | None = None, *, window: float = DEFAULT_WINDOW,
+               grid: float = 2.0, output: str | None = None) -> list[Path]:
+    """Write the coarse fields of run ``out`` at ``time``: NetCDF, CSV and PNG; returns the paths.
+
+    See :func:`epifinger.analysis.fields.coarse_fields`. Raises ``_BadInput`` for a missing run,
+    a time outside it, a negative window or a grid <= 0, before anything is written.
+    """
+    from .fields import coarse_fields
+
+    try:
+        check_window(window)
+        if not (float(grid) > 0 and math.isfinite(grid)):
+            raise ValueError(f"--grid {grid}: must be a box side in l0 > 0")
+    except ValueError as e:
+        raise _BadInput(str(e)) from None
+    traj = _open(out)
+    with traj:
+        try:
+            k = traj.index_at(time)
+        except ValueError as e:
+            raise _BadInput(str(e)) from None
+        fr = windowed_frame(traj, k, window)
+        d_max = run_d_max(traj.path)
+        folder = Path(output) if output else traj.path.parent / "fields"
+    f = coarse_fields(fr, grid, window=window)
+    from ..render.fields import plot_fields
+    from ..render.figures import time_tag
+
+    stem = folder / f"fields_{time_tag(fr.time)}"
+    paths = f.write(stem)
+    fig = plot_fields(fr, f, d_max=d_max)
+    png = stem.with_suffix(".png")
+    fig.savefig(png, dpi=150)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return [*paths, png]
+
+
+def _cmd_fields(args) -> int:
+    try:
+        paths = fields_run(args.out, args.time, window=args.window, grid=args.grid,
+                           output=args.output)
+    except _BadInput as e:
+        return _fail(str(e))
+    for p in paths:
+        print(p)
+    return 0
+
+
 def _positive_float(s):
-    v = float(s)
-    if not v > 0:
-        raise argparse.ArgumentTypeError("must be positive")
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {s!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {s}")
     return v
 
 
@@ -292,7 +334,27 @@ def add_parsers(subparsers) -> None:
     p.add_argument("--any-bump", action="store_true",
                    help="count every bump rising 3 l0 above the baseline as a finger, with or "
                    "without a leader (the leaderless search used for the S2 runs, C2)")
+    _window_option(p)
     p.set_defaults(func=_cmd_analyze)
+
+    p = subparsers.add_parser(
+        "fields", help="coarse velocity and traction fields (PIV, traction microscopy)",
+        description="The coarse-grained velocity (cell displacements over a window, as PIV "
+        "measures it) and traction stress (the traction T = xi v - m of the elements per box "
+        "area, averaged over the window's frames, as traction microscopy gives it) on square "
+        "boxes, at time T. Writes OUT/fields/fields_tT.nc (NetCDF: xarray.open_dataset), .csv "
+        "(one row per non-empty box) and .png (velocity arrows over the Voronoi picture, "
+        "traction as a colour map). Lengths in l0, speeds in l0/t0, stresses in F0/l0^2.")
+    p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
+    p.add_argument("--time", type=float, default=None, metavar="T",
+                   help="time since release [t0]; the nearest frame is used (default: last)")
+    _window_option(p)
+    p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
+                   help="box side [l0], > 0 (default 2)")
+    p.add_argument("-o", "--output", default=None, metavar="DIR",
+                   help="folder for the files (default: OUT/fields)")
+    _one_line_errors(p)
+    p.set_defaults(func=_cmd_fields)
 
     p = subparsers.add_parser(
         "figures", help="the paper's figure panels as PNG, PDF and CSV",

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .frames import TYPE_LEADER, Frame
+from .frame import TYPE_LEADER, Frame
 from .voronoi import VoronoiImage, voronoi
 
 __all__ = [
@@ -455,10 +455,15 @@ def find_fingers(
             if sl is None:
                 continue
             cols = np.flatnonzero((core_lab[sl] == k).any(axis=0)) + sl[1].start
-            # a core reaching into a wall margin is the cells climbing that wall, not a finger
-            if not vimg.periodic_x and (col_x[cols].min() < wall_margin
-                                        or col_x[cols].max() > Lx - wall_margin):
-                continue
+            # a core reaching into a wall margin is the cells climbing that wall, not a finger,
+            # unless a leader holds it outside the margin: then it is a finger beside the wall,
+            # and its part outside the margin is its core
+            if not vimg.periodic_x:
+                out = cols[(col_x[cols] >= wall_margin) & (col_x[cols] <= Lx - wall_margin)]
+                if out.size < cols.size:
+                    if not (require_leader and out.size and leader_in(out.min(), out.max())):
+                        continue
+                    cols = out
             cores.append((k, int(cols.min()), int(cols.max())))
         windows = _windows_for_cores(col_top, yb, [(c[1], c[2]) for c in cores], win_tol)
         # a finger holds a leader (if required) and is a local protrusion: a core whose base

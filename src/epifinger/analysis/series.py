@@ -1,9 +1,11 @@
 """Frames and trajectories as pandas DataFrames: per element, per cell, over time, per tag.
 
-The methods :meth:`epifinger.analysis.frames.Frame.to_dataframe`,
+The methods :meth:`epifinger.analysis.frame.Frame.to_dataframe`,
 :meth:`epifinger.analysis.frames.Trajectory.to_dataframe`,
-:meth:`epifinger.analysis.frames.Trajectory.series` and
-:meth:`epifinger.analysis.frames.Trajectory.follow` call the functions here.
+:meth:`epifinger.analysis.frames.Trajectory.series`,
+:meth:`epifinger.analysis.frames.Trajectory.follow` and
+:meth:`epifinger.analysis.frames.Trajectory.lineage` call the functions here (the table of one
+frame, :func:`frame_dataframe`, lives with the frame in :mod:`.frame` and is re-exported here).
 
 Columns, in simulation units (l0, t0, F0) and simulation coordinates (the bottom wall at y = 0):
 
@@ -13,14 +15,29 @@ Columns, in simulation units (l0, t0, F0) and simulation coordinates (the bottom
 - ``cell``: the row of the cell in its frame, ``element // 2``; rows change between frames.
 - ``tag``: the cell's tag (``log/particles/cell``). It stays with a cell across frames; a
   dividing cell keeps it and the new daughter gets a new one.
+- ``parent``: the tag of the cell's mother (``log/particles/parent``): for a daughter, the cell
+  it divided from; -1 for a cell of the initial tissue (or a trajectory written before the
+  lineage was recorded). A cell keeps its parent when it divides itself.
 - ``type``: ``regular``, ``boundary`` or ``leader`` (a pandas categorical); ``typeid``: 0, 1, 2.
 - ``x``, ``y``: the element's position, or the cell's centre (the midpoint of its elements) [l0].
 - ``vx``, ``vy``: the element's velocity, or the mean of the cell's two [l0/t0].
 - ``Tx``, ``Ty``: the traction T = xi v - m (the force on the substrate) of the element, or the
   sum over the cell's two elements [F0].
-- ``g``: the graded follower value of the element, or the mean of the two.
-- ``front``: (per element) the front element of a motile cell; ``motile``: the cell is motile.
+- ``g``: the graded value g(d) of the element, or the mean of the two (dimensionless, in
+  [0, 1]): 1 for a leader, decaying away from it, 0 out of every leader's reach.
+- ``front_element``: (per element) the front element of a motile cell (``log/particles/front``;
+  not the front h(x) of the sheet, which is ``FrontAnalysis.front``); ``motile``: the cell is
+  motile.
 - ``length``: (per cell) l, the distance between the two elements [l0].
+
+:func:`follow_cell` adds, per row:
+
+- ``born``: the cell was born (by the division of ``parent``) since the previous frame used
+  (for the first frame used, since the frame before it);
+- ``divided``: how many daughters the cell had over the same interval (0 or 1 unless the
+  interval is long);
+- ``generation`` (with ``lineage=True``): divisions between this cell and the one followed: 0
+  the cell, 1 its daughters, 2 their daughters, ..., -1 its mother, -2 her mother, ...
 
 pandas is imported inside the functions.
 """
@@ -31,13 +48,14 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 
+from .frame import _cell_parents, _check_per, _typeid_cells, frame_dataframe, frame_from_arrays
+from .front import analyze_front
+
 if TYPE_CHECKING:
     import pandas as pd
 
-    from .frames import Frame, Trajectory
-
 __all__ = ["frame_dataframe", "trajectory_dataframe", "front_series", "follow_cell",
-           "SERIES_COLUMNS"]
+           "lineage_table", "SERIES_COLUMNS"]
 
 #: Columns of :func:`front_series`, after ``time`` and ``step``.
 SERIES_COLUMNS = (
@@ -46,95 +64,8 @@ SERIES_COLUMNS = (
     "clusters_with_leader", "protrusions_per_100",
 )
 
-_PER = ("element", "cell")
 
-
-def _check_per(per: str) -> None:
-    if per not in _PER:
-        raise ValueError(f"per={per!r}: expected 'element' or 'cell'")
-
-
-def _types(typeid: np.ndarray):
-    import pandas as pd
-
-    from .frames import TYPE_NAMES
-
-    return pd.Categorical.from_codes(np.asarray(typeid, np.int64), categories=list(TYPE_NAMES))
-
-
-def frame_dataframe(frame: Frame, per: str = "element") -> pd.DataFrame:
-    """One frame as a table: one row per element or per cell.
-
-    Parameters
-    ----------
-    frame : Frame
-        A frame of a trajectory (:class:`~epifinger.analysis.frames.Frame`).
-    per : {"element", "cell"}
-        One row per element (``2 n_cells`` rows, in the frame's row order) or per cell.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Per element: ``time, step, element, cell, tag, type, typeid, x, y, vx, vy, Tx, Ty, g,
-        front, motile``. Per cell: ``time, step, cell, tag, type, typeid, x, y, vx, vy, Tx,
-        Ty, g, motile, length`` (see the module docstring for the meaning and units).
-
-    Raises
-    ------
-    ValueError
-        ``per`` is neither ``"element"`` nor ``"cell"``.
-    """
-    import pandas as pd
-
-    _check_per(per)
-    n = frame.n_elements
-    if per == "element":
-        data = {
-            "time": np.full(n, frame.time),
-            "step": np.full(n, frame.step, np.int64),
-            "element": np.arange(n, dtype=np.int64),
-            "cell": np.arange(n, dtype=np.int64) // 2,
-            "tag": frame.cell_id.astype(np.int64),
-            "type": _types(frame.typeid),
-            "typeid": frame.typeid.astype(np.int64),
-            "x": frame.pos[:, 0],
-            "y": frame.pos[:, 1],
-            "vx": frame.vel[:, 0],
-            "vy": frame.vel[:, 1],
-            "Tx": frame.traction[:, 0],
-            "Ty": frame.traction[:, 1],
-            "g": frame.g,
-            "front": frame.front.astype(bool),
-            "motile": frame.motile.astype(bool),
-        }
-        return pd.DataFrame(data)
-    c = frame.n_cells
-    centre = frame.cell_centre
-    vel = frame.cell_velocity
-    trac = frame.traction[0::2] + frame.traction[1::2]
-    d = frame.p1 - frame.p2
-    ct = frame.cell_type
-    data = {
-        "time": np.full(c, frame.time),
-        "step": np.full(c, frame.step, np.int64),
-        "cell": np.arange(c, dtype=np.int64),
-        "tag": frame.cell_id[0::2].astype(np.int64),
-        "type": _types(ct),
-        "typeid": ct.astype(np.int64),
-        "x": centre[:, 0],
-        "y": centre[:, 1],
-        "vx": vel[:, 0],
-        "vy": vel[:, 1],
-        "Tx": trac[:, 0],
-        "Ty": trac[:, 1],
-        "g": frame.cell_g,
-        "motile": (frame.motile[0::2] | frame.motile[1::2]).astype(bool),
-        "length": np.hypot(d[:, 0], d[:, 1]),
-    }
-    return pd.DataFrame(data)
-
-
-def _frame_indices(traj: Trajectory, every: int, frames: Iterable[int] | None) -> list[int]:
+def _frame_indices(traj, every: int, frames: Iterable[int] | None) -> list[int]:
     n = len(traj)
     if frames is not None:
         idx = [int(k) + n if int(k) < 0 else int(k) for k in frames]
@@ -147,14 +78,14 @@ def _frame_indices(traj: Trajectory, every: int, frames: Iterable[int] | None) -
     return list(range(0, n, int(every)))
 
 
-def trajectory_dataframe(traj: Trajectory, per: str = "cell", *, every: int = 1,
+def trajectory_dataframe(traj, per: str = "cell", *, every: int = 1,
                          frames: Iterable[int] | None = None) -> pd.DataFrame:
     """Several frames in one long table, with a ``frame`` column in front.
 
     Parameters
     ----------
     traj : Trajectory
-        An open trajectory.
+        An open trajectory (:class:`epifinger.analysis.frames.Trajectory`).
     per : {"cell", "element"}
         Rows per cell (default) or per element, as :func:`frame_dataframe`.
     every : int
@@ -182,15 +113,11 @@ def trajectory_dataframe(traj: Trajectory, per: str = "cell", *, every: int = 1,
 
 
 def _empty_frame():
-    from .frames import frame_from_arrays
-
     return frame_from_arrays(np.zeros((0, 2)), np.zeros((0, 2)), 1.0, 1.0)
 
 
-def _leaders_so_far(traj: Trajectory) -> list[set]:
+def _leaders_so_far(traj) -> list[set]:
     """Tags that were leaders in any frame up to each frame (inclusive)."""
-    from .claims import _typeid_cells
-
     seen: set = set()
     out = []
     for _, cid, lead in _typeid_cells(traj):
@@ -199,7 +126,7 @@ def _leaders_so_far(traj: Trajectory) -> list[set]:
     return out
 
 
-def front_series(traj: Trajectory, *, every: int = 1, frames: Iterable[int] | None = None,
+def front_series(traj, *, every: int = 1, frames: Iterable[int] | None = None,
                  **front_kw) -> pd.DataFrame:
     """The front and finger numbers of ``epifinger analyze`` at every frame, as a time series.
 
@@ -231,8 +158,6 @@ def front_series(traj: Trajectory, *, every: int = 1, frames: Iterable[int] | No
         chains), ``detached_clusters``, ``clusters_with_leader``, ``protrusions_per_100``.
     """
     import pandas as pd
-
-    from .front import analyze_front
 
     idx = _frame_indices(traj, every, frames)
     history = _leaders_so_far(traj) if idx else []
@@ -266,32 +191,95 @@ def front_series(traj: Trajectory, *, every: int = 1, frames: Iterable[int] | No
     return df.set_index("frame")
 
 
-def follow_cell(traj: Trajectory, tag: int, per: str = "cell", *, every: int = 1,
-                frames: Iterable[int] | None = None) -> pd.DataFrame:
-    """Follow one cell by its tag through the frames.
+def lineage_table(traj) -> pd.DataFrame:
+    """Every cell seen in a trajectory with its mother: the family tree as a table.
 
-    The row order of cells changes between frames (spatial sorting); the tag
-    (``log/particles/cell``) does not. A cell that divides keeps its tag, so its track goes
-    on through the division with one of the two daughters; the other gets a new tag.
+    Reads three chunks per frame (the count, the tags and the parents), not the particles.
 
     Parameters
     ----------
     traj : Trajectory
-        An open trajectory.
-    tag : int
-        The cell's tag (the ``tag`` column of :func:`frame_dataframe`).
-    per : {"cell", "element"}
-        One row per frame (the cell), or two (its elements).
-    every : int
-        Use every ``every``-th frame (ignored when ``frames`` is given).
-    frames : iterable of int, optional
-        The frame indices to use.
+        An open trajectory (:class:`epifinger.analysis.frames.Trajectory`).
 
     Returns
     -------
     pandas.DataFrame
-        The cell's rows of :func:`frame_dataframe` in every frame where it exists, with a
-        ``frame`` column in front, in frame order.
+        One row per tag, in tag order (a mother's tag is below her daughters'): ``tag``;
+        ``parent``, the mother's tag (-1: a cell of the initial tissue, or a trajectory that
+        does not record it); ``first_frame`` and ``first_time`` [t0], the first frame holding
+        the cell; ``born``, True when it appeared after the first frame (it was born by the
+        division of ``parent`` between frames ``first_frame - 1`` and ``first_frame``);
+        ``daughters``, how many daughters were born to it in the trajectory.
+    """
+    import pandas as pd
+
+    seen = np.zeros(0, np.int64)
+    tags, parents, firsts = [], [], []
+    for k, (tag, par) in enumerate(_cell_parents(traj.path)):
+        new = ~np.isin(tag, seen)
+        if new.any():
+            tags.append(tag[new])
+            parents.append(par[new])
+            firsts.append(np.full(int(new.sum()), k, np.int64))
+            seen = np.union1d(seen, tag[new])
+    tag = np.concatenate(tags) if tags else np.zeros(0, np.int64)
+    par = np.concatenate(parents) if parents else np.zeros(0, np.int64)
+    first = np.concatenate(firsts) if firsts else np.zeros(0, np.int64)
+    order = np.argsort(tag, kind="stable")
+    times = np.asarray(traj.times)
+    df = pd.DataFrame({
+        "tag": tag[order],
+        "parent": par[order],
+        "first_frame": first[order],
+        "first_time": times[first[order]] if first.size else np.zeros(0),
+        "born": first[order] > 0,
+    })
+    counts = df.loc[df.born, "parent"].value_counts()
+    df["daughters"] = df.tag.map(counts).fillna(0).astype(np.int64)
+    return df
+
+
+def follow_cell(traj, tag: int, per: str = "cell", *, every: int = 1,
+                frames: Iterable[int] | None = None, lineage: bool = False) -> pd.DataFrame:
+    """Follow one cell by its tag through the frames, and with ``lineage`` through its line.
+
+    The row order of cells changes between frames (spatial sorting); the tag
+    (``log/particles/cell``) does not. A cell that divides keeps its tag with the daughter that
+    holds its first element; the other daughter gets a new tag and the cell's tag as its
+    ``parent``. So the track of a tag goes on through its divisions: the row after each one
+    says so (``divided``), and the new daughter's own track starts there (``born``).
+
+    With ``lineage=True`` the table holds the whole line through the cell, as one follows a
+    cell through a movie: the track of its mother up to the cell's birth, of her mother up to
+    hers, and so on back to the first frame (``generation`` -1, -2, ...), the cell's own track
+    (0), and the tracks of all its descendants, daughters (1), their daughters (2), and so on
+    to the last frame. Its sisters (the mother's track after the birth, and her other
+    daughters) are not in it. ``df[df.tag == t]`` is one branch; ``parent`` draws the tree.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        An open trajectory (:class:`epifinger.analysis.frames.Trajectory`).
+    tag : int
+        The cell's tag (the ``tag`` column of :func:`frame_dataframe`).
+    per : {"cell", "element"}
+        One row per frame and cell, or two (its elements).
+    every : int
+        Use every ``every``-th frame (ignored when ``frames`` is given).
+    frames : iterable of int, optional
+        The frame indices to use.
+    lineage : bool
+        The cell's line (above) instead of the cell alone.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of :func:`frame_dataframe` of the cell (or its line) in every frame where it
+        exists, with a ``frame`` column in front, in frame order (within a frame by
+        generation, then tag), and the columns ``born`` (the cell was born since the previous
+        frame used), ``divided`` (its daughters born since the previous frame used) and, with
+        ``lineage``, ``generation``.  For the first frame used, "since the previous frame"
+        means since the frame before it in the trajectory.
 
     Raises
     ------
@@ -302,14 +290,43 @@ def follow_cell(traj: Trajectory, tag: int, per: str = "cell", *, every: int = 1
 
     _check_per(per)
     tag = int(tag)
+    tree = lineage_table(traj)
+    first = dict(zip(tree.tag.tolist(), tree.first_frame.tolist()))
+    parent = dict(zip(tree.tag.tolist(), tree.parent.tolist()))
+    # tag -> (generation, the frame before which its rows belong to the line; None: all)
+    members: dict = {tag: (0, None)}
+    if lineage and tag in first:
+        child, gen = tag, 0
+        while parent.get(child, -1) in first and first[child] > 0:
+            gen -= 1
+            members[parent[child]] = (gen, first[child])
+            child = parent[child]
+        for t, p in zip(tree.tag.tolist(), tree.parent.tolist()):  # mothers come first
+            if p in members and members[p][0] >= 0 and t not in members:
+                members[t] = (members[p][0] + 1, None)
+    births = tree.loc[tree.born, ["parent", "first_frame"]]
+    born_at = pd.Series(tree.first_frame.where(tree.born, -1).to_numpy(), index=tree.tag)
+    idx = _frame_indices(traj, every, frames)
+    used = sorted(set(idx))
+    before = {k: (used[i - 1] if i else k - 1) for i, k in enumerate(used)}
     parts = []
-    for k in _frame_indices(traj, every, frames):
+    for k in idx:
+        want = [t for t, (_, upto) in members.items() if upto is None or k < upto]
         fr = traj[k]
-        rows = np.flatnonzero(fr.cell_id == tag)
+        rows = np.flatnonzero(np.isin(fr.cell_id, want))
         if rows.size == 0:
             continue
         df = frame_dataframe(fr, per)
-        df = df.iloc[rows if per == "element" else np.unique(rows // 2)]
+        df = df.iloc[rows if per == "element" else np.unique(rows // 2)].copy()
+        lo = before[k]
+        b = df.tag.map(born_at).fillna(-1).to_numpy()
+        df["born"] = (b > lo) & (b <= k)
+        new = births[(births.first_frame > lo) & (births.first_frame <= k)]
+        df["divided"] = df.tag.map(new.parent.value_counts()).fillna(0).astype(np.int64)
+        if lineage:
+            df["generation"] = df.tag.map({t: g for t, (g, _) in members.items()}).astype(
+                np.int64)
+            df = df.sort_values(["generation", "tag"], kind="stable")
         df.insert(0, "frame", np.full(len(df), k, np.int64))
         parts.append(df)
     if not parts:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .frames import Frame
+from .frame import Frame
 
 __all__ = ["VoronoiImage", "voronoi", "voronoi_arrays", "voronoi_bruteforce", "grid_shape"]
 

@@ -20,13 +20,20 @@ __all__ = ["add_parser", "main"]
 
 UNITS = {"mu": "Pa s", "gamma": "Pa um", "a0": "Pa s/um^2", "b": "Pa s^3/um^4",
          "D_f": "um^2/s", "alpha": "1/s", "L": "um"}
-_SET_HELP = ("override a parameter; repeatable: "
-             + ", ".join(f"{k} [{u}]" for k, u in UNITS.items()))
 
 
 def _g(x: float | None, digits: int = 4) -> str:
     """A number rounded to ``digits`` significant digits (``-`` for None)."""
     return "-" if x is None else format(float(x), f".{digits}g")
+
+
+_DEFAULTS = FrontParams().to_dict()
+_SET_HELP = ("override a parameter; repeatable: "
+             + ", ".join(f"{k} [{u}] (default: {_g(_DEFAULTS[k])})" for k, u in UNITS.items()))
+#: the default parameters, under the help of `stability` and of each sub-command
+DEFAULTS_EPILOG = ("default parameters (Fig. 7 of the paper; change them with --set "
+                   "name=value): " + ", ".join(f"{k} = {_g(_DEFAULTS[k])} {u}"
+                                                for k, u in UNITS.items()))
 
 
 def _num(x):
@@ -158,11 +165,13 @@ def _common(sp, *, a1: bool, full: bool = True) -> None:
         sp.add_argument("--a1", type=float, required=True,
                         help="curvature coupling a1 [Pa s/um]")
     sp.add_argument("--geometry", choices=["semi-infinite", "strip"], default="semi-infinite",
-                    help="semi-infinite tissue or strip with a rear wall at distance L")
+                    help="semi-infinite tissue or strip with a rear wall at distance L "
+                    "(default: semi-infinite)")
     sp.add_argument("--L", type=float, default=None,
-                    help="strip width, front to rear wall [um] (default 100)")
+                    help=f"strip width, front to rear wall [um] (default: {_g(_DEFAULTS['L'])})")
     sp.add_argument("--wall-f", dest="wall_f", choices=["zero", "flux"], default="zero",
-                    help="f condition at the rear wall: f = 0 (zero) or df/dx = 0 (flux)")
+                    help="f condition at the rear wall: f = 0 (zero) or df/dx = 0 (flux) "
+                    "(default: zero)")
     sp.add_argument("--compressible", action="store_true",
                     help="compressible variant of the SI (no pressure, no continuity, no f: a1 "
                     "does not enter)")
@@ -184,13 +193,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Linear stability of the active-fluid front of the paper's continuum model "
         "(supplement, \"Stability analysis\"): the growth rate omega(q) of a front "
         "perturbation of wavenumber q, the critical curvature coupling a1, the most unstable q. "
-        "Units: lengths in um, times in s, q in 1/um, omega in 1/s, a1 in Pa s/um.")
+        "Units: lengths in um, times in s, q in 1/um, omega in 1/s, a1 in Pa s/um.",
+        epilog=DEFAULTS_EPILOG)
     sub = st.add_subparsers(
         dest="stability_command", metavar="{omega,threshold,most-unstable,figures}"
     )
     sub.required = True
 
-    om = sub.add_parser("omega", help="growth rate omega(q) [1/s] at wavenumbers q [1/um]")
+    om = sub.add_parser("omega", help="growth rate omega(q) [1/s] at wavenumbers q [1/um]",
+                        epilog=DEFAULTS_EPILOG)
     _common(om, a1=True)
     om.add_argument("--q", type=float, action="extend", nargs="+",
                     help="wavenumber(s) [1/um]: --q 0.01 0.1, or repeated --q 0.01 --q 0.1")
@@ -199,16 +210,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     om.set_defaults(func=cmd_omega)
 
     th = sub.add_parser("threshold",
-                        help="critical a1 [Pa s/um] and where in q [1/um] the instability appears")
+                        help="critical a1 [Pa s/um] and where in q [1/um] the instability appears",
+                        epilog=DEFAULTS_EPILOG)
     _common(th, a1=False, full=False)
     th.set_defaults(func=cmd_threshold)
 
     mu = sub.add_parser("most-unstable", help="most unstable q* [1/um], its growth rate "
-                        "[1/s] and the unstable band [1/um]")
+                        "[1/s] and the unstable band [1/um]", epilog=DEFAULTS_EPILOG)
     _common(mu, a1=True)
     mu.set_defaults(func=cmd_most_unstable)
 
-    fg = sub.add_parser("figures", help="Fig. 7 and the SI figures (PNG + PDF + CSV)")
+    fg = sub.add_parser("figures", help="Fig. 7 and the SI figures (PNG + PDF + CSV)",
+                        epilog=DEFAULTS_EPILOG)
     fg.add_argument("-o", "--output", required=True, help="output directory")
     fg.add_argument("--set", action="append", metavar="name=value", help=_SET_HELP)
     fg.add_argument("--json", action="store_true", help="print the written paths as JSON")

@@ -10,6 +10,7 @@ reduction.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,21 @@ class Threshold:
     q_limit: float
 
 
+#: a grid minimum of a1c(q) within this relative distance of a1c at the smallest q, or at a q
+#: below LONGWAVE_QL / (the longest length of the model), is the long-wave limit (threshold)
+LONGWAVE_RTOL = 1e-6
+LONGWAVE_QL = 1e-3
+
+
+def _longest_length(p: FrontParams, geometry: str) -> float:
+    """The longest length of the front model [um]: L (strip), 1/kappa, sqrt(D_f/alpha)."""
+    lengths = [1.0 / p.kappa]
+    if geometry == "strip":
+        lengths.append(p.L)
+    lengths.append(math.sqrt(p.D_f / p.alpha) if p.alpha > 0 else math.inf)
+    return max(lengths)
+
+
 def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infinite",
               wall_f: str = "zero", compressible: bool = False, couple_f: bool = False,
               qmin: float = 1e-6, qmax: float = 10.0, n: int = 121) -> Threshold:
@@ -97,7 +113,13 @@ def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infini
     Semi-infinite incompressible front: ``a1c`` increases with q (checked on the grid) and the
     infimum is the analytic long-wave limit ``gamma r3(0) / v0``. Otherwise ``a1c`` is minimised on
     a log grid ``[qmin, qmax]`` [1/um]; a minimum at the smallest q is extrapolated to ``q -> 0``
-    (Richardson, error linear in q) and reported with ``q_limit = 0``.
+    (Richardson, error linear in q) and reported with ``q_limit = 0``.  So is a minimum where
+    ``a1c`` is flat down to the smallest q: within a relative ``LONGWAVE_RTOL`` of the value
+    there, or at a q below ``LONGWAVE_QL`` over the model's longest length (the strip's L, the
+    hydrodynamic 1/kappa, the signal's sqrt(D_f/alpha)), where a1c(q) - a1c(0) ~ (q l)^2 lies
+    under the round-off of the solve.  A grid point a hair lower there is noise, not a finite
+    wavelength (without this the strip of ``L = 50`` reported q = 1.4e-6 1/um, a wavelength of
+    4.5 m).
     """
     p = params or FrontParams()
     _check_variant(geometry, wall_f)
@@ -107,6 +129,9 @@ def threshold(params: FrontParams | None = None, *, geometry: str = "semi-infini
     if not np.isfinite(a).any():
         return Threshold(float("inf"), float("nan"))  # a1 never destabilises
     i = int(np.argmin(a))
+    if i > 0 and (qs[i] * _longest_length(p, geometry) < LONGWAVE_QL
+                  or (np.isfinite(a[0]) and a[0] - a[i] <= LONGWAVE_RTOL * abs(a[i]))):
+        i = 0  # flat down to the smallest q within round-off: the long-wave limit
     if geometry == "semi-infinite" and i == 0:
         if compressible:
             return Threshold(_comp.a1_critical_longwave_compressible(p), 0.0)

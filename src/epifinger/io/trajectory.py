@@ -8,10 +8,11 @@ at the origin): simulation coordinates are ``position + box / 2``.  The schema (
 - ``particles/N``, ``particles/position`` (z = 0), ``particles/velocity``,
   ``particles/types`` = ["regular", "boundary", "leader"], ``particles/typeid``;
 - ``log/particles/cell`` int32 (cell tag, equal for the two elements of a cell),
+  ``log/particles/parent`` int32 (the tag of the cell's mother, -1 for none),
   ``log/particles/front`` uint8, ``log/particles/motile`` uint8, ``log/particles/traction``
-  float32 (N, 2) with T = xi v - m, ``log/particles/g`` float32;
+  float32 (N, 2) with T = xi v - m, ``log/particles/g`` float32 (1 for a leader's elements);
 - ``log/time`` float64 (t0 since release, negative before), ``log/divisions`` float32 (K, 2),
-  ``log/periodic_x`` uint8;
+  ``log/divisions/mother`` and ``log/divisions/daughter`` int32 (K), ``log/periodic_x`` uint8;
 - ``bonds/N``, ``bonds/types`` = ["cable"], ``bonds/typeid``, ``bonds/group`` (M, 2) uint32:
   the cable's links as element index pairs (i < k), so OVITO draws them.
 """
@@ -26,14 +27,37 @@ import gsd.hoomd
 import numpy as np
 
 from ..params import ConfigError
-from ..state import TYPE_NAMES, State
+from ..state import DL_WIDTH, LEADER, TYPE_NAMES, State
 
 __all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps", "set_times"]
 
 
 def make_frame(state: State, box: tuple[float, float], time: float, divisions: np.ndarray,
                periodic_x: bool) -> gsd.hoomd.Frame:
-    """A GSD frame of the live state."""
+    """A GSD frame of the live state.
+
+    Parameters
+    ----------
+    state : State
+        The live state.
+    box : (float, float)
+        Lx, Ly [l0].
+    time : float
+        t0 since the release (negative before).
+    divisions : (K, 4) or (K, 2) array
+        The divisions since the previous frame (:meth:`Simulation.pop_divisions
+        <epifinger.engine.Simulation.pop_divisions>`): centre x, y [l0], mother's tag,
+        daughter's tag; with two columns (centres only) the tags are written as -1.
+    periodic_x : bool
+        Periodic sides.
+
+    Returns
+    -------
+    gsd.hoomd.Frame
+        The frame of docs/OUTPUT.md.  ``particles/g`` is what a user means by the graded value
+        g(d): 1 for a leader's elements (g(0) at the leader), whereas the state keeps 0 for a
+        leader, whose values come from its own row of the type tables.
+    """
     n = state.n_cells
     ne = 2 * n
     lx, ly = box
@@ -55,13 +79,21 @@ def make_frame(state: State, box: tuple[float, float], time: float, divisions: n
     front = np.zeros(ne, np.uint8)
     idx = 2 * np.arange(n) + state.front[:n]
     front[idx] = motile
+    g = state.g[:ne].astype(np.float32)
+    g[np.repeat(state.ctype[:n] == LEADER, 2)] = 1.0  # g(d = 0): the reported value
+    div = np.asarray(divisions, np.float64)
+    div = div.reshape(len(div), -1) if div.size else np.zeros((0, DL_WIDTH))
+    tags = div[:, 2:4] if div.shape[1] >= 4 else np.full((len(div), 2), -1.0)
     f.log["particles/cell"] = np.repeat(state.tag[:n], 2).astype(np.int32)
+    f.log["particles/parent"] = np.repeat(state.parent[:n], 2).astype(np.int32)
     f.log["particles/front"] = front
     f.log["particles/motile"] = np.repeat(motile, 2).astype(np.uint8)
     f.log["particles/traction"] = state.T[:ne].astype(np.float32)
-    f.log["particles/g"] = state.g[:ne].astype(np.float32)
+    f.log["particles/g"] = g
     f.log["time"] = np.array([time], np.float64)
-    f.log["divisions"] = np.asarray(divisions, np.float32).reshape(-1, 2)
+    f.log["divisions"] = div[:, :2].astype(np.float32).reshape(-1, 2)
+    f.log["divisions/mother"] = tags[:, 0].astype(np.int32)
+    f.log["divisions/daughter"] = tags[:, 1].astype(np.int32)
     f.log["periodic_x"] = np.array([1 if periodic_x else 0], np.uint8)
     bonds = cable_bonds(state)
     f.bonds.N = len(bonds)

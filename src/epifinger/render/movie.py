@@ -18,10 +18,12 @@ import numpy as np
 
 from .._notebook import in_notebook as _in_notebook
 from ..analysis.frames import TYPE_BOUNDARY, TYPE_LEADER, Frame, open_trajectory
+from ..analysis.runinfo import run_d_max
 from ..analysis.voronoi import VoronoiImage, voronoi
 
 __all__ = ["COLOR_MODES", "MOVIE_FORMATS", "voronoi_rgb", "render_movie", "movie_frame",
-           "legend_band", "movie_resolution", "time_label", "TimeStamp"]
+           "legend_band", "movie_resolution", "time_label", "TimeStamp", "type_handles",
+           "TYPE_LABELS"]
 
 COLOR_MODES = ("type", "speed", "traction", "g")
 MOVIE_FORMATS = (".mp4", ".gif")
@@ -34,6 +36,8 @@ LEADER_RGB = np.array([214, 39, 40], np.uint8)
 BOUNDARY_RGB = np.array([31, 119, 180], np.uint8)
 CABLE_RGB = np.array([20, 20, 20], np.uint8)
 _CMAPS = {"speed": "viridis", "traction": "magma", "g": "plasma"}
+#: legend labels of the type colours, shared by the movie's band and the figures
+TYPE_LABELS = ("regular (colour per cell)", "boundary", "leader")
 
 
 def time_label(t: float) -> str:
@@ -46,6 +50,18 @@ def movie_resolution(Lx: float, height: float, size: int = DEFAULT_SIZE) -> floa
     """Default pixel size [l0]: ``size`` pixels on the longer side of the picture, but never
     fewer than 8 pixels per l0 (a large box gives a larger movie rather than invisible cells)."""
     return min(max(Lx, height) / size, 1.0 / MIN_PX_PER_L0)
+
+
+def type_handles(edgecolor="0.45") -> list:
+    """Legend patches of the ``type`` colours: regular (their mean pale colour), boundary, leader.
+
+    One definition for the movie's band and the figures, so a colour means the same everywhere.
+    """
+    from matplotlib.patches import Patch
+
+    regular = np.clip(_PALE.mean(0), 0, 255) / 255.0
+    colours = (regular, BOUNDARY_RGB / 255.0, LEADER_RGB / 255.0)
+    return [Patch(fc=c, ec=edgecolor, label=lab) for c, lab in zip(colours, TYPE_LABELS)]
 
 
 def _lut(name: str) -> np.ndarray:
@@ -79,13 +95,18 @@ def cell_values(frame: Frame, color: str) -> np.ndarray:
 
 
 def voronoi_rgb(
-    frame: Frame, vimg: VoronoiImage, color: str = "type", vmax: float | None = None
+    frame: Frame,
+    vimg: VoronoiImage,
+    color: str = "type",
+    vmax: float | None = None,
+    edge_width: int = 1,
 ) -> np.ndarray:
     """RGB image (ny, nx, 3) uint8 of the Voronoi picture; row 0 is the bottom of the box.
 
     ``color``: ``type`` (regular cells in pale varied colours, boundary blue, leader red),
     ``speed`` (cell speed, viridis, 0..vmax), ``traction`` (|T| of the nearer element, magma,
-    0..vmax) or ``g`` (graded value, plasma, 0..1).
+    0..vmax) or ``g`` (graded value, plasma, 0..1). Cell borders are darkened over
+    ``edge_width`` pixels (a picture on a fine grid needs more than one to show them).
     """
     if color not in COLOR_MODES:
         raise ValueError(f"unknown colour mode {color!r}; choose from {', '.join(COLOR_MODES)}")
@@ -110,6 +131,11 @@ def voronoi_rgb(
     edge = np.zeros_like(inside)
     edge[:, 1:] |= (lab[:, 1:] != lab[:, :-1]) & inside[:, 1:]
     edge[1:, :] |= (lab[1:, :] != lab[:-1, :]) & inside[1:, :]
+    for _ in range(1, edge_width):  # widen toward the lower-left, within the tissue
+        grown = edge.copy()
+        grown[:, :-1] |= edge[:, 1:]
+        grown[:-1, :] |= edge[1:, :]
+        edge = grown & inside
     out[edge] = (out[edge] * 0.75).astype(np.uint8)
     return out
 
@@ -238,7 +264,6 @@ def legend_band(
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     if color not in COLOR_MODES:
         raise ValueError(f"unknown colour mode {color!r}; choose from {', '.join(COLOR_MODES)}")
@@ -250,10 +275,7 @@ def legend_band(
     font = max(7.0, 0.26 * h * 72.0 / dpi)  # points
     cable_handle = Line2D([], [], color=CABLE_RGB / 255.0, lw=1.5, label="cable link")
     if color == "type":
-        regular = np.clip(_PALE.mean(0), 0, 255) / 255.0
-        handles = [Patch(fc=regular, ec="0.45", label="regular (colour per cell)"),
-                   Patch(fc=BOUNDARY_RGB / 255.0, ec="0.45", label="boundary"),
-                   Patch(fc=LEADER_RGB / 255.0, ec="0.45", label="leader")]
+        handles = type_handles()
         if cable:
             handles.append(cable_handle)
         ncol = len(handles) if width >= 640 else 2
@@ -314,8 +336,6 @@ def render_movie(
     ``run/movie_<color>.mp4``).
     """
     import imageio_ffmpeg
-
-    from ..analysis.cli import run_d_max
 
     if color not in COLOR_MODES:
         raise ValueError(f"unknown colour mode {color!r}; choose from {', '.join(COLOR_MODES)}")

@@ -5,6 +5,30 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def verdict_lines(records: list[dict], scale: str) -> list[str]:
+    """The lines ``epifinger claims`` prints: one per claim, with the scale's warning first.
+
+    Parameters
+    ----------
+    records : list of dict
+        The records of ``claims.json`` (``id``, ``verdict``, ``pass_fraction``, ``claim``).
+    scale : str
+        The report's scale (a key of :data:`epifinger.report.plan.SCALES`).
+
+    Returns
+    -------
+    list of str
+        ``note: ...`` when the scale's verdicts mean nothing (``tiny``), then the verdicts.
+    """
+    from .plan import SCALES
+
+    sc = SCALES.get(scale)
+    lines = [f"note: {sc.warning}"] if sc is not None and sc.warning else []
+    lines += [f"{r['id']:<4} {r['verdict']:<5} {r['pass_fraction']:>4.0%}  {r['claim']}"
+              for r in records]
+    return lines
+
+
 def _cmd_claims(args) -> int:
     from .report import claims_report
 
@@ -16,8 +40,8 @@ def _cmd_claims(args) -> int:
         print(f"epifinger: claims interrupted; rerun the same command to go on in "
               f"{args.output}")
         return 130
-    for r in records:
-        print(f"{r['id']:<4} {r['verdict']:<5} {r['pass_fraction']:>4.0%}  {r['claim']}")
+    for line in verdict_lines(records, args.scale):
+        print(line)
     print(f"{args.output}/claims.json, {args.output}/index.html")
     return 0
 

@@ -71,11 +71,13 @@ def _profile(p) -> list:
 def _main_quantities(run: Path, traj, scale: Scale) -> dict:
     from ..analysis import claims as C
     from ..analysis.front import analyze_front
+    from ..analysis.window import DEFAULT_WINDOW, windowed_frame
 
     q: dict = {}
     for label, t in (("main", scale.t_main), ("c4", scale.t_c4)):
         k = traj.index_at(t)
-        fr = traj[k]
+        # velocities as displacements over 10 t0, tractions averaged over the same frames
+        fr = windowed_frame(traj, k, DEFAULT_WINDOW)
         fa = analyze_front(fr, leader_ids=C.leader_history(traj, k))
         bumps = analyze_front(fr, require_leader=False)
         rec = {"time": _f(fr.time), "front_std": _f(fa.front_std),

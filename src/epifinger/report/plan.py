@@ -30,7 +30,8 @@ class Scale:
 
     ``t_main``: C1, C2, C3, C5-C8 (610 in the paper); ``t_c4``: C4 (550); ``t_r``: the leader
     removal of S4/S5 (610), measured at ``t_r + delays`` (50, 100, 200); ``tip_window``: the
-    interval of C1's tip speed.
+    interval of C1's tip speed.  ``warning``: printed next to the verdicts of a scale whose
+    verdicts mean nothing (empty: none).
     """
 
     name: str
@@ -42,6 +43,7 @@ class Scale:
     delays: tuple
     tip_window: tuple
     forbid_radius: float
+    warning: str = ""
 
     @property
     def t_ablation_end(self) -> float:
@@ -72,7 +74,11 @@ SCALES = {
                                   "output.checkpoint_interval=5.0", "run.dt=0.01",
                                   "prepare.dt=0.0", "leader.side_margin=4.0",
                                   "leader.exclusion_radius=10.0"),
-                  16.0, 12.0, 10.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0),
+                  16.0, 12.0, 10.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0,
+                  warning="--scale tiny is a plumbing check of the report (a 24 x 10 l0 strip "
+                          "for 16 t0: too small and too short to grow a finger), so most claims "
+                          "fail there whatever the model does; the verdicts below say nothing "
+                          "about it: use --scale demo or paper"),
 }
 
 #: experiment -> (preset, what it is)

@@ -39,6 +39,7 @@ FIGURES = {
 
 
 def _prepare_strip(report: Path, s1_config: Path, quiet: bool) -> Path:
+    from ..io.checkpoint import checkpoint_path
     from ..io.config import load
     from ..runner import prepare, resume
 
@@ -46,7 +47,7 @@ def _prepare_strip(report: Path, s1_config: Path, quiet: bool) -> Path:
     if (strip / "strip.npz").is_file():
         return strip
     cfg = load(s1_config)
-    if (strip / "config.toml").is_file():
+    if checkpoint_path(strip).is_file():  # (before its first checkpoint: prepare it again)
         res = resume(strip, quiet=quiet)
     else:
         res = prepare(cfg, strip, force=True, quiet=quiet)
@@ -189,6 +190,8 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
         raise ConfigError(f"--scale {scale!r}: one of {', '.join(SCALES)}")
     if seeds < 1:
         raise ConfigError(f"--seeds {seeds}: must be >= 1")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers {workers}: must be >= 1")
     sc = SCALES[scale]
     report = Path(out)
     report.mkdir(parents=True, exist_ok=True)

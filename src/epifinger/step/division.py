@@ -8,9 +8,9 @@ import numpy as np
 from numba import njit
 
 from .laws import rcc_of_length
-from .layout import (I_CURSOR, I_DEFERRED, I_NCELLS, I_NDIVLOG, I_NEXT_TAG, LEADER, P_DIV_R,
-                     P_DIV_RMIN, P_LX, P_LY, P_MAXDIV, P_PERIODIC, P_RCC_F, P_RCC_MAX,
-                     P_RCC_MIN, REGULAR)
+from .layout import (DL_DAUGHTER, DL_MOTHER, DL_X, DL_Y, I_CURSOR, I_DEFERRED, I_NCELLS,
+                     I_NDIVLOG, I_NEXT_TAG, LEADER, P_DIV_R, P_DIV_RMIN, P_LX, P_LY, P_MAXDIV,
+                     P_PERIODIC, P_RCC_F, P_RCC_MAX, P_RCC_MIN, REGULAR)
 
 
 @njit(cache=True)
@@ -34,13 +34,15 @@ def _place_near(x, src, dst, u1, u2, radius, P):
 
 
 @njit(cache=True)
-def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag, clen, rcc,
-            invrcc, divflag, rng_buf, divlog):
+def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag, parent,
+            clen, rcc, invrcc, divflag, rng_buf, divlog):
     """Divide the flagged cells, in cell order.
 
     Cell c = (a, b) becomes c = (a, a') and d = (b, b'), a' and b' uniform in the annulus
     division_min_radius < r < division_radius around a and b.  Daughters are non-motile, keep
-    the velocity memory and the type (a leader's second daughter is regular); d gets a new tag.
+    the velocity memory and the type (a leader's second daughter is regular); d gets a new tag
+    and ``parent[d]`` = the tag of c (c keeps its tag and its parent).  Each division appends a
+    row to ``divlog``: its centre and the tags of c and d (columns ``DL_*`` of layout.py).
     The cable links of b move with it to 2d; the new elements have none.
     Uses four uniforms per division from the buffer, after the 2 n_cells of the per-cell pass.
     """
@@ -64,10 +66,12 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
         if periodic:
             cx -= lx * np.rint(cx / lx)
         k = ints[I_NDIVLOG]
-        divlog[k, 0] = x[a, 0] + 0.5 * cx
+        divlog[k, DL_X] = x[a, 0] + 0.5 * cx
         if periodic:
-            divlog[k, 0] -= lx * math.floor(divlog[k, 0] / lx)
-        divlog[k, 1] = 0.5 * (x[a, 1] + x[b, 1])
+            divlog[k, DL_X] -= lx * math.floor(divlog[k, DL_X] / lx)
+        divlog[k, DL_Y] = 0.5 * (x[a, 1] + x[b, 1])
+        divlog[k, DL_MOTHER] = tag[c]
+        divlog[k, DL_DAUGHTER] = ints[I_NEXT_TAG]
         ints[I_NDIVLOG] = k + 1
         u = base + 4 * done
         # 2d takes over the old element b with its state of this step; the new elements b (next
@@ -105,6 +109,7 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
         vm[d, 0] = vm[c, 0]
         vm[d, 1] = vm[c, 1]
         tag[d] = ints[I_NEXT_TAG]
+        parent[d] = tag[c]
         ints[I_NEXT_TAG] += 1
         for cc in (c, d):
             px = x[2 * cc, 0] - x[2 * cc + 1, 0]

@@ -67,6 +67,11 @@ I_BOUNDARY_OFF = 26  # 1 after a remove_boundary event
 N_INTS = 32
 MAX_ZONES = 64
 MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)
+# Columns of State.divlog (float64, one row per division not yet written to the trajectory):
+# the centre [l0], then the tags of the mother (the cell that keeps its tag) and of the new
+# daughter, exact as float64 (tags < 2**53).
+DL_X, DL_Y, DL_MOTHER, DL_DAUGHTER = 0, 1, 2, 3
+DL_WIDTH = 4
 
 # ---------------------------------------------------------------------------- return codes
 OK = 0
@@ -81,7 +86,7 @@ ERR_LENGTH = 13     # a cell reached the divergence R_contr of the intracellular
 ERROR_TEXT = {
     ERR_NAN: "a position became NaN or infinite",
     ERR_DISP: "an element moved more than engine.max_displacement in one step (the step is "
-              "unstable: reduce run.dt)",
+              "unstable)",
     ERR_BOX: "an element left the box",
     ERR_LENGTH: "the cell reached the divergence of the intracellular force (l >= R_contr)",
 }

@@ -28,10 +28,10 @@ leader_pass = boundary_pass = link_pass = cable_pass = None
 
 
 def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints, nsteps, x,
-             v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, clen, rcc, invrcc,
-             rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill, bin_elems,
-             bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cx, cy, cd, gt, gl, sj,
-             sx, sy):
+             v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, parent, clen, rcc,
+             invrcc, rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill,
+             bin_elems, bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cx, cy, cd, gt,
+             gl, sj, sx, sy):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
@@ -102,8 +102,8 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
                     return status[c]
         ints[I_CURSOR] += 2 * n
         if ndiv > 0:
-            _divide(P, ints, n, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag, clen,
-                    rcc, invrcc, divflag, rng_buf, divlog)
+            _divide(P, ints, n, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag,
+                    parent, clen, rcc, invrcc, divflag, rng_buf, divlog)
             ints[I_REBUILD] = 1
         if nfar > 0:
             ints[I_REBUILD] = 1

@@ -16,8 +16,8 @@ def _cmd_sweep(args) -> int:
     from .spec import SPEC_KEYS, load_spec
 
     if args.metrics:
-        for name, (line, _) in METRICS.items():
-            print(f"{name:<22} {line}")
+        for name, m in METRICS.items():
+            print(f"{name:<22} {m.line}")
         return EXIT_OK
     if args.keys:
         for name, line in SPEC_KEYS.items():

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..params import ConfigError
+from .metrics import METRICS
 from .spec import SweepSpec, Task, spec_to_dict
 from .worker import _error_rows, read_rows, rows_cover, run_task, select_rows
 
@@ -24,6 +25,8 @@ __all__ = ["run_sweep", "run_sweeps", "SweepResult", "results_frame", "write_res
            "local_cluster", "slurm_cluster", "slurm_options", "cores", "RESULT_FILES"]
 
 RESULT_FILES = ("results.csv", "results.parquet", "results.nc")
+# the fill value of a count (an integer metric) in results.nc where no run gave it
+_INT_FILL = -1
 # one thread of everything per worker; no statistical profiler (it samples the task's thread
 # every 10 ms, which only slows a task that spends its time in one compiled call)
 _WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
@@ -102,10 +105,12 @@ def slurm_cluster(spec: SweepSpec):
     """A ``dask_jobqueue.SLURMCluster`` from the spec's ``[slurm]`` table (no job started)."""
     from dask_jobqueue import SLURMCluster
 
+    opts = slurm_options(spec)
     try:
-        return SLURMCluster(**slurm_options(spec))
-    except (TypeError, ValueError) as e:
-        raise ConfigError(f"{spec.source}: [slurm]: {e}") from None
+        return SLURMCluster(**opts)
+    except (TypeError, ValueError) as e:  # one line: dask_jobqueue's text lists its internals
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ConfigError(f"{spec.source}: [slurm]: {first}") from None
 
 
 def _columns(spec: SweepSpec) -> list[str]:
@@ -115,8 +120,26 @@ def _columns(spec: SweepSpec) -> list[str]:
     return keys
 
 
+def _param_unit(key: str) -> str:
+    """The unit of a config key (``leader.m_max``: F0) from its field metadata; "1" if none."""
+    import dataclasses
+
+    from ..params import Config
+
+    sec, _, name = key.partition(".")
+    try:
+        meta = {f.name: f.metadata for f in dataclasses.fields(getattr(Config(), sec))}[name]
+    except (AttributeError, KeyError, TypeError):
+        return "1"
+    return meta.get("unit") or "1"
+
+
 def results_frame(spec: SweepSpec, tasks: list[Task], rows_of: dict):
-    """The tidy table: one row per task and time, in the order of the spec's points."""
+    """The tidy table: one row per task and time, in the order of the spec's points.
+
+    ``point``, ``replicate``, ``seed`` and the counts (metrics with ``integer``) are integer
+    columns (a count that a failed run did not give is ``<NA>``: pandas' nullable Int64).
+    """
     import numpy as np
     import pandas as pd
 
@@ -137,14 +160,25 @@ def results_frame(spec: SweepSpec, tasks: list[Task], rows_of: dict):
     cols = ["key", "point", *keys, "replicate", "seed", "time", "frame_time", *spec.metrics,
             "error"]
     df = pd.DataFrame.from_records(records, columns=cols)
+    df = df.astype({"point": "int64", "replicate": "int64", "seed": "int64", "time": "float64",
+                    "frame_time": "float64"})
+    for m in spec.metrics:
+        df[m] = df[m].astype("float64")
+        if METRICS[m].integer:
+            df[m] = df[m].round().astype("Int64")
     if not df.empty:
         df = df.sort_values(["point", "replicate", "time"], kind="stable").reset_index(drop=True)
     return df
 
 
 def _dataset(spec: SweepSpec, df):
-    """The table as an xarray Dataset: grid dims (or ``point``), ``replicate``, ``time``."""
+    """The table as an xarray Dataset: grid dims (or ``point``), ``replicate``, ``time``.
+
+    Every variable has ``units`` (the metric registry's, :data:`METRICS`) and ``long_name``;
+    a count is int32, with ``_FillValue`` -1 where some run did not give it.
+    """
     import numpy as np
+    import pandas as pd
     import xarray as xr
 
     times = sorted(df["time"].unique()) if not df.empty else list(spec.times)
@@ -158,20 +192,34 @@ def _dataset(spec: SweepSpec, df):
         coords = {"point": list(range(len(spec.points)))}
         index = lambda row: (int(row["point"]),)  # noqa: E731
     shape = [len(coords[d]) for d in dims] + [len(reps), len(times)]
-    data = {m: np.full(shape, np.nan) for m in spec.metrics}
+    data = {m: (np.full(shape, _INT_FILL, np.int32) if METRICS[m].integer
+                else np.full(shape, np.nan)) for m in spec.metrics}
+    frame_time = np.full(shape, np.nan)
     failed = np.full(shape, -1, np.int8)  # -1: not run
     tpos = {t: i for i, t in enumerate(times)}
     for _, row in df.iterrows():
         ix = index(row) + (int(row["replicate"]), tpos[row["time"]])
         for m in spec.metrics:
-            data[m][ix] = row[m]
+            if not pd.isna(row[m]):
+                data[m][ix] = row[m]
+        frame_time[ix] = row["frame_time"]
         failed[ix] = 1 if row["error"] else 0
     all_dims = dims + ["replicate", "time"]
     ds = xr.Dataset({m: (all_dims, v) for m, v in data.items()},
                     coords={**coords, "replicate": reps, "time": np.asarray(times, float)})
+    for m in spec.metrics:
+        ds[m].attrs.update(units=METRICS[m].unit, long_name=METRICS[m].line)
+        if METRICS[m].integer and (data[m] == _INT_FILL).any():
+            ds[m].encoding["_FillValue"] = np.int32(_INT_FILL)  # xarray reads NaN there
+    ds["frame_time"] = (all_dims, frame_time)
+    ds["frame_time"].attrs.update(units="t0", long_name="time of the frame measured, the "
+                                  "nearest to time (after the release)")
     ds["failed"] = (all_dims, failed)
     ds["failed"].attrs["meaning"] = "1: the run failed (see results.csv), 0: ok, -1: not run"
     ds["seed"] = ("replicate", np.asarray(spec.seeds(), np.int64))
+    ds["seed"].attrs["long_name"] = "run.seed of each replicate (the same at every point)"
+    ds["time"].attrs.update(units="t0", long_name="time of the measurement after the release")
+    ds["replicate"].attrs["long_name"] = "replicate index"
     if not spec.is_grid:
         for k in _columns(spec):
             vals = [p.get(k) for p in spec.points]
@@ -180,6 +228,8 @@ def _dataset(spec: SweepSpec, df):
             else:
                 ds.coords[k] = ("point", np.asarray(["" if v is None else str(v)
                                                      for v in vals]))
+    for k in _columns(spec):  # an override key: the unit of its config field
+        ds[k].attrs.update(units=_param_unit(k), long_name=f"the config key {k}")
     ds.attrs.update(base=spec.base, root_seed=spec.root_seed, replicates=spec.replicates,
                     spec=json.dumps(spec_to_dict(spec)))
     return ds

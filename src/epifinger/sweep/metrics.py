@@ -14,10 +14,11 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["METRICS", "measure", "MetricContext"]
+__all__ = ["METRICS", "Metric", "measure", "MetricContext"]
 
 
 @dataclass
@@ -40,7 +41,9 @@ class MetricContext:
 
     @property
     def frame(self):
-        return self._get("frame", lambda: self.traj[self.index])
+        # velocities as displacements over the window, tractions averaged (analysis/window.py)
+        from ..analysis.window import DEFAULT_WINDOW, windowed_frame
+        return self._get("frame", lambda: windowed_frame(self.traj, self.index, DEFAULT_WINDOW))
 
     @property
     def history(self) -> set:
@@ -83,6 +86,28 @@ class MetricContext:
             cfg = tomllib.loads((self.run / "config.toml").read_text())
             return float(cfg["box"]["strip_height"])
         return self._get("strip_height", make)
+
+
+class Metric(NamedTuple):
+    """One metric of the registry: what it is, how it is measured, its unit.
+
+    Attributes
+    ----------
+    line : str
+        One line saying what it measures (``epifinger sweep --metrics``).
+    fn : callable
+        ``fn(MetricContext) -> float``; NaN when there is nothing to measure.
+    unit : str
+        Its unit in the simulation's units (``l0``, ``t0``, ``F0``, ``l0/t0``; ``1``:
+        dimensionless or a count); the ``units`` attribute of its variable in ``results.nc``.
+    integer : bool
+        A count: an integer column in ``results.csv``, ``.parquet`` and ``.nc``.
+    """
+
+    line: str
+    fn: Callable[[MetricContext], float]
+    unit: str
+    integer: bool = False
 
 
 def _finger(key):
@@ -149,46 +174,50 @@ def _detachments(c):
     return float(c.summary.get("detachments", 0))
 
 
-#: name -> (one line, function of a MetricContext)
-METRICS: dict = {
-    "front_std": ("std(h) of the sheet front outside fingers and wall margins [l0]",
-                  lambda c: float(c.front.front_std)),
-    "baseline": ("baseline height y_b of the front, median h outside fingers [l0]",
-                 lambda c: float(c.front.baseline)),
-    "front_height": ("advance of the baseline above the strip's initial top, y_b - strip_height "
-                     "[l0]", lambda c: float(c.front.baseline) - c.strip_height),
-    "n_fingers": ("number of fingers (regions above y_b + 3 l0 holding or having held a leader)",
-                  _n_fingers),
-    "fingers_per_100": ("fingers per 100 l0 of front", _fingers_per_100),
-    "finger_length": ("L_f of the longest finger, 0 without a finger [l0]", _finger_length),
-    "mean_finger_length": ("mean L_f over the fingers, NaN without one [l0]",
-                           _mean_finger_length),
-    "finger_width": ("W_f of the longest finger, width at mid-height [l0]", _finger("width")),
-    "finger_aspect": ("L_f / W_f of the longest finger", _finger("aspect")),
-    "f30": ("fraction of the longest finger's elements moving within 30 deg of its axis",
-            _finger("f30")),
-    "sideways": ("fraction of the longest finger's elements moving at 60-120 deg to its axis",
-                 _finger("sideways")),
-    "speed_spearman": ("Spearman rho between speed and d along the longest finger (C5)",
-                       _finger("speed_spearman")),
-    "tip_base_speed_ratio": ("speed of the tip bin over the base bin of the longest finger",
-                             _finger("tip_base_speed_ratio")),
-    "T_l_tip": ("T_l in the tip bin d in [0, 0.1] of the longest finger [F0]",
-                _finger("T_l_tip")),
-    "T_in_edge": ("mean inward transverse traction over |s| >= 0.4 of the longest finger [F0]",
-                  _finger("T_in_edge")),
-    "tip_speed_ratio": ("tip speed over baseline front speed of the longest finger over "
-                        "[0.49 t, t]", _tip_speed_ratio),
-    "longest_bump": ("L_f of the longest bump of the front, leaders or not [l0]",
-                     _longest_bump),
-    "bumps": ("bumps of the front with L_f >= 10 l0 and L_f/W_f >= 1.5, leaders or not",
-              _bumps),
-    "mean_speed": ("mean element speed [l0/t0]", _mean_speed),
-    "cells": ("number of cells", _cells),
-    "leaders": ("number of leader cells in the frame", _leaders),
-    "leader_demotions": ("leader demotions seen between frames up to t", _demotions),
-    "detachments": ("clusters that broke away holding a leader, over the whole run "
-                    "(summary.json)", _detachments),
+#: name -> Metric(one line, function of a MetricContext, unit, integer)
+METRICS: dict[str, Metric] = {
+    "front_std": Metric("std(h) of the sheet front outside fingers and wall margins [l0]",
+                        lambda c: float(c.front.front_std), "l0"),
+    "baseline": Metric("baseline height y_b of the front, median h outside fingers [l0]",
+                       lambda c: float(c.front.baseline), "l0"),
+    "front_height": Metric("advance of the baseline above the strip's initial top, "
+                           "y_b - strip_height [l0]",
+                           lambda c: float(c.front.baseline) - c.strip_height, "l0"),
+    "n_fingers": Metric("number of fingers (regions above y_b + 3 l0 holding or having held a "
+                        "leader)", _n_fingers, "1", integer=True),
+    "fingers_per_100": Metric("fingers per 100 l0 of front", _fingers_per_100, "1/(100 l0)"),
+    "finger_length": Metric("L_f of the longest finger, 0 without a finger [l0]",
+                            _finger_length, "l0"),
+    "mean_finger_length": Metric("mean L_f over the fingers, NaN without one [l0]",
+                                 _mean_finger_length, "l0"),
+    "finger_width": Metric("W_f of the longest finger, width at mid-height [l0]",
+                           _finger("width"), "l0"),
+    "finger_aspect": Metric("L_f / W_f of the longest finger", _finger("aspect"), "1"),
+    "f30": Metric("fraction of the longest finger's elements moving within 30 deg of its axis",
+                  _finger("f30"), "1"),
+    "sideways": Metric("fraction of the longest finger's elements moving at 60-120 deg to its "
+                       "axis", _finger("sideways"), "1"),
+    "speed_spearman": Metric("Spearman rho between speed and d along the longest finger (C5)",
+                             _finger("speed_spearman"), "1"),
+    "tip_base_speed_ratio": Metric("speed of the tip bin over the base bin of the longest "
+                                   "finger", _finger("tip_base_speed_ratio"), "1"),
+    "T_l_tip": Metric("T_l in the tip bin d in [0, 0.1] of the longest finger [F0]",
+                      _finger("T_l_tip"), "F0"),
+    "T_in_edge": Metric("mean inward transverse traction over |s| >= 0.4 of the longest finger "
+                        "[F0]", _finger("T_in_edge"), "F0"),
+    "tip_speed_ratio": Metric("tip speed over baseline front speed of the longest finger over "
+                              "[0.49 t, t]", _tip_speed_ratio, "1"),
+    "longest_bump": Metric("L_f of the longest bump of the front, leaders or not [l0]",
+                           _longest_bump, "l0"),
+    "bumps": Metric("bumps of the front with L_f >= 10 l0 and L_f/W_f >= 1.5, leaders or not",
+                    _bumps, "1", integer=True),
+    "mean_speed": Metric("mean element speed [l0/t0]", _mean_speed, "l0/t0"),
+    "cells": Metric("number of cells", _cells, "1", integer=True),
+    "leaders": Metric("number of leader cells in the frame", _leaders, "1", integer=True),
+    "leader_demotions": Metric("leader demotions seen between frames up to t", _demotions, "1",
+                               integer=True),
+    "detachments": Metric("clusters that broke away holding a leader, over the whole run "
+                          "(summary.json)", _detachments, "1", integer=True),
 }
 
 
@@ -204,6 +233,6 @@ def measure(run: str | Path, metrics, times) -> list[dict]:
             c = MetricContext(run, traj, float(t))
             row = {"time": float(t), "frame_time": float(c.frame.time)}
             for m in metrics:
-                row[m] = float(METRICS[m][1](c))
+                row[m] = float(METRICS[m].fn(c))
             rows.append(row)
     return rows

@@ -8,7 +8,8 @@ caused it.
 The format (docs/SWEEPS.md)::
 
     base = "s1"               # a preset or a config file
-    from = "strip/"           # optional prepared strip (else each point prepares its own)
+    from = "strip/"           # optional prepared strip (else each point prepares its own);
+                              # relative: to the spec file's folder
     until = 610.0             # optional: run.until of every point (default: the base's)
     replicates = 5
     root_seed = 20261213
@@ -31,7 +32,9 @@ drawn as one 31-bit word (:func:`replicate_seeds`); every point shares the same 
 
 from __future__ import annotations
 
+import difflib
 import hashlib
+import inspect
 import itertools
 import math
 import os
@@ -46,12 +49,13 @@ from ..io.config import load, parse_override, to_toml, toml_value
 from ..params import Config, ConfigError
 
 __all__ = ["SweepSpec", "Task", "load_spec", "parse_spec", "replicate_seeds", "point_key",
-           "SPEC_KEYS"]
+           "SPEC_KEYS", "slurm_keywords"]
 
 #: the keys of a spec, with one line each (``epifinger sweep --help`` and docs/SWEEPS.md)
 SPEC_KEYS = {
     "base": "a preset name or a config file that every point starts from",
-    "from": "a prepared strip (`epifinger prepare`) that every point starts from (optional)",
+    "from": "a prepared strip (`epifinger prepare`) that every point starts from (optional; "
+            "a relative path is relative to the spec file's folder)",
     "until": "run.until of every point [t0 after release] (optional)",
     "replicates": "number of replicate seeds per point (>= 1)",
     "root_seed": "root of the SeedSequence that derives the replicate seeds (>= 0)",
@@ -204,8 +208,71 @@ def _check_override_key(src: str, where: str, key: str) -> None:
     parse_override(f"{key}=0")
 
 
-def parse_spec(d: dict, source: str = "<spec>") -> SweepSpec:
-    """Check a spec given as nested dicts (as read from TOML) and return a :class:`SweepSpec`."""
+def slurm_keywords() -> tuple[str, ...] | None:
+    """The keys a spec's ``[slurm]`` table may hold: ``jobs`` and the keywords that
+    ``dask_jobqueue.SLURMCluster`` takes (its own and those of its job class), sorted.
+
+    Returns
+    -------
+    tuple of str or None
+        The allowed keys; None when dask_jobqueue cannot be imported (nothing to check
+        against).
+    """
+    try:
+        from dask_jobqueue import SLURMCluster
+    except ImportError:  # pragma: no cover - a dependency
+        return None
+    internal = {"self", "job_cls", "job_kwargs", "base_class_kwargs", "scheduler", "loop",
+                "kwargs", "args"}
+    keys = {"jobs"}
+    for fn in (SLURMCluster.__init__, SLURMCluster.job_cls.__init__,
+               *(c.__init__ for c in SLURMCluster.job_cls.__mro__[1:] if "__init__" in vars(c))):
+        try:
+            params = inspect.signature(fn).parameters.values()
+        except (TypeError, ValueError):  # pragma: no cover - a builtin
+            continue
+        keys |= {q.name for q in params if q.kind in (q.POSITIONAL_OR_KEYWORD, q.KEYWORD_ONLY)}
+    keys -= internal
+    keys.discard("name")  # the cluster's and each job's name: set by the cluster
+    return tuple(sorted(keys))
+
+
+def _check_slurm(src: str, slurm: dict) -> None:
+    allowed = slurm_keywords() if slurm else None
+    if allowed is None:
+        return
+    for k in slurm:
+        if k not in allowed:
+            near = difflib.get_close_matches(k, allowed, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise ConfigError(f"{src}: [slurm] {k!r} is not a SLURMCluster keyword{hint}; "
+                              "allowed: " + ", ".join(allowed))
+
+
+def parse_spec(d: dict, source: str = "<spec>", folder: str | os.PathLike | None = None
+               ) -> SweepSpec:
+    """Check a spec given as nested dicts (as read from TOML) and return a :class:`SweepSpec`.
+
+    Parameters
+    ----------
+    d : dict
+        The spec's keys (``SPEC_KEYS``).
+    source : str
+        What the error messages call the spec (its file name).
+    folder : path, optional
+        The folder a relative ``from`` is relative to (:func:`load_spec`: the spec file's
+        folder); None: the current folder.
+
+    Returns
+    -------
+    SweepSpec
+        The checked spec; ``from_dir`` is ``from`` joined to ``folder``.
+
+    Raises
+    ------
+    epifinger.params.ConfigError
+        A key or value that is not allowed; the message names it.
+    """
     from .metrics import METRICS
 
     src = source
@@ -262,6 +329,8 @@ def parse_spec(d: dict, source: str = "<spec>") -> SweepSpec:
     from_dir = d.get("from")
     if from_dir is not None and (not isinstance(from_dir, str) or not from_dir):
         raise ConfigError(f"{src}: from must be a folder (a prepared strip)")
+    if from_dir is not None and folder is not None and not Path(from_dir).is_absolute():
+        from_dir = os.path.normpath(Path(folder) / from_dir)  # relative to the spec's folder
 
     if "grid" in d and "points" in d:
         raise ConfigError(f"{src}: give either [grid] or [[points]], not both")
@@ -297,6 +366,7 @@ def parse_spec(d: dict, source: str = "<spec>") -> SweepSpec:
         raise ConfigError(f"{src}: slurm must be a table of SLURMCluster keywords")
     if "jobs" in slurm and (not isinstance(slurm["jobs"], int) or slurm["jobs"] < 1):
         raise ConfigError(f"{src}: slurm.jobs = {slurm['jobs']!r}: must be an integer >= 1")
+    _check_slurm(src, slurm)
 
     return SweepSpec(base=base, replicates=replicates, root_seed=root_seed,
                      metrics=tuple(metrics), times=times, from_dir=from_dir, until=until,
@@ -305,7 +375,7 @@ def parse_spec(d: dict, source: str = "<spec>") -> SweepSpec:
 
 
 def load_spec(path: str | os.PathLike) -> SweepSpec:
-    """Read and check a spec file."""
+    """Read and check a spec file; a relative ``from`` in it is relative to its folder."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"sweep spec {str(p)!r} not found")
@@ -313,7 +383,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         d = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"{p} is not valid TOML: {e}") from None
-    return parse_spec(d, source=str(p))
+    return parse_spec(d, source=str(p), folder=p.parent)
 
 
 def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:

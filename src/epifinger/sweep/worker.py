@@ -103,8 +103,10 @@ def _advance(task: Task, run: Path) -> dict:
         # from a given strip: only a run checkpoint counts (before it, the copied strip has no
         # checkpoint of its own, and resume would prepare a new one)
         started = checkpoint_path(run).is_file()
-    else:  # the run prepares its strip: resume takes the preparation up too
-        started = (run / "config.toml").is_file()
+    else:  # the run prepares its strip: resume takes the preparation up too, once there is
+        # a checkpoint to go on from (before it, resume refuses the folder: start it again)
+        started = (checkpoint_path(run).is_file() or checkpoint_path(run / "strip").is_file()
+                   or (run / "strip" / "strip.npz").is_file())
     if started:
         res = resume(run, quiet=True, threads=1)
     else:

@@ -1,0 +1,149 @@
+"""Coarse velocity and traction fields on a grid, as PIV and traction microscopy report them.
+
+The particle velocities and tractions of one frame are binned onto square boxes of side ``grid``
+[l0] over the box: the **velocity** of a box is the mean velocity of the elements in it (with
+:func:`epifinger.analysis.window.windowed_frame`, the displacement of their cells over the
+window, as PIV measures it), the **traction** of a box is the traction force of its elements per
+unit area, ``sum(T) / grid^2`` [F0/l0^2] (a traction stress, as traction force microscopy gives
+it; T = xi v - m is the force the cell exerts on the substrate's friction, docs/MODEL.md), time
+averaged over the same window.  Boxes without elements are ``nan`` (and ``count`` 0).
+
+:func:`coarse_fields` computes them; :meth:`Fields.to_dataset` gives an ``xarray.Dataset`` with
+units on every variable, :meth:`Fields.write` a NetCDF and a CSV file
+(``epifinger fields RUN``).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .frames import Frame
+
+__all__ = ["Fields", "coarse_fields", "UNITS"]
+
+UNITS = {
+    "x": "l0", "y": "l0", "vx": "l0/t0", "vy": "l0/t0", "speed": "l0/t0",
+    "Tx": "F0/l0^2", "Ty": "F0/l0^2", "traction": "F0/l0^2", "count": "1",
+}
+_LONG = {
+    "x": "box centre, x", "y": "box centre, y",
+    "vx": "velocity, x (mean over the box's elements)",
+    "vy": "velocity, y (mean over the box's elements)",
+    "speed": "|velocity| of the box's mean velocity",
+    "Tx": "traction stress, x (sum of T = xi v - m per box area)",
+    "Ty": "traction stress, y (sum of T = xi v - m per box area)",
+    "traction": "|traction stress|",
+    "count": "elements in the box (with a velocity)",
+}
+
+
+@dataclass
+class Fields:
+    """Fields of one frame on a grid; 2-D arrays are (ny, nx), ``nan`` in empty boxes."""
+
+    time: float
+    grid: float
+    window: float
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    Tx: np.ndarray
+    Ty: np.ndarray
+    count: np.ndarray
+
+    @property
+    def speed(self) -> np.ndarray:
+        return np.hypot(self.vx, self.vy)
+
+    @property
+    def traction(self) -> np.ndarray:
+        return np.hypot(self.Tx, self.Ty)
+
+    def variables(self) -> dict[str, np.ndarray]:
+        return {"vx": self.vx, "vy": self.vy, "speed": self.speed, "Tx": self.Tx, "Ty": self.Ty,
+                "traction": self.traction, "count": self.count}
+
+    def to_dataset(self):
+        """An ``xarray.Dataset`` with dimensions (y, x), units and descriptions as attributes."""
+        import xarray as xr
+
+        data = {}
+        for k, v in self.variables().items():
+            arr = v.astype(np.int32) if k == "count" else v  # NetCDF3 (scipy) has no int64
+            data[k] = (("y", "x"), arr, {"units": UNITS[k], "long_name": _LONG[k]})
+        ds = xr.Dataset(
+            data,
+            coords={"x": ("x", self.x, {"units": "l0", "long_name": _LONG["x"]}),
+                    "y": ("y", self.y, {"units": "l0", "long_name": _LONG["y"]})},
+            attrs={"time": self.time, "time_units": "t0 since the release",
+                   "grid": self.grid, "grid_units": "l0", "window": self.window,
+                   "window_units": "t0 (0: the frame's instantaneous velocity and traction)",
+                   "source": "epifinger fields"})
+        return ds
+
+    def write(self, stem: str | Path) -> list[Path]:
+        """``STEM.nc`` (NetCDF, xarray) and ``STEM.csv`` (one row per non-empty box)."""
+        stem = Path(stem)
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        nc = stem.with_suffix(".nc")
+        self.to_dataset().to_netcdf(nc)
+        out = stem.with_suffix(".csv")
+        names = ["x", "y", *self.variables()]
+        X, Y = np.meshgrid(self.x, self.y)
+        cols = [X, Y, *self.variables().values()]
+        keep = self.count > 0
+        with open(out, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow([f"{n} [{UNITS[n]}]" for n in names])
+            for row in zip(*(c[keep] for c in cols)):
+                w.writerow([int(v) if n == "count" else f"{v:.6g}" for n, v in zip(names, row)])
+        return [nc, out]
+
+
+def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
+                  extent: tuple[float, float, float, float] | None = None) -> Fields:
+    """The velocity and traction fields of ``frame`` on boxes of side ``grid`` [l0].
+
+    Parameters
+    ----------
+    frame : Frame
+        Usually a :func:`~epifinger.analysis.window.windowed_frame`; elements whose velocity is
+        not finite (cells born inside the window) are left out of both fields.
+    grid : float
+        Box side [l0], > 0.
+    window : float
+        Recorded in the result (the window the frame's fields were averaged over) [t0].
+    extent : (x0, x1, y0, y1), optional
+        Region [l0]; default the whole box.
+    """
+    grid = float(grid)
+    if not np.isfinite(grid) or grid <= 0:
+        raise ValueError(f"grid = {grid}: must be a box side in l0 > 0")
+    x0, x1, y0, y1 = extent if extent is not None else (0.0, frame.Lx, 0.0, frame.Ly)
+    nx = max(1, int(np.ceil((x1 - x0) / grid - 1e-9)))
+    ny = max(1, int(np.ceil((y1 - y0) / grid - 1e-9)))
+    p, v, T = frame.pos, frame.vel, frame.traction
+    i = np.floor((p[:, 0] - x0) / grid).astype(np.int64)
+    j = np.floor((p[:, 1] - y0) / grid).astype(np.int64)
+    ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny) & np.isfinite(v).all(axis=1) \
+        & np.isfinite(T).all(axis=1)
+    k = j[ok] * nx + i[ok]
+
+    def total(w):
+        return np.bincount(k, weights=w[ok], minlength=nx * ny).reshape(ny, nx)
+
+    cnt = np.bincount(k, minlength=nx * ny).reshape(ny, nx).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        empty = np.where(cnt > 0, 1.0, np.nan)
+        vx = total(v[:, 0]) / cnt
+        vy = total(v[:, 1]) / cnt
+        Tx = total(T[:, 0]) / grid**2 * empty
+        Ty = total(T[:, 1]) / grid**2 * empty
+    return Fields(time=float(frame.time), grid=grid, window=float(window),
+                  x=x0 + (np.arange(nx) + 0.5) * grid, y=y0 + (np.arange(ny) + 0.5) * grid,
+                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt)
