@@ -16,7 +16,9 @@ def test_demo_grows_an_attached_finger_with_its_leader(tmp_path, capsys):
     assert summ["phenotype"]["cable_links"] > 0
     assert main(["analyze", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["time"] == 300.0
+    assert d["time"] == 450.0
     fingers = [f for f in d["fingers"] if f["leaders"] >= 1]
     assert fingers, d
-    assert max(f["length"] for f in fingers) >= 8.0, fingers
+    # a finger that looks like one (16.1 x 9.3 l0 when measured): longer than wide by half
+    longest = max(fingers, key=lambda f: f["length"])
+    assert longest["length"] >= 14.0 and longest["aspect"] >= 1.5, fingers

@@ -13,18 +13,10 @@ import numpy as np  # noqa: E402
 from ..analysis.fields import UNITS, Fields  # noqa: E402
 from ..analysis.frames import Frame  # noqa: E402
 from ..analysis.voronoi import voronoi  # noqa: E402
+from .figures import _nice  # noqa: E402  (the round arrow length of every key)
 from .movie import type_handles, voronoi_rgb  # noqa: E402
 
 __all__ = ["plot_fields"]
-
-
-def _round_key(v: float) -> float:
-    """A round arrow length (1, 2 or 5 times a power of ten) near ``v``."""
-    if not np.isfinite(v) or v <= 0:
-        return 1.0
-    e = np.floor(np.log10(v))
-    c = np.array([1.0, 2.0, 5.0, 10.0]) * 10.0**e
-    return float(c[np.argmin(np.abs(np.log(c / v)))])
 
 
 def _arrows(ax, f: Fields, u, v, unit: str, color: str):
@@ -35,7 +27,7 @@ def _arrows(ax, f: Fields, u, v, unit: str, color: str):
     # the 90th percentile arrow spans about one box
     q = ax.quiver(X[ok], Y[ok], u[ok], v[ok], color=color, angles="xy", scale_units="xy",
                   scale=(ref / (0.9 * f.grid)) if ref > 0 else 1.0, width=0.004, zorder=3)
-    key = _round_key(ref)
+    key = _nice(ref)
     ax.quiverkey(q, 0.95, 1.04, key, f"key: {key:g} {unit}", labelpos="W", coordinates="axes",
                  fontproperties={"size": 8})
     return q
