@@ -30,14 +30,16 @@ Printed (``--json``: the same as one JSON object):
   every compiled pass of ``sim.kernels`` timed alone, as ``step/order.py:_advance`` calls it,
   walking through one step in its order (each pass on the state the earlier passes left;
   before each of its ``--reps`` timed calls the arrays it writes are restored, so each call
-  does the work of one step), medians; the calls per step (neighbour builds from
-  ``State.ints[I_NBUILDS]`` over the segment, boundary detections every boundary.interval,
-  random-buffer refills, sorts and kernel calls counted in the segment, divisions from the
-  tag counter); their sum against the measured step, the rest as "other"; the driver between
-  chunks as measured inside the segment (the time of ``Simulation.advance`` outside the
-  compiled step: refills, sorting); and writing one frame and one checkpoint with the
-  runner's writer (``runner._Driver.write_frame``, ``.checkpoint``), per call and per step at
-  output.interval and output.checkpoint_interval.
+  does the work of one step), medians, less the cost of calling it from Python (the same
+  call on zero cells, shown as "+py call": the compiled step does not pay it); the calls
+  per step (neighbour builds from ``State.ints[I_NBUILDS]`` over the segment, boundary
+  detections every boundary.interval, random-buffer refills, sorts and kernel calls counted
+  in the segment, divisions from the tag counter); their sum against the measured step, the
+  rest as "other"; the driver between chunks as measured inside the segment (the time of
+  ``Simulation.advance`` outside the compiled step: refills, sorting); and writing one frame
+  and one checkpoint with the runner's writer (``runner._Driver.write_frame``,
+  ``.checkpoint``), per call and per step at output.interval and
+  output.checkpoint_interval.
 
 Results go in docs/PERFORMANCE.md ("The real workload").
 """
@@ -76,6 +78,7 @@ class Source:
         from epifinger.io import config as ioc
         from epifinger.io.checkpoint import checkpoint_path, load_state
         from epifinger.params import ConfigError
+        from epifinger.state import I_STEP
 
         self.threads = args.threads
         if args.run:
@@ -104,7 +107,7 @@ class Source:
             runner._check_strip(self.cfg, runner.load_config(folder), folder)
             self.state, _ = load_state(folder / runner.STRIP_FILE)
             self.meta = None
-            self.origin = int(self.state.ints[runner.I_STEP])
+            self.origin = int(self.state.ints[I_STEP])
 
     def simulation(self):
         """A fresh Simulation at the start of the segment, and the run's meta."""
@@ -256,7 +259,7 @@ def real_round(source, end_step, mid_step, snapshot: bool):
     w2, e2 = drive(sim, meta, end_step)
     ints = sim.state.ints
     steps = sim.step - s0
-    kern = sim._serial if sim._serial.calls else sim.kernels
+    kern = [sim._serial] + ([sim.kernels] if sim.kernels is not sim._serial else [])
     wall = w1 + w2
     return {
         "rate": (e1 + e2) / wall, "wall_s": wall, "steps": steps, "element_steps": e1 + e2,
@@ -264,7 +267,7 @@ def real_round(source, end_step, mid_step, snapshot: bool):
         "neighbour_builds": int(ints[I_NBUILDS]) - b0,
         "divisions": int(ints[I_NEXT_TAG]) - tag0,
         "detections": detections(sim, s0, sim.step),
-        "kernel_calls": kern.calls, "kernel_s": kern.time,
+        "kernel_calls": sum(k.calls for k in kern), "kernel_s": sum(k.time for k in kern),
         "refills": sim.refill_rng.calls, "refill_s": sim.refill_rng.time,
         "sorts": sim.sort_cells.calls, "sort_s": sim.sort_cells.time,
     }, snap
@@ -299,11 +302,24 @@ def _from_snapshot(source, snap):
     return sim
 
 
+def _pass_time(fn, writes, reps):
+    """A compiled pass timed from Python: ``fn(k)`` runs it over k cells (the step's size, or
+    0 for the cost of the call itself: numba's dispatch of its arguments, which the compiled
+    step does not pay).  Returns (seconds of the work, seconds of the call, the result of
+    the last call on the full size); the arrays ``writes`` are left as one call leaves them."""
+    saved = [a.copy() for a in writes]
+    empty, _ = _median_time(lambda: fn(0), writes, reps)
+    for a, b in zip(writes, saved):
+        a[...] = b
+    whole, res = _median_time(lambda: fn(None), writes, reps)
+    return max(0.0, whole - empty), empty, res
+
+
 def passes(source, snap, reps):
     """Each pass of one step timed alone on the snapshot, in the step's order.
 
-    Returns {name: seconds per call} (absent: the pass does not run in this workload) and
-    the kernel variant's name."""
+    Returns ({name: seconds of work per call}, {name: seconds of the call from Python},
+    the kernel variant's name); a pass absent does not run in this workload."""
     from epifinger.engine import SERIAL_BELOW, numba_threads
     from epifinger.rules.leaders import leader_pass
     from epifinger.state import (I_BOUNDARY_OFF, I_CABLE_OFF, I_CURSOR, I_NBUILDS, I_NCELLS,
@@ -315,7 +331,12 @@ def passes(source, snap, reps):
     sim = _from_snapshot(source, snap)
     s, P, Q, t = sim.state, sim.P, sim.Q, sim.tables
     kern = sim._serial if s.n_elements < SERIAL_BELOW else sim.kernels
-    out = {}
+    out, call = {}, {}
+
+    def run(key, fn, writes):
+        out[key], call[key], res = _pass_time(fn, writes, reps)
+        return res
+
     with numba_threads(sim.threads):
         # the random buffer, refilled alone (on copies of the generator)
         rng0 = copy.deepcopy(sim.rng)
@@ -351,9 +372,30 @@ def passes(source, snap, reps):
             sim.refill_rng()
         if s.ints[I_NDIVLOG] + maxdiv > len(s.divlog):
             s.grow_divlog(2 * len(s.divlog))
-        hit_j, hit_d = sim._hit_scratch()
         nbx, nby = grid_shape(P)
         bins = (sim.bin_start, sim.bin_fill, sim.bin_elems, sim.bin_of)
+
+        def size(k):
+            return n if k is None else k
+        # 1. the neighbour list (timed on the state's arrays, then put back: the step builds
+        # only when flagged, and the phenotype rules read the bins of the last build)
+        saved = [a.copy() for a in (s.nbr, s.nn, *bins, s.rcc_ref)]
+
+        def build(k):
+            return kern.build_neighbors(P, s.x, 2 * size(k), s.nbr, s.nn, *bins, s.rcc,
+                                        s.rcc_ref, False)
+        most = build(None)
+        if most > s.nbr.shape[1]:  # as the engine does (the list is built afresh below)
+            s.widen_neighbors(int(most * 1.25) + 4)
+        most = run("build", build, (s.nbr, s.nn, *bins, s.rcc_ref))
+        if s.ints[I_REBUILD]:  # the step would build now: keep it
+            s.xref[: 2 * n] = s.x[: 2 * n]
+            s.ints[I_REBUILD] = 0
+            s.ints[I_NBUILDS] += 1
+        else:
+            for a, b in zip((s.nbr, s.nn, *bins, s.rcc_ref), saved):
+                a[...] = b
+        hit_j, hit_d = sim._hit_scratch()
         # the compiled step, called for no step: the cost of one call from Python
         args = [P, Q, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"],
                 t["rdiv"], s.ints, 0, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
@@ -362,28 +404,11 @@ def passes(source, snap, reps):
                 hit_j, hit_d, s.zones, sim.lead, sim.cand, sim.bflags, sim.sel, sim.cj, sim.cx,
                 sim.cy, sim.cd, sim.gt, sim.gl, sim.sj, sim.sx, sim.sy]
         out["dispatch"], _ = _median_time(lambda: kern.advance(*args), [], 10 * reps)
-        # 1. the neighbour list (timed on the state's arrays, then put back: the step builds
-        # only when flagged, and the phenotype rules read the bins of the last build)
-        build = (s.nbr, s.nn, *bins, s.rcc_ref)
-        saved = [a.copy() for a in build]
-        out["build"], most = _median_time(
-            lambda: kern.build_neighbors(P, s.x, 2 * n, s.nbr, s.nn, *bins, s.rcc, s.rcc_ref,
-                                         False), build, reps)
-        if most > s.nbr.shape[1]:
-            raise RuntimeError("the neighbour list overflowed in the breakdown's build")
-        if s.ints[I_REBUILD]:  # as the step would: build now, and keep it
-            s.xref[: 2 * n] = s.x[: 2 * n]
-            s.ints[I_REBUILD] = 0
-            s.ints[I_NBUILDS] += 1
-        else:
-            for a, b in zip(build, saved):
-                a[...] = b
         # 2. the force pass
-        out["force"], _ = _median_time(
-            lambda: kern.force_pass(P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
-                                    t["gadh"], 2 * n, s.x, s.v, s.m, s.T, s.g, s.mext, s.ctype,
-                                    s.motile, s.front, s.clen, s.rcc, s.invrcc, s.nbr, s.nn,
-                                    hit_j, hit_d), (s.v, s.m, s.T), reps)
+        run("force", lambda k: kern.force_pass(
+            P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"], 2 * size(k),
+            s.x, s.v, s.m, s.T, s.g, s.mext, s.ctype, s.motile, s.front, s.clen, s.rcc, s.invrcc,
+            s.nbr, s.nn, hit_j, hit_d), (s.v, s.m, s.T))
         # 3. the phenotype rules
         if pheno:
             cur = int(s.ints[I_CURSOR])
@@ -391,59 +416,58 @@ def passes(source, snap, reps):
                   sim.gl)
 
             def lp(q):
-                return leader_pass(P, q, s.ints, n, s.x, s.vm, s.ctype, s.motile, s.front, s.g,
-                                   s.mext, s.zones, sim.bin_start, sim.bin_elems, nbx, nby,
-                                   s.rng_buf[cur], s.rng_buf[cur + 1], sim.lead, sim.cand,
-                                   sim.gt, sim.gl, sim.sj, sim.sx, sim.sy)
+                return lambda k: leader_pass(
+                    P, q, s.ints, size(k), s.x, s.vm, s.ctype, s.motile, s.front, s.g, s.mext,
+                    s.zones, sim.bin_start, sim.bin_elems, nbx, nby, s.rng_buf[cur],
+                    s.rng_buf[cur + 1], sim.lead, sim.cand, sim.gt, sim.gl, sim.sj, sim.sx,
+                    sim.sy)
             graded = Q[lay.Q_GRADED] > 0.5
             if graded:  # the pass without the graded field (then put back)
                 q0 = Q.copy()
                 q0[lay.Q_GRADED] = 0.0
                 saved = [a.copy() for a in lw]
-                out["leader"], _ = _median_time(lambda: lp(q0), lw, reps)
+                run("leader", lp(q0), lw)
                 for a, b in zip(lw, saved):
                     a[...] = b
-            whole, nlead = _median_time(lambda: lp(Q), lw, reps)
+                bare = out["leader"]
+            nlead = run("leader", lp(Q), lw)
             if graded:
-                out["graded"] = max(0.0, whole - out["leader"])
-            else:
-                out["leader"] = whole
+                out["graded"], call["graded"] = max(0.0, out["leader"] - bare), 0.0
+                out["leader"] = bare
             s.ints[I_CURSOR] += 2
             if Q[lay.Q_BOUNDARY] > 0.5 and not s.ints[I_BOUNDARY_OFF]:
-                out["boundary"], _ = _median_time(
-                    lambda: kern.boundary_pass(P, Q, n, s.x, s.ctype, sim.bin_start,
-                                               sim.bin_elems, nbx, nby, sim.bflags, sim.cj,
-                                               sim.cx, sim.cy), (s.ctype, sim.bflags), reps)
+                run("boundary", lambda k: kern.boundary_pass(
+                    P, Q, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
+                    sim.bflags, sim.cj, sim.cx, sim.cy), (s.ctype, sim.bflags))
                 if Q[lay.Q_CABLE] > 0.5 and not s.ints[I_CABLE_OFF]:
-                    out["links"], s.ints[I_NLINKS] = _median_time(
-                        lambda: kern.link_pass(P, Q, n, s.x, s.ctype, sim.bin_start,
-                                               sim.bin_elems, nbx, nby, sim.lead, nlead, sim.sel,
-                                               s.links, sim.cj, sim.cx, sim.cy, sim.cd),
-                        (s.links, sim.sel), reps)
+                    s.ints[I_NLINKS] = run("links", lambda k: kern.link_pass(
+                        P, Q, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
+                        sim.lead, nlead, sim.sel, s.links, sim.cj, sim.cx, sim.cy, sim.cd),
+                        (s.links, sim.sel))
             if s.ints[I_NLINKS] > 0:
-                out["cable"], _ = _median_time(
-                    lambda: kern.cable_pass(P, Q, t["xi"], P[lay.P_XI_EXT], 2 * n, s.x, s.v,
-                                            s.T, s.g, s.ctype, s.links), (s.v, s.T), reps)
+                run("cable", lambda k: kern.cable_pass(
+                    P, Q, t["xi"], P[lay.P_XI_EXT], 2 * size(k), s.x, s.v, s.T, s.g, s.ctype,
+                    s.links), (s.v, s.T))
         # 4. the cell pass
-        cw = (s.x, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc, s.status, s.divflag)
-        out["cell"], (nbad, _, _) = _median_time(
-            lambda: kern.cell_pass(P, t["rdiv"], n, s.x, s.v, s.xref, s.vm, s.ctype, s.motile,
-                                   s.front, s.g, s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status,
-                                   s.divflag, s.rng_buf, s.ints[I_CURSOR]), cw, reps)
+        nbad, _, _ = run("cell", lambda k: kern.cell_pass(
+            P, t["rdiv"], size(k), s.x, s.v, s.xref, s.vm, s.ctype, s.motile, s.front, s.g,
+            s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status, s.divflag, s.rng_buf,
+            s.ints[I_CURSOR]), (s.x, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc, s.status,
+                                s.divflag))
         if nbad:
             raise RuntimeError("a fault in the breakdown's cell pass")
         s.ints[I_CURSOR] += 2 * n
         # 6. one division (the longest cell flagged), on the arrays restored each time
         s.divflag[:n] = 0
         s.divflag[int(np.argmax(s.clen[:n]))] = 1
-        dw = (s.ints, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.vm, s.ctype, s.motile,
-              s.front, s.tag, s.parent, s.clen, s.rcc, s.invrcc, s.divflag, s.divlog)
-        out["division"], _ = _median_time(
-            lambda: _divide(P, s.ints, n, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.vm,
-                            s.ctype, s.motile, s.front, s.tag, s.parent, s.clen, s.rcc,
-                            s.invrcc, s.divflag, s.rng_buf, s.divlog), dw, reps)
+        run("division", lambda k: _divide(
+            P, s.ints, size(k), s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.vm, s.ctype,
+            s.motile, s.front, s.tag, s.parent, s.clen, s.rcc, s.invrcc, s.divflag, s.rng_buf,
+            s.divlog), (s.ints, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.vm, s.ctype,
+                        s.motile, s.front, s.tag, s.parent, s.clen, s.rcc, s.invrcc, s.divflag,
+                        s.divlog))
         assert s.ints[I_NCELLS] == n + 1
-    return out, ("serial" if kern is sim._serial else "parallel")
+    return out, call, ("serial" if kern is sim._serial else "parallel")
 
 
 def output_times(source, snap, reps, tmp):
@@ -483,7 +507,7 @@ def output_times(source, snap, reps, tmp):
 # ---------------------------------------------------------------------------- the report
 
 ROWS = [  # key, label, what counts its calls per step
-    ("build", "neighbour-list build", "builds"),
+    ("build", "neighbour-list build", "neighbour_builds"),
     ("force", "force pass", "step"),
     ("leader", "leader pass (eligibility, selection)", "step"),
     ("graded", "graded field", "step"),
@@ -498,13 +522,14 @@ ROWS = [  # key, label, what counts its calls per step
 ]
 
 
-def breakdown(pass_s, seg, n_el, measured_step, out_s, meta):
+def breakdown(pass_s, call_s, seg, n_el, measured_step, out_s, meta):
     rows = []
     for key, label, per in ROWS:
         if key not in pass_s:
             continue
         rate = 1.0 if per == "step" else seg[per] / seg["steps"]
         rows.append({"pass": key, "label": label, "per_call_ms": 1e3 * pass_s[key],
+                     "python_call_ms": 1e3 * call_s[key] if key in call_s else None,
                      "calls_per_step": rate, "per_step_ms": 1e3 * pass_s[key] * rate,
                      "ns_per_element_step": 1e9 * pass_s[key] * rate / n_el})
     total = sum(r["per_step_ms"] for r in rows)
@@ -551,18 +576,19 @@ def print_report(r):
     d = r["breakdown"]
     print(f"breakdown at t = {d['t']:g} t0 ({d['elements']} elements), each pass alone, medians "
           f"of {d['reps']} calls")
-    print(f"{'pass':<38} {'ms/call':>9} {'calls/step':>11} {'ms/step':>9} {'ns/el-step':>11} "
-          f"{'share':>6}")
+    print(f"{'pass':<38} {'ms/call':>9} {'(+py call)':>10} {'calls/step':>11} {'ms/step':>9} "
+          f"{'ns/el-step':>11} {'share':>6}")
 
-    def line(label, per_call, rate, per_step, ns, share=None):
+    def line(label, per_call, rate, per_step, ns, share=None, py=None):
         pc = f"{per_call:>9.4f}" if per_call is not None else " " * 9
+        pp = f"{py:>10.4f}" if py is not None else " " * 10
         rt = f"{rate:>11.4g}" if rate is not None else " " * 11
         sh = f"{100 * share:>5.1f}%" if share is not None else ""
-        print(f"{label:<38} {pc} {rt} {per_step:>9.4f} {ns:>11.2f} {sh}")
+        print(f"{label:<38} {pc} {pp} {rt} {per_step:>9.4f} {ns:>11.2f} {sh}")
     ms, n_el = d["measured_step_ms"], d["elements"]
     for p in d["passes"]:
         line(p["label"], p["per_call_ms"], p["calls_per_step"], p["per_step_ms"],
-             p["ns_per_element_step"], p["share_of_measured"])
+             p["ns_per_element_step"], p["share_of_measured"], p["python_call_ms"])
     line("sum of the passes", None, None, d["sum_ms"], d["sum_ns_per_element_step"],
          d["sum_ms"] / ms)
     line("measured step (segment median)", None, None, ms, d["measured_ns_per_element_step"],
@@ -617,6 +643,8 @@ def main(argv=None):
     from epifinger.params import ConfigError
     from epifinger.runner import _steps
 
+    if args.rounds < 1 or args.reps < 1 or args.output_reps < 1:
+        sys.exit("bench_workload: --rounds, --reps and --output-reps must be at least 1")
     try:
         args.threads = check_threads(args.threads)
         source = Source(args)
@@ -634,7 +662,6 @@ def main(argv=None):
         if end <= start:
             sys.exit("bench_workload: --steps must be positive")
     mid = start + (end - start) // 2
-    kernels = "serial" if sim.state.n_elements < 6000 or args.threads == 1 else "parallel"
     sim.advance(min(20, end - start))  # loads the compiled kernels (not timed)
     del sim
 
@@ -650,12 +677,12 @@ def main(argv=None):
         print(f"round {k + 1}: real {r['rate']:.4g}, regular {g['particle_steps_per_s']:.4g} "
               "element-steps/s", file=sys.stderr)
     seg = segs[0]
-    pass_s, variant = passes(source, snap, args.reps)
+    pass_s, call_s, variant = passes(source, snap, args.reps)
     out_s = output_times(source, snap, args.output_reps, args.tmp)
     n_mid = 2 * int(snap["state"].n_cells)
     rate = float(np.median([r["real"] for r in rounds]))
     measured_step = n_mid / rate
-    d = breakdown(pass_s, seg, n_mid, measured_step, out_s, meta)
+    d = breakdown(pass_s, call_s, seg, n_mid, measured_step, out_s, meta)
     d.update(t=(mid - source.origin) * dt, reps=args.reps)
     # the driver inside the segments, per step (median over the rounds)
     drv = [(r["wall_s"] - r["kernel_s"]) / r["steps"] for r in segs]
@@ -664,7 +691,7 @@ def main(argv=None):
                      "config": args.preset if source.kind == "strip" else "config.toml",
                      "set": args.set, "t_start": (start - source.origin) * dt,
                      "t_end": (end - source.origin) * dt, "steps": end - start, "dt": dt,
-                     "threads": args.threads, "kernels": variant if kernels else variant,
+                     "threads": args.threads, "kernels": variant,
                      "start": seg["start"], "end": seg["end"],
                      "segment": {k: seg[k] for k in ("steps", "neighbour_builds", "detections",
                                                      "divisions", "refills", "sorts",
