@@ -176,6 +176,33 @@ def test_graded_field_is_the_same_when_its_scratch_cannot_keep_every_disk():
     np.testing.assert_array_equal(out[0][1], out[1][1])
 
 
+def test_graded_rule_interpolate_keeps_every_follower_at_or_below_a_regular_follower_at_g_one():
+    """graded.rule = interpolate: g takes each follower from its own base value to what a
+    regular follower reaches at g = 1; added (the default) puts the SI's increments on top of a
+    boundary cell's larger base (boundary pair 4.8 + 4.2 = 9.0, contraction 2.2 + 2.2 = 4.4)."""
+    from epifinger.state import BOUNDARY
+
+    cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0})
+    G, A, C = cfg.graded, cfg.adhesion, cfg.cell
+    _, added = build_parameters(cfg)
+    _, interp = build_parameters(cfg.replace(graded={"rule": "interpolate"}))
+    follower = (REGULAR, BOUNDARY)
+    top_adh = A.f_adh_rr + G.f_adh_ext
+    top_contr = C.f_contr + G.f_contr_ext
+    # added: the boundary pair and the boundary cell overshoot the regular follower's values
+    assert added["fadh"][BOUNDARY, BOUNDARY] + 2 * added["gadh"][BOUNDARY, BOUNDARY] == \
+        pytest.approx(9.0)
+    assert added["fcontr"][BOUNDARY] + added["gfcontr"][BOUNDARY] == pytest.approx(4.4)
+    for i in follower:
+        assert interp["fcontr"][i] + interp["gfcontr"][i] <= top_contr + 1e-12
+        for j in follower:
+            assert interp["fadh"][i, j] + 2 * interp["gadh"][i, j] <= top_adh + 1e-12
+    # a regular cell's increments are the SI's, exactly, under both rules
+    assert interp["gfcontr"][REGULAR] == added["gfcontr"][REGULAR] == G.f_contr_ext
+    assert interp["gadh"][REGULAR, REGULAR] == added["gadh"][REGULAR, REGULAR]
+    assert interp["gadh"][LEADER].max() == interp["gadh"][:, LEADER].max() == 0.0
+
+
 def test_follower_at_g_one_has_the_leaders_friction_contraction_and_division_threshold():
     cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0})
     P, t = build_parameters(cfg)

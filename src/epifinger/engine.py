@@ -165,7 +165,7 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     P[lay.P_SKIN] = cfg.engine.skin
     P[lay.P_MAXDISP] = cfg.engine.max_displacement
     P[lay.P_FADH_EXT] = cfg.graded.f_adh_ext
-    P[lay.P_FCONTR_EXT] = cfg.graded.f_contr_ext
+    P[lay.P_FCONTR_EXT] = cfg.graded.f_contr_ext  # (the step reads the per-type gfcontr table)
     P[lay.P_RDIV_EXT] = cfg.graded.R_div_ext
     P[lay.P_XI_EXT] = cfg.graded.xi_ext
     P[lay.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
@@ -181,9 +181,6 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     fadh = np.empty((3, 3))
     # graded adhesion: f_adh_ext mean(g) between followers (regular or boundary); a pair with a
     # leader has f_adh_leader whatever the follower's g (SI, "The leader cell and its effects")
-    gadh = np.full((3, 3), 0.5 * cfg.graded.f_adh_ext)
-    gadh[LEADER, :] = 0.0
-    gadh[:, LEADER] = 0.0
     pair = {(REGULAR, REGULAR): a.f_adh_rr, (REGULAR, BOUNDARY): a.f_adh_rb,
             (BOUNDARY, BOUNDARY): a.f_adh_bb}
     for i in types:
@@ -192,8 +189,22 @@ def build_parameters(cfg: Config, wall_top: bool = True):
                 fadh[i, j] = a.f_adh_leader
             else:
                 fadh[i, j] = pair[(min(i, j), max(i, j))]
-    return P, dict(fcontr=fcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra, fadh=fadh, gadh=gadh,
-                   rdiv=rdiv)
+    G = cfg.graded
+    # the graded increments at g = 1 (graded.rule): "added", the SI's increments on top of every
+    # follower's own base value; "interpolate", each follower goes from its own base value to
+    # what a regular follower reaches at g = 1 (regular base + increment), so no boundary cell
+    # or pair exceeds it (a regular cell's increment is the SI's, exactly)
+    gfcontr = np.full(3, G.f_contr_ext)
+    gadh = np.full((3, 3), 0.5 * G.f_adh_ext)
+    if G.rule == "interpolate":
+        for t in types:
+            gfcontr[t] = max(0.0, G.f_contr_ext + (c.f_contr - fcontr[t]))
+            for u in types:
+                gadh[t, u] = 0.5 * max(0.0, G.f_adh_ext + (a.f_adh_rr - fadh[t, u]))
+    gadh[LEADER, :] = 0.0
+    gadh[:, LEADER] = 0.0
+    return P, dict(fcontr=fcontr, gfcontr=gfcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra,
+                   fadh=fadh, gadh=gadh, rdiv=rdiv)
 
 
 def phenotypes_enabled(cfg: Config) -> bool:
@@ -388,8 +399,8 @@ class Simulation:
                     self.sort_cells()
                 stop = min(target, (self.step // every + 1) * every)
                 code = kern.advance(
-                    self.P, self.Q, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
-                    t["gadh"], t["rdiv"], s.ints, stop - self.step,
+                    self.P, self.Q, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"],
+                    t["fadh"], t["gadh"], t["rdiv"], s.ints, stop - self.step,
                     s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
                     s.ctype, s.motile, s.front, s.vm, s.tag, s.parent, s.clen, s.rcc, s.invrcc,
                     s.rcc_ref, s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,

@@ -345,6 +345,13 @@ class GradedParams(_Section):
     pull: str = param("cell", "the extra propulsion m_max g toward the leader: cell (a force per "
                       "cell, split over its two elements: m_max g / 2 each) or element (the "
                       "literal reading: m_max g on every element)", choices=("cell", "element"))
+    rule: str = param("added", "how g raises a follower's contraction and pair adhesion: added "
+                      "(the SI's increments f_contr_ext g and f_adh_ext mean(g) on top of the "
+                      "cell's own base value, boundary cells included: a boundary pair reaches "
+                      "4.8 + 4.2 = 9.0) or interpolate (from the cell's own base value to the "
+                      "value of a regular follower at g = 1, f_contr + f_contr_ext and "
+                      "f_adh_rr + f_adh_ext, so no follower exceeds it)",
+                      choices=("added", "interpolate"))
 
 
 @section("boundary")

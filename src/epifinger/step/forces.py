@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit, prange
 
 from .laws import KA, intracellular_force, wall_force
-from .layout import (P_FCONTR_EXT, P_FEXP, P_LCAP, P_LX, P_M_FM, P_M_FN, P_M_R, P_PERIODIC,
+from .layout import (P_FEXP, P_LCAP, P_LX, P_M_FM, P_M_FN, P_M_R, P_PERIODIC,
                      P_RCONTR, P_RREP_F, P_WALL_K, P_WALL_R, P_XI_EXT, P_YTOP, chunks)
 
 # 1/n for the contact-inhibition count n (a small integer): a look-up instead of a division
@@ -18,11 +18,13 @@ INV_N = np.concatenate((np.zeros(1), 1.0 / np.arange(1, 129)))
 
 
 @njit(cache=True)
-def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x, v, m, T, g,
-                mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
+def force_range(lo, hi, P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x, v,
+                m, T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """Forces, contact-inhibited propulsion, velocity and traction of elements lo..hi-1.
 
-    For element i of cell c (partner p = i ^ 1):
+    For element i of cell c (partner p = i ^ 1), type t:
+    the intracellular force has f_contr = fcontr_t[t] + gfcontr_t[t] mean(g) (the graded
+    increment of the type, ``graded.rule``);
     F_i = intracellular (along the cell axis) + sum_j pair_force (other cells within R_cc of the
     pair, f_adh = fadh_t[t_i, t_j] + gadh_t[t_i, t_j] (g_i + g_j): the graded increase
     f_adh_ext mean(g) between followers, none for a pair with a leader) + walls; R_i = sum of
@@ -48,7 +50,6 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x
     r_contr = P[P_RCONTR]
     l_cap = P[P_LCAP]
     f_exp = P[P_FEXP]
-    fcontr_ext = P[P_FCONTR_EXT]
     xi_ext = P[P_XI_EXT]
     inv_n = INV_N
     ncap = 0
@@ -72,9 +73,9 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x
         gc = 0.5 * (gi + g[p])
         # intracellular_force with one division fewer (f_exp / l from 1 / l)
         if l > l_cap:
-            fin = intracellular_force(l, fcontr_t[t] + fcontr_ext * gc, r_contr, f_exp, l_cap)
+            fin = intracellular_force(l, fcontr_t[t] + gfcontr_t[t] * gc, r_contr, f_exp, l_cap)
         else:
-            fin = -(fcontr_t[t] + fcontr_ext * gc) * l / (r_contr - l) + f_exp * inv_l
+            fin = -(fcontr_t[t] + gfcontr_t[t] * gc) * l / (r_contr - l) + f_exp * inv_l
         if l > l_cap:
             ncap += 1
         fx = -fin * ux
@@ -146,8 +147,8 @@ def force_range(lo, hi, P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x
     return ncap
 
 
-def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, n_el, x, v, m, T, g, mext,
-                ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
+def _force_pass(P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, n_el, x, v, m,
+                T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j, hit_d):
     """The force pass over all elements, in chunks (``prange`` in the parallel variant).
 
     The chunks call the serial :func:`force_range`: numba compiles a plain loop better than a
@@ -159,7 +160,7 @@ def _force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, n_el, x, 
     nch = chunks(n_el)
     ncap = 0
     for ch in prange(nch):
-        ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, xi_t,
-                            inv_xi_t, mextra_t, fadh_t, gadh_t, x, v, m, T, g, mext, ctype,
+        ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, fcontr_t, gfcontr_t,
+                            xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, x, v, m, T, g, mext, ctype,
                             motile, front, clen, rcc, invrcc, nbr, nn, hit_j[ch], hit_d[ch])
     return ncap

@@ -27,9 +27,9 @@ build_neighbors = force_pass = cell_pass = None
 leader_pass = boundary_pass = link_pass = cable_pass = None
 
 
-def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints, nsteps, x,
-             v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, parent, clen, rcc,
-             invrcc, rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill,
+def _advance(P, Q, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints,
+             nsteps, x, v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, parent, clen,
+             rcc, invrcc, rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill,
              bin_elems, bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cx, cy, cd, gt,
              gl, sj, sx, sy):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
@@ -70,9 +70,9 @@ def _advance(P, Q, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, i
             xref[: 2 * n] = x[: 2 * n]
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
-        ncap = force_pass(P, fcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, 2 * n, x, v, m,
-                          T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn, hit_j,
-                          hit_d)
+        ncap = force_pass(P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, 2 * n,
+                          x, v, m, T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn,
+                          hit_j, hit_d)
         if ncap > 0:
             ints[I_NCAP] += 1
         if pheno:
