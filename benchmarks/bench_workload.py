@@ -397,8 +397,8 @@ def passes(source, snap, reps):
                 a[...] = b
         hit_j, hit_d = sim._hit_scratch()
         # the compiled step, called for no step: the cost of one call from Python
-        args = [P, Q, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"],
-                t["rdiv"], s.ints, 0, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
+        args = [P, Q, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
+                t["gadh"], t["rdiv"], s.ints, 0, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
                 s.ctype, s.motile, s.front, s.vm, s.tag, s.parent, s.clen, s.rcc, s.invrcc,
                 s.rcc_ref, s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn, *bins,
                 hit_j, hit_d, s.zones, sim.lead, sim.cand, sim.bflags, sim.sel, sim.cj, sim.cx,
@@ -406,9 +406,9 @@ def passes(source, snap, reps):
         out["dispatch"], _ = _median_time(lambda: kern.advance(*args), [], 10 * reps)
         # 2. the force pass
         run("force", lambda k: kern.force_pass(
-            P, t["fcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"], 2 * size(k),
-            s.x, s.v, s.m, s.T, s.g, s.mext, s.ctype, s.motile, s.front, s.clen, s.rcc, s.invrcc,
-            s.nbr, s.nn, hit_j, hit_d), (s.v, s.m, s.T))
+            P, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"],
+            2 * size(k), s.x, s.v, s.m, s.T, s.g, s.mext, s.ctype, s.motile, s.front, s.clen,
+            s.rcc, s.invrcc, s.nbr, s.nn, hit_j, hit_d), (s.v, s.m, s.T))
         # 3. the phenotype rules
         if pheno:
             cur = int(s.ints[I_CURSOR])
