@@ -14,6 +14,9 @@ def test_demo_grows_an_attached_finger_with_its_leader(tmp_path, capsys):
     summ = json.loads((out / "summary.json").read_text())
     assert summ["leaders_selected"] >= 1 and summ["detachments"] == 0
     assert summ["phenotype"]["cable_links"] > 0
+    # the run's own neighbour builds, not those of the preparation before it
+    diag = summ["diagnostics"]
+    assert 0 < diag["neighbour_builds"] < diag["neighbour_builds_since_preparation"]
     assert main(["analyze", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["time"] == 450.0

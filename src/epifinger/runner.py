@@ -226,9 +226,14 @@ class _Driver:
             "threads": self.sim.threads,
             # counted by the kernel, never silent: steps with a capped intracellular force,
             # divisions that found no slot, neighbour-list builds
+            # (neighbour builds: this folder's own, from its start; the state's counter also
+            # holds the preparation's, in neighbour_builds_since_preparation)
             "diagnostics": {"capped_steps": int(self.sim.state.ints[I_NCAP]),
                             "deferred_divisions": int(self.sim.state.ints[I_DEFERRED]),
-                            "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])},
+                            "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])
+                            - int(m.get("nbuilds_start", 0)),
+                            "neighbour_builds_since_preparation":
+                                int(self.sim.state.ints[I_NBUILDS])},
         }
         if self.phase == PHASE_RUN:
             st = self.sim.state
@@ -546,7 +551,8 @@ def _start_run(out: Path, cfg: Config, quiet: bool, threads: int | None) -> RunR
                 end_step=origin + _steps(cfg.run.until, cfg.run.dt),
                 frame_every=max(1, _steps(cfg.output.interval, cfg.run.dt)),
                 checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, cfg.run.dt)),
-                wall_time_s=0.0, particle_steps=0, cells_start=sim.n_cells)
+                wall_time_s=0.0, particle_steps=0, cells_start=sim.n_cells,
+                nbuilds_start=int(state.ints[I_NBUILDS]))
     drv = _Driver(out, sim, PHASE_RUN, meta, "trajectory.gsd", append=False, quiet=quiet)
     drv.write_frame()
     drv.checkpoint()
