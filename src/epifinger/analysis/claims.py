@@ -217,7 +217,7 @@ def division_depth_fraction(
             continue
         if fr.divisions.shape[0] == 0:
             continue
-        fa = analyze_front(fr, require_leader=False, **front_kw)
+        fa = analyze_front(fr, require_leader=False, with_protrusions=False, **front_kw)
         depths.append(division_depths(fr.divisions, fa.front.col_x, fa.front.col_top))
     dd = np.concatenate(depths) if depths else np.zeros(0)
     dd = dd[np.isfinite(dd)]
@@ -241,7 +241,7 @@ def tip_speed_ratio(
     hist = leader_history(traj, int(idx[-1]))
     series = []
     for k in idx:
-        fa = analyze_front(traj[int(k)], leader_ids=hist, **front_kw)
+        fa = analyze_front(traj[int(k)], leader_ids=hist, with_protrusions=False, **front_kw)
         series.append((times[k], fa.baseline, [(f.tip[0], f.tip[1]) for f in fa.fingers]))
     out = []
     t_end, _, tips_end = series[-1]

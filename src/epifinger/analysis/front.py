@@ -690,8 +690,13 @@ def analyze_front(
     cluster_min: int = 10,
     protrusion_min_length: float = 3.0,
     protrusion_max_width: float = 1.5,
+    with_protrusions: bool = True,
 ) -> FrontAnalysis:
-    """Run the whole front pipeline on one frame (defaults: the docs/CLAIMS.md definitions)."""
+    """Run the whole front pipeline on one frame (defaults: the docs/CLAIMS.md definitions).
+
+    ``with_protrusions=False`` skips the one-cell protrusions (a quarter of the time; their
+    list is then empty): for the time series that need only the front and the fingers.
+    """
     if vimg is None:
         vimg = voronoi(frame, resolution=resolution, d_max=d_max)
     parts = tissue_parts(frame, vimg, cluster_min=cluster_min)
@@ -714,7 +719,7 @@ def analyze_front(
         max_width=protrusion_max_width,
         min_length=protrusion_min_length,
         wall_margin=wall_margin,
-    )
+    ) if with_protrusions else []
     params = dict(
         resolution=resolution,
         d_max=d_max,

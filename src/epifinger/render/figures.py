@@ -569,7 +569,8 @@ def pool_profiles(profiles: list[Profile]) -> PooledProfile:
 
 
 def plot_profiles(profiles: list[Profile], ax=None, label=None, xlabel=None, ylabel=None, *,
-                  what: str = "profiles", color=None, time: float | None = None):
+                  what: str = "profiles", color=None, time: float | None = None,
+                  band_label: str | None = None):
     """Several profiles (fingers, seeds) pooled: the median per bin and the IQR as a band.
 
     Parameters
@@ -581,6 +582,9 @@ def plot_profiles(profiles: list[Profile], ax=None, label=None, xlabel=None, yla
         interquartile range over the same ``what``.
     what : str
         What the profiles are, for the legend (``"fingers"``, ``"seeds"``, ...).
+    band_label : str, optional
+        Of the band (default ``interquartile range over the N <what>``): two pooled curves on
+        one axes say whose band is whose.
     """
     new = ax is None
     ax = _ax(ax)
@@ -590,7 +594,7 @@ def plot_profiles(profiles: list[Profile], ax=None, label=None, xlabel=None, yla
     (line,) = ax.plot(pp.centres[ok], pp.median[ok], "-", lw=2.2, color=color,
                       label=label or f"median of {n} {what}")
     ax.fill_between(pp.centres[ok], pp.q25[ok], pp.q75[ok], color=line.get_color(), alpha=0.25,
-                    lw=0, label=f"interquartile range over the {n} {what}")
+                    lw=0, label=band_label or f"interquartile range over the {n} {what}")
     if new or xlabel:
         ax.set_xlabel(xlabel or _COORD_LABELS.get(pp.coord, pp.coord))
     if new or ylabel:
@@ -658,7 +662,8 @@ def plot_division_map(hist: dict, ax=None):
     """Where divisions happened (Movie S7), with the front at the window's end drawn on top.
 
     ``hist`` from :func:`division_histogram`; with ``front_x``, ``front_h`` (and optionally
-    ``front_valid``, ``front_time``, ``wall_margin``) the front and the wall margins are drawn
+    ``front_valid``, ``front_time``, ``front_label`` (whose front, e.g. ``seed 7``),
+    ``wall_margin``) the front and the wall margins are drawn
     as on the front panel. The colour bar is discrete: one colour per count.
     """
     from matplotlib.colors import BoundaryNorm
@@ -687,7 +692,8 @@ def plot_division_map(hist: dict, ax=None):
             h = np.where(np.asarray(valid, bool), h, np.nan)
         ax.plot(hist["front_x"], h, "-", color="tab:red", lw=1)
         ft = hist.get("front_time")
-        handles.append(Line2D([], [], color="tab:red", lw=1, label="front h(x)" + (
+        whose = f" of {hist['front_label']}" if hist.get("front_label") else ""
+        handles.append(Line2D([], [], color="tab:red", lw=1, label=f"front h(x){whose}" + (
             f" at {time_label(ft)}" if ft is not None else "")))
     if "Lx" in hist:
         m = _wall_margins(ax, hist["Lx"], float(hist.get("wall_margin", 5.0)),

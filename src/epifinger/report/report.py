@@ -2,7 +2,8 @@
 
 ``REPORT/`` holds ``configs/`` (one TOML per experiment at the chosen scale), ``strip/`` (the
 prepared strip every run starts from), ``sweeps/NAME/`` (ordinary sweep folders: a rerun skips
-what is done), ``figures/`` (panels of the first seed's runs), ``claims.json`` and
+what is done), ``figures/`` (``pooled_<name>.png``: the paper's panels from the runs of all
+seeds, :mod:`.panels`; and the panels of the first seed's runs), ``claims.json`` and
 ``index.html``.
 """
 
@@ -56,23 +57,33 @@ def _prepare_strip(report: Path, s1_config: Path, quiet: bool) -> Path:
     return strip
 
 
-def _figures(report: Path, scale, runs: dict, per_variant: dict) -> dict:
-    """Panels of the first seed of each experiment; name -> relative paths, per claim."""
+def _figures(report: Path, scale, runs: dict, per_variant: dict,
+             all_runs: dict | None = None) -> dict:
+    """The panels of each claim: first the pooled ones (all seeds, :mod:`.panels`), then those
+    of the first seed of each experiment.
+
+    ``runs``: experiment -> the first seed's run folder; ``all_runs``: experiment -> every
+    completed run, as folders or ``(label, folder)`` pairs.  Returns claim -> entries, each a
+    path relative to ``report`` or ``{"missing": ..., "why": ...}`` (a pooled panel that could
+    not be made).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     from ..render import figures as F
+    from .panels import claim_panels
 
     make = getattr(F, "render_figures", None) or F.make_figures
     folder = report / "figures"
     done: dict = {}
     out: dict = {}
+    pooled = claim_panels(report, scale, all_runs) if all_runs is not None else {}
     for cid, (exp, when, panels) in FIGURES.items():
         if exp is None:
             continue
         run = runs.get(exp)
         if run is None:
-            out[cid] = []
+            out[cid] = list(pooled.get(cid, []))
             continue
         t = {"t_main": scale.t_main, "t_c4": scale.t_c4, "end": None}[when]
         sub = folder / f"{exp}_{when}"
@@ -83,7 +94,7 @@ def _figures(report: Path, scale, runs: dict, per_variant: dict) -> dict:
             except Exception as e:  # a missing panel is shown as missing, not a lost report
                 (sub / "error.txt").write_text(f"{type(e).__name__}: {e}\n")
             done[(exp, when)] = sub
-        files = []
+        files = list(pooled.get(cid, []))
         for p in panels:
             files += sorted(str(f.relative_to(report)) for f in sub.glob(f"{p}*.png"))
         out[cid] = files
@@ -117,6 +128,21 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def _figure_html(f) -> str:
+    """One entry of a claim's figures: an image (a path) or a missing pooled panel (a dict)."""
+    if isinstance(f, dict):
+        return (f"<p class='missing'><b>{html.escape(f['missing'])}.png</b> missing: "
+                f"{html.escape(f['why'])}</p>")
+    name = Path(f).name
+    pooled = name.startswith("pooled_")
+    parts = Path(f).parts  # figures/EXP_WHEN/NAME: a panel of the first seed's run
+    caption = (f"all seeds pooled: {name}" if pooled
+               else f"first seed: {parts[1]}/{name}" if len(parts) == 3 else name)
+    cls = " class='pooled'" if pooled else ""
+    return (f"<figure{cls}><img src='{html.escape(f)}' alt='{html.escape(f)}'>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
 def _html(records: list[dict], figs: dict, meta: dict) -> str:
     rows = []
     for r in records:
@@ -125,12 +151,11 @@ def _html(records: list[dict], figs: dict, meta: dict) -> str:
             f"{'pass' if v.get('pass') else 'fail'}</td><td>"
             f"{html.escape(_fmt({k: x for k, x in v.items() if k != 'pass'}))}</td></tr>"
             for s, v in r["values"].items())
-        extra = {k: v for k, v in r.items() if k not in ("id", "claim", "criterion", "values",
-                                                         "pass_fraction", "verdict")}
-        imgs = "".join(f"<figure><img src='{html.escape(f)}' alt='{html.escape(f)}'>"
-                       f"<figcaption>{html.escape(Path(f).name)}</figcaption></figure>"
-                       for f in figs.get(r["id"], [])) or "<p><i>no figure (no run or no "\
-            "finger to draw)</i></p>"
+        extra = {k: v for k, v in r.items() if k not in (
+            "id", "claim", "criterion", "values", "pass_fraction", "verdict", "figures",
+            "missing_figures")}
+        imgs = "".join(_figure_html(f) for f in figs.get(r["id"], [])) or \
+            "<p><i>no figure (no run or no finger to draw)</i></p>"
         rows.append(f"""
 <section id="{r['id']}">
 <h2>{r['id']}: <span class="{'ok' if r['verdict'] == 'pass' else 'no'}">{r['verdict']}</span>
@@ -152,12 +177,17 @@ table {{ border-collapse: collapse; font-size: 0.85em; }}
 td, th {{ border: 1px solid #ccc; padding: 2px 6px; vertical-align: top; }}
 .figs {{ display: flex; flex-wrap: wrap; gap: 1em; }} img {{ max-width: 480px; }}
 .claim {{ font-style: italic; }}
+.missing {{ color: #8a5a00; font-size: 0.9em; flex-basis: 100%; }}
+figure.pooled img {{ max-width: 100%; }}
 </style></head><body>
 <h1>epifinger claims report</h1>
 <p>Scale <b>{html.escape(meta['scale'])}</b> ({html.escape(meta['scale_description'])}),
 {meta['seeds']} seeds (SeedSequence root {meta['root_seed']}), epifinger {meta['version']},
 {meta['runs']} runs, written {html.escape(meta['written'])}.
-Criteria: docs/CLAIMS.md. A claim passes when at least 80 % of seeds pass.</p>
+Criteria: docs/CLAIMS.md. A claim passes when at least 80 % of seeds pass.
+Each section shows first the paper's panel reproduced from the runs of all seeds, pooled
+(<code>figures/pooled_*.png</code>: median and interquartile range over the fingers of all
+seeds, velocities over 10 t0), then the panels of the first seed's run.</p>
 <ul>{summary}</ul>
 {''.join(rows)}
 </body></html>
@@ -234,19 +264,29 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     seed_list = specs["s1"][0].seeds()
     q: dict = {name: {} for name in specs}
     first_runs: dict = {}
+    all_runs: dict = {}  # experiment -> [(seed label, run)] of every completed run
     for (name, t), qt in zip(jobs, measured):
         if name == "c12":
             (key, val), = t.overrides.items()
             q["c12"].setdefault(f"{key} = {val:g}", {})[t.seed] = qt
             continue
         q[name][t.seed] = qt
-        if name not in first_runs and (Path(t.folder) / "run" / "trajectory.gsd").is_file():
-            first_runs[name] = Path(t.folder) / "run"
+        run = Path(t.folder) / "run"
+        if not (run / "trajectory.gsd").is_file():
+            continue
+        if name not in first_runs:
+            first_runs[name] = run
+        if qt is not None and qt.get("exit_reason") == "completed":
+            all_runs.setdefault(name, []).append((f"seed {t.seed}", run))
     records = evaluate(q, seed_list, sc)
     per_variant = next(r for r in records if r["id"] == "C12")["variants"]
-    figs = _figures(report, sc, first_runs, per_variant)
+    figs = _figures(report, sc, first_runs, per_variant, all_runs)
     for r in records:
-        r["figures"] = figs.get(r["id"], [])
+        got = figs.get(r["id"], [])
+        r["figures"] = [f for f in got if isinstance(f, str)]
+        missing = [f for f in got if isinstance(f, dict)]
+        if missing:
+            r["missing_figures"] = missing
     tmp = report / "claims.json.tmp"
     tmp.write_text(json.dumps(_finite(records), indent=1, allow_nan=False,
                               default=_json_default) + "\n")
