@@ -4,7 +4,8 @@
 
     python studies/window_measure.py VALIDATION_DIR [--t 610] [--json OUT.json]
 
-VALIDATION_DIR holds ``s1_seedN`` (and ``s4_seedN``, ``s5_seedN``) run folders, as
+VALIDATION_DIR holds ``s1_seedN`` (and ``s4_``, ``s5_``, ``s5nb_`` for S5 with the boundary
+phenotype removed, ``s1i_``, ``s5i_`` for graded.rule = interpolate) run folders, as
 ``tests/test_validate_phenotype.py`` makes them (``$EPIFINGER_VALIDATION_DIR``).  Prints one
 Markdown table per claim group, the numbers docs/VALIDATION.md quotes.
 """
@@ -76,6 +77,13 @@ def _fmt(v, nd=2):
     return "-" if v is None else f"{v:.{nd}f}"
 
 
+def _completed(run: Path) -> bool:
+    try:
+        return json.loads((run / "summary.json").read_text())["exit_reason"] == "completed"
+    except (OSError, ValueError, KeyError):
+        return False
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", type=Path)
@@ -83,7 +91,7 @@ def main(argv=None):
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     runs = sorted(p for p in args.folder.iterdir()
-                  if re.fullmatch(r"s[145]_seed\d+", p.name) and (p / "trajectory.gsd").is_file())
+                  if re.fullmatch(r"s[145](nb|i)?_seed\d+", p.name) and _completed(p))
     res = {}
     for run in runs:
         res[run.name] = (main_quantities(run, args.t) if run.name.startswith("s1")
