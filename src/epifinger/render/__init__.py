@@ -20,14 +20,18 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-def write_demo_outputs(out_dir: str | os.PathLike, *, fps: int = 15) -> list[Path]:
-    """The movie (``OUT/movie_type.mp4``) and the figures (``OUT/figures/``) of a run folder.
+def write_demo_outputs(out_dir: str | os.PathLike, *, fps: int = 15, every: int = 2
+                       ) -> list[Path]:
+    """The movie (``OUT/movie_type.mp4``, every ``every``-th frame) and the figures
+    (``OUT/figures/``) of a run folder.
 
-    Called at the end of ``make demo``. Returns the paths written.
+    Called at the end of ``make demo`` (every second frame: the demo's 4 t0 per movie frame
+    keep ``make demo`` within its 3 minutes). Returns the paths written.
     """
     from .figures import make_figures
     from .movie import render_movie
 
-    paths = [render_movie(out_dir, color="type", fps=fps, cable=True, progress=False)]
+    paths = [render_movie(out_dir, color="type", fps=fps, cable=True, progress=False,
+                          every=every)]
     paths += make_figures(out_dir)
     return paths
