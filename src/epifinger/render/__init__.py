@@ -20,12 +20,12 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-def write_demo_outputs(out_dir: str | os.PathLike, *, fps: int = 15, every: int = 2
+def write_demo_outputs(out_dir: str | os.PathLike, *, fps: int = 15, every: int = 3
                        ) -> list[Path]:
     """The movie (``OUT/movie_type.mp4``, every ``every``-th frame) and the figures
     (``OUT/figures/``) of a run folder.
 
-    Called at the end of ``make demo`` (every second frame: the demo's 4 t0 per movie frame
+    Called at the end of ``make demo`` (every third frame: the demo's 6 t0 per movie frame
     keep ``make demo`` within its 3 minutes). Returns the paths written.
     """
     from .figures import make_figures
