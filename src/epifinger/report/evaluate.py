@@ -123,15 +123,19 @@ def _ablation_quantities(traj, scale: Scale) -> dict:
     return q
 
 
-def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
-    """What one run contributes to the claims (cached in ``RUN/../claims.json``)."""
+def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
+                   cache: bool = True) -> dict:
+    """What one run contributes to the claims (cached in ``RUN/../claims.json``, the run's
+    task folder; ``cache=False`` neither reads nor writes it, for run folders that share a
+    parent, as the validation's do)."""
     from ..analysis import ANALYSIS_VERSION
     from ..analysis import claims as C
     from ..analysis.frames import open_trajectory
 
     run = Path(run)
+    use_cache = cache
     cache = run.parent / "claims.json"
-    if cache.is_file():
+    if use_cache and cache.is_file():
         d = json.loads(cache.read_text())
         if (d.get("scale") == scale.name and d.get("experiment") == experiment
                 and d.get("analysis_version") == ANALYSIS_VERSION):
@@ -149,9 +153,10 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale) -> dict:
             if experiment == "s7":
                 dd = C.division_depth_fraction(traj)
                 q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
-    cache.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
-                                 "analysis_version": ANALYSIS_VERSION, "quantities": q},
-                                indent=1) + "\n")
+    if use_cache:
+        cache.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
+                                     "analysis_version": ANALYSIS_VERSION, "quantities": q},
+                                    indent=1) + "\n")
     return q
 
 
