@@ -239,6 +239,24 @@ def test_division_threshold_follows_g_and_the_leader_table(length, ctype, g, div
     assert (sim.n_cells == 2) == divides
 
 
+@pytest.mark.parametrize("rule, graded, want", [
+    ("copy", True, 0.0), ("one", True, 1.0), ("one", False, 0.0)])
+def test_a_leaders_daughter_starts_from_the_g_of_graded_leader_daughter_g(rule, graded, want):
+    """graded.leader_daughter_g: a dividing leader's second daughter (regular) copies the
+    leader's table g = 0, or starts from g = 1 as a demoted leader does (only with the graded
+    field, which relaxes it back); the leader itself keeps g = 0."""
+    cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
+                 cell={"k_div": 1e5}, graded={"enabled": graded, "leader_daughter_g": rule})
+    sim = _sim(cfg, [((9.0, 10.0), (10.85, 10.0))], types=[LEADER], g=[0.0, 0.0])
+    sim.Q[:] = 0.0  # no phenotype pass in the step: only the division sets g
+    sim.advance(1)
+    s = sim.state
+    assert sim.n_cells == 2
+    assert list(s.ctype[:2]) == [LEADER, REGULAR]
+    np.testing.assert_array_equal(s.g[:2], 0.0)
+    np.testing.assert_array_equal(s.g[2:4], want)
+
+
 @pytest.mark.parametrize("types, g, f_adh", [
     ((LEADER, REGULAR), (0.0, 1.0), 5.6),    # a leader with any cell: 5.6, whatever g
     ((REGULAR, REGULAR), (1.0, 1.0), 4.9),   # followers: 0.7 + 4.2 mean(g)

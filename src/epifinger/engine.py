@@ -162,6 +162,9 @@ def build_parameters(cfg: Config, wall_top: bool = True):
     P[lay.P_P_DIV] = division_probability(c.k_div, dt)
     P[lay.P_DIV_R] = c.division_radius
     P[lay.P_DIV_RMIN] = c.division_min_radius
+    # (without the graded field nothing would relax it back: the daughter copies g = 0)
+    P[lay.P_LEADER_DAUGHTER_G] = (1.0 if cfg.graded.enabled
+                                  and cfg.graded.leader_daughter_g == "one" else -1.0)
     P[lay.P_SKIN] = cfg.engine.skin
     P[lay.P_MAXDISP] = cfg.engine.max_displacement
     P[lay.P_RDIV_EXT] = cfg.graded.R_div_ext

@@ -352,6 +352,12 @@ class GradedParams(_Section):
                       "value of a regular follower at g = 1, f_contr + f_contr_ext and "
                       "f_adh_rr + f_adh_ext, so no follower exceeds it)",
                       choices=("added", "interpolate"))
+    leader_daughter_g: str = param("copy", "the g a leader's regular daughter starts from: copy "
+                                   "(the leader's table value g = 0, as every daughter copies "
+                                   "its mother's: its friction starts at xi and rises with "
+                                   "relax_time toward the graded value) or one (g = 1, as a "
+                                   "demoted leader starts, then relaxes toward the graded "
+                                   "value)", choices=("copy", "one"))
 
 
 @section("boundary")

@@ -9,8 +9,8 @@ from numba import njit
 
 from .laws import rcc_of_length
 from .layout import (DL_DAUGHTER, DL_MOTHER, DL_X, DL_Y, I_CURSOR, I_DEFERRED, I_NCELLS,
-                     I_NDIVLOG, I_NEXT_TAG, LEADER, P_DIV_R, P_DIV_RMIN, P_LX, P_LY, P_MAXDIV,
-                     P_PERIODIC, P_RCC_F, P_RCC_MAX, P_RCC_MIN, REGULAR)
+                     I_NDIVLOG, I_NEXT_TAG, LEADER, P_DIV_R, P_DIV_RMIN, P_LEADER_DAUGHTER_G, P_LX,
+                     P_LY, P_MAXDIV, P_PERIODIC, P_RCC_F, P_RCC_MAX, P_RCC_MIN, REGULAR)
 
 
 @njit(cache=True)
@@ -88,6 +88,9 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
             g[e_new] = g[e_old]
             mext[e_new, 0] = 0.0 if fresh else mext[e_old, 0]
             mext[e_new, 1] = 0.0 if fresh else mext[e_old, 1]
+        if ctype[c] == LEADER and P[P_LEADER_DAUGHTER_G] >= 0.0:
+            g[2 * d] = P[P_LEADER_DAUGHTER_G]
+            g[2 * d + 1] = P[P_LEADER_DAUGHTER_G]
         for sl in range(links.shape[1]):
             k = links[b, sl]
             links[2 * d, sl] = k

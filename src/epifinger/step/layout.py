@@ -16,8 +16,8 @@ from numba import njit
 (P_DT, P_LX, P_LY, P_YTOP, P_WALL_K, P_WALL_R, P_RCC_F, P_RCC_MIN, P_RCC_MAX, P_RREP_F,
  P_RCONTR, P_LCAP, P_FEXP, P_M_FM, P_M_FN, P_M_R, P_P_PLUS, P_KMINUS0, P_CTRANS, P_TRELAX,
  P_P_DIV, P_DIV_R, P_SKIN, P_MAXDISP, P_RDIV_EXT, P_XI_EXT,
- P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW, P_DIV_RMIN) = range(31)
-N_PARAMS = 31
+ P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW, P_DIV_RMIN, P_LEADER_DAUGHTER_G) = range(32)
+N_PARAMS = 32
 
 # ---------------------------------------------------------------------------- rules' vector Q
 (Q_LEADER, Q_GRADED, Q_BOUNDARY, Q_CABLE, Q_P_SEL, Q_MAXLEAD, Q_EXCL, Q_MARGIN, Q_START,
