@@ -320,3 +320,60 @@ def test_a_leaders_finger_whose_skirt_reaches_the_wall_margin_is_a_finger():
     # a leader inside the margin does not make wall-climbing a finger
     h2 = gaussian_front(18.0, [(3.0, 12.0, 3.0)])
     assert analyze_front(lattice_sheet(60.0, 40.0, h2, leaders_at=[(3.0, 29.5)])).fingers == []
+
+
+def _skirted_finger(skirt: bool, res=0.1):
+    """A vertical strip 6 l0 wide and 16 l0 tall on y_b = 20 (x = 37..43), with, if asked, a
+    skirt on its left only: a ramp from y_b at x = 29 up to 4 l0 above it at the strip."""
+    Lx, Ly = 80.0, 50.0
+    nx, ny = int(Lx / res), int(Ly / res)
+    x = (np.arange(nx) + 0.5) * res
+    y = (np.arange(ny) + 0.5) * res
+    X, Y = np.meshgrid(x, y)
+    mask = (Y < 20.0) | ((np.abs(X - 40.0) < 3.0) & (Y < 36.0))
+    if skirt:
+        mask |= (X > 29.0) & (X < 37.0) & (Y < 20.0 + 4.0 * (X - 29.0) / 8.0)
+    lab = np.where(mask, 0, -1).astype(np.int32)
+    return mask, VoronoiImage(lab, lab, np.zeros(mask.shape, np.float32), res, res)
+
+
+@pytest.mark.parametrize("method, lo, hi", [("base_tip", -16.0, -12.0),
+                                             ("principal", -13.0, -9.0), ("midline", -0.5, 0.5)])
+def test_a_skirt_on_one_side_tilts_the_base_to_tip_axis_but_not_the_midline(method, lo, hi):
+    """Hypothesis 7 of issue 18: the base point is the centroid of the mask's lowest 1 l0, so
+    a skirt on one side drags it sideways and tilts the base-to-tip axis of a vertical finger
+    (here by 14 degrees, toward the side away from the skirt); the mask's principal axis tilts
+    by 11; the midline (row centroids from L/3 to 3L/4) stays vertical."""
+    angles = {}
+    for skirt in (False, True):
+        mask, vimg = _skirted_finger(skirt)
+        fingers, yb = find_fingers(mask, vimg, front_profile(mask, vimg), require_leader=False,
+                                   axis=method)
+        assert len(fingers) == 1 and yb == pytest.approx(20.0, abs=0.05)
+        f = fingers[0]
+        angles[skirt] = np.degrees(np.arctan2(-f.axis[0], f.axis[1]))  # - : leaning right
+        assert f.length == pytest.approx(16.0, abs=0.15)  # L_f does not depend on the axis
+        assert f.base[1] == pytest.approx(20.0, abs=1e-9)
+        np.testing.assert_allclose(f.normal, [f.axis[1], -f.axis[0]])
+    assert angles[False] == pytest.approx(0.0, abs=0.5)
+    assert lo <= angles[True] <= hi
+
+
+@pytest.mark.parametrize("method", ["principal", "midline"])
+def test_the_other_axes_follow_a_tilted_finger_and_unknown_methods_are_refused(method):
+    ang = np.radians(30.0)
+    res = 0.1
+    x = (np.arange(800) + 0.5) * res
+    y = (np.arange(500) + 0.5) * res
+    X, Y = np.meshgrid(x, y)
+    u = (X - 40.0) * np.cos(ang) - (Y - 20.0) * np.sin(ang)
+    along = (X - 40.0) * np.sin(ang) + (Y - 20.0) * np.cos(ang)
+    mask = (Y < 20.0) | ((np.abs(u) < 3.0) & (along < 16.0) & (Y >= 20.0))
+    lab = np.where(mask, 0, -1).astype(np.int32)
+    vimg = VoronoiImage(lab, lab, np.zeros(mask.shape, np.float32), res, res)
+    front = front_profile(mask, vimg)
+    (f,), _ = find_fingers(mask, vimg, front, require_leader=False, axis=method)
+    assert np.degrees(np.arctan2(f.axis[0], f.axis[1])) == pytest.approx(30.0, abs=2.5)
+    assert f.width == pytest.approx(6.0, abs=0.4)
+    with pytest.raises(ValueError, match="axis = 'leader': must be one of base_tip, principal, midline"):
+        find_fingers(mask, vimg, front, require_leader=False, axis="leader")

@@ -355,6 +355,51 @@ def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
     return out
 
 
+#: how :func:`find_fingers` draws a finger's axis unless told (its ``axis``)
+AXES = ("base_tip", "principal", "midline")
+AXIS = "base_tip"
+
+
+def _principal_axis(px, py, guess, yb, dy):
+    """(base, tip, axis) of a finger from its pixel centres: the principal axis of the pixels
+    (through their centroid) nearest ``guess``, pointing up; the base where it crosses y_b and
+    the tip at the far end of the pixels along it (half a pixel beyond the last centre)."""
+    c = np.array([px.mean(), py.mean()])
+    d = np.stack([px - c[0], py - c[1]])
+    _, vecs = np.linalg.eigh(d @ d.T)
+    ax = vecs[:, np.argmax(np.abs(vecs.T @ guess))]
+    if ax[1] < 0:
+        ax = -ax
+    if abs(ax[1]) < 1e-6:  # a horizontal axis cannot cross y_b: keep the base-to-tip one
+        ax = guess
+    base = c + ax * (yb - c[1]) / ax[1]
+    proj = (px - base[0]) * ax[0] + (py - base[1]) * ax[1]
+    tip = base + ax * (proj.max() + 0.5 * dy)
+    return base, tip, ax
+
+
+def _midline_axis(px, py, guess, yb, y_tip, dy):
+    """(base, tip, axis) of a finger from its pixel centres: the least-squares line x = a + b y
+    through the centroids of the mask's rows between heights L/3 and 3L/4 above y_b, where
+    neither a skirt at the base nor the rounding of the tip reaches (the tip's rows of a
+    tilted finger are cut off on one side); the base where it crosses y_b, the tip at the far
+    end of the pixels along it.  Too few rows (a finger of a few pixels): the ``guess`` axis."""
+    length = y_tip - yb
+    up = (py >= yb + length / 3.0) & (py <= yb + 0.75 * length)
+    rows, inv = np.unique(py[up], return_inverse=True)
+    if rows.size < 3:
+        ax = guess
+    else:
+        xc = np.bincount(inv, weights=px[up]) / np.bincount(inv)
+        b = np.polyfit(rows, xc, 1)[0]
+        ax = np.array([b, 1.0]) / np.hypot(b, 1.0)
+    c = np.array([px[up].mean(), py[up].mean()]) if up.any() else np.array([px.mean(), yb])
+    base = c + ax * (yb - c[1]) / ax[1]
+    proj = (px - base[0]) * ax[0] + (py - base[1]) * ax[1]
+    tip = base + ax * (proj.max() + 0.5 * dy)
+    return base, tip, ax
+
+
 def find_fingers(
     body: np.ndarray,
     vimg: VoronoiImage,
@@ -370,6 +415,7 @@ def find_fingers(
     leader_reach: float = 2.5,
     max_window_frac: float = 0.5,
     min_outside_frac: float = 0.5,
+    axis: str | None = None,
 ) -> tuple[list[Finger], float]:
     """Fingers of the body and the baseline y_b.
 
@@ -387,12 +433,25 @@ def find_fingers(
         of the valid front outside them.  On a rough leaderless front, leaving the bumps out
         lowers the median, which raises more bumps, until only the troughs are left and the
         bumps are measured from them.  (With leaders, only fingers are left out.)
+    axis : {"base_tip", "principal"} or None
+        How the finger's axis e_f is drawn (None: :data:`AXIS`).  ``"base_tip"``: from the
+        base point (centroid of the mask's lowest 1 l0) to the tip point, so a skirt on one
+        side of the base tilts it; ``"principal"``: the principal axis of the mask's pixels
+        (through their centroid) nearest to the base-to-tip direction (a one-sided skirt tilts
+        it nearly as much); ``"midline"``: the least-squares line through the centroids of
+        the mask's rows from L/3 to 3L/4 above y_b, which neither a skirt at the base nor the
+        tip's rounding reaches.
+        With either of the last two the base point is where the axis crosses y_b.  L_f is
+        y_tip - y_b whatever the axis.
     Returns
     -------
     fingers : list of Finger, sorted by x
     y_b : float
         The baseline (median h over valid bins outside the fingers' windows).
     """
+    axis = AXIS if axis is None else axis
+    if axis not in AXES:
+        raise ValueError(f"axis = {axis!r}: must be one of {', '.join(AXES)}")
     ny, nx = body.shape
     dx, dy = vimg.dx, vimg.dy
     Lx = nx * dx
@@ -551,6 +610,10 @@ def find_fingers(
             continue  # its tip leans into a wall margin: the cells climbing that wall
         ax = tip - base
         ax = ax / np.hypot(*ax) if np.hypot(*ax) > 0 else np.array([0.0, 1.0])
+        if axis == "principal":
+            base, tip, ax = _principal_axis(px, py, ax, yb, dy)
+        elif axis == "midline":
+            base, tip, ax = _midline_axis(px, py, ax, yb, y_tip, dy)
         normal = np.array([ax[1], -ax[0]])
         # width at mid-height
         ymid = yb + 0.5 * length
@@ -693,11 +756,13 @@ def analyze_front(
     protrusion_min_length: float = 3.0,
     protrusion_max_width: float = 1.5,
     with_protrusions: bool = True,
+    axis: str | None = None,
 ) -> FrontAnalysis:
     """Run the whole front pipeline on one frame (defaults: the docs/CLAIMS.md definitions).
 
     ``with_protrusions=False`` skips the one-cell protrusions (a quarter of the time; their
     list is then empty): for the time series that need only the front and the fingers.
+    ``axis``: how each finger's axis is drawn (:func:`find_fingers`; None: :data:`AXIS`).
     """
     if vimg is None:
         vimg = voronoi(frame, resolution=resolution, d_max=d_max)
@@ -713,6 +778,7 @@ def analyze_front(
         wall_margin=wall_margin,
         require_leader=require_leader,
         leader_ids=leader_ids,
+        axis=axis,
     )
     prot = protrusions(
         parts.sheet,
@@ -730,6 +796,7 @@ def analyze_front(
         wall_margin=wall_margin,
         threshold=threshold,
         require_leader=require_leader,
+        axis=AXIS if axis is None else axis,
     )
     return FrontAnalysis(frame, vimg, parts, body, front, yb, fingers, prot, params)
 
