@@ -44,8 +44,9 @@ def _done(folder: Path) -> bool:
 def _run(strip: Path, folder: Path, key: str, val: float, seed: int) -> int:
     if _done(folder):
         return 0
-    cmd = [str(Path(sys.executable).with_name("epifinger")), "run", "s1", "--from", str(strip), "--threads",
-           "1", "--quiet", "--force", "--set", f"{key}={val!r}", "--set", f"run.seed={seed}",
+    exe = str(Path(sys.executable).with_name("epifinger"))
+    cmd = [exe, "run", "s1", "--from", str(strip), "--threads", "1", "--quiet", "--force",
+           "--set", f"{key}={val!r}", "--set", f"run.seed={seed}",
            "-o", str(folder)]
     return subprocess.run(cmd).returncode
 

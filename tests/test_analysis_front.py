@@ -375,5 +375,6 @@ def test_the_other_axes_follow_a_tilted_finger_and_unknown_methods_are_refused(m
     (f,), _ = find_fingers(mask, vimg, front, require_leader=False, axis=method)
     assert np.degrees(np.arctan2(f.axis[0], f.axis[1])) == pytest.approx(30.0, abs=2.5)
     assert f.width == pytest.approx(6.0, abs=0.4)
-    with pytest.raises(ValueError, match="axis = 'leader': must be one of base_tip, principal, midline"):
+    with pytest.raises(ValueError,
+                       match="axis = 'leader': must be one of base_tip, principal, midline"):
         find_fingers(mask, vimg, front, require_leader=False, axis="leader")
