@@ -36,7 +36,10 @@ def force_range(lo, hi, P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t
     (index) and ``hit_d`` (dx, dy, r^2, R_cc of the pair); the second does the square root,
     the division and the force law for those only, in list order.  A branch per entry was
     mispredicted often enough to cost a third of the pass; the sums are the same, in the same
-    order, so the result is bitwise that of the one-loop form.
+    order, so the result is bitwise that of the one-loop form.  The loops index with unsigned
+    integers (numba adds a test for negative indices to every signed one) and read ``x`` and
+    the scratch through flat views (an index shifted, not multiplied by a run-time stride):
+    fewer instructions per listed neighbour, the same arithmetic.
     """
     lx = P[P_LX]
     periodic = P[P_PERIODIC] > 0.5
@@ -52,6 +55,9 @@ def force_range(lo, hi, P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t
     f_exp = P[P_FEXP]
     xi_ext = P[P_XI_EXT]
     inv_n = INV_N
+    # flat views: x[j] and the scratch rows by shifts instead of multiplications by a stride
+    xf = x.reshape(-1)
+    hd = hit_d.reshape(-1)
     ncap = 0
     for i in range(lo, hi):
         c = i >> 1
@@ -87,31 +93,35 @@ def force_range(lo, hi, P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t
         rc_i = rcc[c]
         ir_i = invrcc[c]
         nhit = 0
+        fa_row = fadh_t[t]
+        ga_row = gadh_t[t]
         for k in range(nn[i]):
-            j = nbr[i, k]
-            dx = xi - x[j, 0]
+            j = np.uint64(nbr[i, k])
+            dx = xi - xf[2 * j]
             if periodic:
                 dx -= lx * np.rint(dx / lx)
-            dy = yi - x[j, 1]
+            dy = yi - xf[2 * j + 1]
             r2 = dx * dx + dy * dy
             rc = max(rc_i, rcc[j >> 1])  # R_cc of the pair: of the longer cell
             hit_j[nhit] = j
-            hit_d[nhit, 0] = dx
-            hit_d[nhit, 1] = dy
-            hit_d[nhit, 2] = r2
-            hit_d[nhit, 3] = rc
+            q = 4 * np.uint64(nhit)
+            hd[q] = dx
+            hd[q + 1] = dy
+            hd[q + 2] = r2
+            hd[q + 3] = rc
             nhit += r2 < rc * rc
         for k in range(nhit):
-            j = hit_j[k]
+            j = np.uint64(hit_j[k])
             cj = j >> 1
-            dx = hit_d[k, 0]
-            dy = hit_d[k, 1]
-            rc = hit_d[k, 3]
+            q = 4 * np.uint64(k)
+            dx = hd[q]
+            dy = hd[q + 1]
+            rc = hd[q + 3]
             irc = min(ir_i, invrcc[cj])
-            r = max(math.sqrt(hit_d[k, 2]), 1e-12)  # coincident elements: no force, no NaN
+            r = max(math.sqrt(hd[q + 2]), 1e-12)  # coincident elements: no force, no NaN
             inv_r = 1.0 / r
-            tj = ctype[cj]
-            f_adh = fadh_t[t, tj] + gadh_t[t, tj] * (gi + g[j])
+            tj = np.uint64(ctype[cj])
+            f_adh = fa_row[tj] + ga_row[tj] * (gi + g[j])
             d = rc - r
             # pair_force with the divisions hoisted: w = (1 - rrep_f) R_cc
             f = f_adh * ka * irc * d * (d * d * irc * irc * kw - 1.0)
