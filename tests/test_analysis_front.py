@@ -378,3 +378,32 @@ def test_the_other_axes_follow_a_tilted_finger_and_unknown_methods_are_refused(m
     with pytest.raises(ValueError,
                        match="axis = 'leader': must be one of base_tip, principal, midline"):
         find_fingers(mask, vimg, front, require_leader=False, axis="leader")
+
+
+def test_the_cropped_picture_gives_exactly_what_the_whole_box_gives():
+    """analyze_front rasterises only the rows a cell can reach plus a margin (issue 19's
+    analysis target); in a tall box (the sheet and its clusters in the lowest third) every
+    result equals that of the whole box's picture, and the picture is that many rows shorter."""
+    from epifinger.analysis.voronoi import voronoi
+
+    h = gaussian_front(15.3, [(20.0, 10.0, 2.5), (45.0, 8.0, 3.0)])
+    blob = np.array([[x, y] for x in np.arange(40.5, 44.5) for y in np.arange(31.5, 35.5)])
+    chain = np.array([[30.5, 15.5 + k] for k in range(5)])
+    fr = lattice_sheet(60.0, 120.0, h, extra_cells=np.vstack([blob, chain]),
+                       leaders_at=[(20.0, 24.5)])
+    whole = voronoi(fr)
+    full = analyze_front(fr, vimg=whole)
+    crop = analyze_front(fr)
+    assert crop.vimg.shape[0] < 0.4 * whole.shape[0]
+    k = crop.vimg.shape[0]
+    np.testing.assert_array_equal(crop.vimg.labels, whole.labels[:k])
+    assert (whole.labels[k:] == -1).all()
+    assert crop.baseline == full.baseline
+    np.testing.assert_array_equal(crop.front.h, full.front.h)
+    assert [c.kind for c in crop.parts.components] == [c.kind for c in full.parts.components]
+    assert len(crop.fingers) == len(full.fingers) == 1
+    a, b = crop.fingers[0], full.fingers[0]
+    assert (a.length, a.width) == (b.length, b.width)
+    np.testing.assert_array_equal(a.tip, b.tip)
+    np.testing.assert_array_equal(a.elements, b.elements)
+    assert crop.protrusions == full.protrusions

@@ -355,6 +355,10 @@ def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
     return out
 
 
+#: the rows :func:`analyze_front` keeps above the highest pixel a cell can reach [l0] (plus
+#: twice ``open_radius``): far more than the body's closing and opening can reach
+CROP_MARGIN = 2.0
+
 #: how :func:`find_fingers` draws a finger's axis unless told (its ``axis``)
 AXES = ("base_tip", "principal", "midline")
 AXIS = "base_tip"
@@ -765,7 +769,10 @@ def analyze_front(
     ``axis``: how each finger's axis is drawn (:func:`find_fingers`; None: :data:`AXIS`).
     """
     if vimg is None:
-        vimg = voronoi(frame, resolution=resolution, d_max=d_max)
+        # only the rows the sheet can occupy, with room for the body's closing and opening
+        # above its top (the rows left out are empty: the same results, fewer pixels)
+        vimg = voronoi(frame, resolution=resolution, d_max=d_max,
+                       top_margin=CROP_MARGIN + 2.0 * open_radius)
     parts = tissue_parts(frame, vimg, cluster_min=cluster_min)
     body = body_mask(parts.sheet, vimg.dx, open_radius, vimg.periodic_x)
     front = front_profile(body, vimg, bin_width=bin_width, wall_margin=wall_margin)

@@ -138,6 +138,7 @@ def voronoi_arrays(
     d_max: float = D_MAX_DEFAULT,
     periodic_x: bool = False,
     y_range: tuple[float, float] | None = None,
+    top_margin: float | None = None,
 ) -> VoronoiImage:
     """Generalized Voronoi label image of cells given by their element positions.
 
@@ -154,11 +155,20 @@ def voronoi_arrays(
         D_max [l0]; 0.75 in the paper (Table S1).
     y_range : (y_lo, y_hi), optional
         Cover only this band of the box (e.g. to crop a tall, mostly empty box).
+    top_margin : float, optional
+        Without ``y_range``: cover the box's pixel rows (the same pixels as the whole box's
+        image) only up to ``top_margin`` [l0] above the highest pixel any cell can reach (its
+        highest element + ``d_max``).  The rows left out are empty in the whole image, so
+        every pixel kept is the same; the analysis of a sheet filling the lower part of a tall
+        box then handles only the rows it occupies.
     """
     p1 = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 2)
     p2 = np.ascontiguousarray(p2, dtype=np.float64).reshape(-1, 2)
     y_lo, y_hi = (0.0, float(Ly)) if y_range is None else (float(y_range[0]), float(y_range[1]))
     ny, nx, dx, dy = grid_shape(Lx, y_hi - y_lo, resolution)
+    if top_margin is not None and y_range is None and len(p1):
+        ymax = max(float(p1[:, 1].max()), float(p2[:, 1].max()))
+        ny = min(ny, max(1, int(np.ceil((ymax + d_max + top_margin) / dy))))
     labels = np.full((ny, nx), -1, np.int32)
     element = np.full((ny, nx), -1, np.int32)
     dmin = np.full((ny, nx), np.inf, np.float64)
@@ -172,6 +182,7 @@ def voronoi(
     resolution: float = RESOLUTION_DEFAULT,
     d_max: float = D_MAX_DEFAULT,
     y_range: tuple[float, float] | None = None,
+    top_margin: float | None = None,
 ) -> VoronoiImage:
     """Generalized Voronoi image of a :class:`Frame` (see :func:`voronoi_arrays`)."""
     return voronoi_arrays(
@@ -183,6 +194,7 @@ def voronoi(
         d_max=d_max,
         periodic_x=frame.periodic_x,
         y_range=y_range,
+        top_margin=top_margin,
     )
 
 
