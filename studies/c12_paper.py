@@ -91,7 +91,11 @@ def main(argv=None):
             c1 = rec["values"][str(s)].get(name)
             fing = (r.get("main") or {}).get("fingers") or []
             best = max(fing, key=lambda f: f.get("L", 0.0), default=None)
-            shape = (f"L {best['L']:.1f} W {best['W']:.1f}" if best else "no finger")
+            shape = (f"L {best['L']:.1f} W {best['W']:.1f} tip/front "
+                     f"{best.get('tip_speed_ratio', float('nan')):.1f}" if best else "no finger")
+            shape += (f", {r.get('demotions', 0)} demotions, {r.get('detachments', 0)} "
+                      "detachments" if r.get("exit_reason") == "completed"
+                      else f", {r.get('exit_reason')}")
             wall = walls.get(f"{name.replace(' = ', '=')}_seed{s}") or float("nan")
             cells.append(f"seed {s}: C1 {'pass' if c1 else 'fail'} ({shape}, {wall:.0f} s)")
         print(f"{name}: {rec['variants'][name]:.0%} | " + "; ".join(cells))

@@ -19,10 +19,13 @@ SEEDS = [11, 22]
 
 
 def main_q(L=20.0, W=8.0, tip=2.0, demotions=1, detach=0, f30=0.7, c5=True, c7=True, c8=True,
-           front_std=1.0, prot=1.0, tin=0.5, T_l=None):
+           front_std=1.0, prot=1.0, tin=0.5, T_l=None, speeds=None):
     T_l = T_l or [3.0, 0.2, -0.1, -0.3, -0.4, -0.3, -0.2, -0.1, 0.0, 0.1]
+    finger = {"L": L, "W": W, "aspect": L / W, "tip_speed_ratio": tip}
+    if speeds is not None:  # (tip speed, baseline front speed) [l0/t0]
+        finger.update(tip_speed=speeds[0], front_speed=speeds[1])
     fr = {"time": 610.0, "front_std": front_std, "protrusions_per_100": prot,
-          "fingers": [{"L": L, "W": W, "aspect": L / W, "tip_speed_ratio": tip}] if L else [],
+          "fingers": [finger] if L else [],
           "big_bumps": 0, "longest_bump": L}
     if L:
         fr["longest"] = {"L": L, "f30": f30, "speed_spearman": -0.9, "tip_base_speed_ratio": 3,
@@ -69,6 +72,8 @@ def test_a_model_that_does_what_the_paper_says_passes_every_claim():
     ({"s1": {s: main_q(detach=1) for s in SEEDS}}, "C1"),       # detached finger
     ({"s1": {s: main_q(W=15.0) for s in SEEDS}}, "C1"),         # too wide
     ({"s1": {s: main_q(tip=1.2) for s in SEEDS}}, "C1"),        # tip not faster than the front
+    ({"s1": {s: main_q(tip=math.nan, speeds=(0.01, 0.008)) for s in SEEDS}}, "C1"),
+    ({"s1": {s: main_q(tip=math.nan, speeds=(-0.01, -0.02)) for s in SEEDS}}, "C1"),
     ({"s2": {s: main_q(L=0.0, front_std=4.0) for s in SEEDS}}, "C2"),
     ({"s6": {s: main_q(L=12.0, demotions=5) for s in SEEDS}}, "C3"),
     ({"s6": {s: main_q(L=4.0, demotions=1) for s in SEEDS}}, "C3"),  # demotion ratio < 3
@@ -84,6 +89,13 @@ def test_each_criterion_fails_when_its_measure_breaks_it(change, failing):
     assert v["C5"] == "pass"  # the others are left alone
     if failing != "C1":
         assert v["C1"] == "pass"
+
+
+@pytest.mark.parametrize("speeds", [(0.035, -0.002), (0.035, 0.0), (0.035, 0.02)])
+def test_a_growing_tip_over_a_baseline_that_stands_or_recedes_passes_c1(speeds):
+    """The ratio is then infinite, stored as nan (JSON has no inf): C1 reads the speeds."""
+    q = quantities(s1={s: main_q(tip=math.nan, speeds=speeds) for s in SEEDS})
+    assert verdicts(q)["C1"] == "pass"
 
 
 def test_c12_fails_when_one_variant_loses_the_finger():

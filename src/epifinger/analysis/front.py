@@ -26,11 +26,12 @@ Pipeline for one frame (:func:`analyze_front`):
    to the columns more than half the threshold above ``y_b`` within its window. A
    finger must hold a leader (current, or a cell id that has been a leader) unless
    ``require_leader=False``; it is attached by construction (it is part of the sheet). ``L_f =
-   y_tip - y_b`` with ``y_tip`` the top of the finger's mask; the axis e_f runs from the base
-   point (centroid of the finger's lowest 1 l0 above ``y_b``, at ``y_b``) to the tip point, the
-   far end of the finger along its own axis (found by a short fixed-point iteration from the
-   centroid of its top 1 l0, so that a tilted finger gets a tilted axis); ``W_f`` is the chord at
-   mid-height through the axis, times ``|e_f . y|`` (the perpendicular width of a tilted strip).
+   y_tip - y_b`` with ``y_tip`` the top of the finger's mask; the axis e_f is the least-squares
+   line through the centroids of the mask's rows between L_f/3 and 3 L_f/4 above ``y_b`` (above
+   a skirt, below the tip's rounding: ``axis="midline"``; ``"base_tip"`` runs it from the
+   centroid of the finger's lowest 1 l0 to the tip), the base point where it crosses ``y_b``,
+   the tip point the far end of the mask along it; ``W_f`` is the chord at mid-height through
+   the axis, times ``|e_f . y|`` (the perpendicular width of a tilted strip).
 """
 
 from __future__ import annotations
@@ -361,7 +362,7 @@ CROP_MARGIN = 2.0
 
 #: how :func:`find_fingers` draws a finger's axis unless told (its ``axis``)
 AXES = ("base_tip", "principal", "midline")
-AXIS = "base_tip"
+AXIS = "midline"
 
 
 def _principal_axis(px, py, guess, yb, dy):
@@ -437,15 +438,16 @@ def find_fingers(
         of the valid front outside them.  On a rough leaderless front, leaving the bumps out
         lowers the median, which raises more bumps, until only the troughs are left and the
         bumps are measured from them.  (With leaders, only fingers are left out.)
-    axis : {"base_tip", "principal"} or None
-        How the finger's axis e_f is drawn (None: :data:`AXIS`).  ``"base_tip"``: from the
+    axis : {"base_tip", "principal", "midline"} or None
+        How the finger's axis e_f is drawn (None: :data:`AXIS`, ``"midline"``).  ``"base_tip"``
+        (the default before ``ANALYSIS_VERSION`` 4): from the
         base point (centroid of the mask's lowest 1 l0) to the tip point, so a skirt on one
         side of the base tilts it; ``"principal"``: the principal axis of the mask's pixels
         (through their centroid) nearest to the base-to-tip direction (a one-sided skirt tilts
         it nearly as much); ``"midline"``: the least-squares line through the centroids of
         the mask's rows from L/3 to 3L/4 above y_b, which neither a skirt at the base nor the
-        tip's rounding reaches.
-        With either of the last two the base point is where the axis crosses y_b.  L_f is
+        tip's rounding reaches.  With either of the last two the base point is where the
+        axis crosses y_b.  L_f is
         y_tip - y_b whatever the axis.
     Returns
     -------

@@ -104,7 +104,12 @@ def _main_quantities(run: Path, traj, scale: Scale) -> dict:
         q[label] = rec
     tips = C.tip_speed_ratio(traj, *scale.tip_window)
     for i, f in enumerate(q["main"]["fingers"]):
-        f["tip_speed_ratio"] = _f(tips[i]["ratio"]) if i < len(tips) else math.nan
+        tip = tips[i] if i < len(tips) else {}
+        # the speeds themselves too: with a baseline that stands or recedes the ratio is
+        # infinite, which JSON cannot hold (a nan here once failed C1 for a growing finger)
+        f["tip_speed_ratio"] = _f(tip.get("ratio", math.nan))
+        f["tip_speed"] = _f(tip.get("tip_speed", math.nan))
+        f["front_speed"] = _f(tip.get("front_speed", math.nan))
     q["demotions"] = C.leader_demotions(traj, (0.0, scale.t_main))
     return q
 
@@ -170,12 +175,21 @@ def _longest(q, when="main"):
     return max((f["L"] for f in fs), default=0.0)
 
 
+def _tip_outruns_front(f: dict) -> bool:
+    """C1's speed test: the tip at >= 1.5x the baseline front's speed.  On the speeds when
+    they are there (a growing tip over a baseline that stands or recedes passes: its ratio is
+    infinite), else on the stored ratio."""
+    vt, vb = f.get("tip_speed", math.nan), f.get("front_speed", math.nan)
+    if math.isfinite(vt) and math.isfinite(vb):
+        return vt > 0.0 and vt >= 1.5 * vb
+    return f.get("tip_speed_ratio", math.nan) >= 1.5
+
+
 def _c1_seed(q) -> dict:
     if not _ok(q):
         return {"pass": False, "failed_run": True}
     fs = q["main"]["fingers"]
-    good = [f for f in fs if f["L"] >= 10.0 and f["aspect"] >= 1.5
-            and f.get("tip_speed_ratio", math.nan) >= 1.5]
+    good = [f for f in fs if f["L"] >= 10.0 and f["aspect"] >= 1.5 and _tip_outruns_front(f)]
     ok = bool(good) and q["demotions"] <= 2 * max(1, len(fs)) and q["detachments"] == 0
     return {"pass": ok, "fingers": fs, "demotions": q["demotions"],
             "detachments": q["detachments"]}
