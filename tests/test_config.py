@@ -172,7 +172,8 @@ def test_out_of_range_values_are_rejected_naming_the_key(data):
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.text(min_size=1, max_size=12).filter(lambda k: k.isidentifier()))
+@given(st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,11}", fullmatch=True))  # identifiers, drawn
+# directly (filtering random text for identifiers tripped hypothesis's filter health check)
 def test_unknown_keys_are_rejected(key):
     if key in Config().run.to_dict():
         return
