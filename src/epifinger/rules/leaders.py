@@ -194,9 +194,14 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
 @njit(cache=True)
 def graded_value(d, D, R_LC):
     """g(d) = (exp(-D d/R_LC) - exp(-D)) / (1 - exp(-D)) for d < R_LC, else 0."""
+    return graded_value_e(d, D, R_LC, math.exp(-D))
+
+
+@njit(cache=True, inline="always")
+def graded_value_e(d, D, R_LC, e):
+    """:func:`graded_value` with e = exp(-D) given (the field computes it once per pass)."""
     if d >= R_LC:
         return 0.0
-    e = math.exp(-D)
     return (math.exp(-D * d / R_LC) - e) / (1.0 - e)
 
 
@@ -221,6 +226,7 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
             mext[i, 1] = 0.0
     D = Q[Q_D]
     R = Q[Q_RLC]
+    eD = math.exp(-D)
     cap = len(sj)
     kept = 2 * nlead <= len(seg)
     off = 0
@@ -241,7 +247,7 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
         for q in range(off, off + m):
             j = sj[q]
             if ctype[j >> 1] != LEADER:
-                gv = graded_value(math.sqrt(sx[q] * sx[q] + sy[q] * sy[q]), D, R)
+                gv = graded_value_e(math.sqrt(sx[q] * sx[q] + sy[q] * sy[q]), D, R, eD)
                 if gv > gt[j]:
                     gt[j] = gv
                     gl[j] = k

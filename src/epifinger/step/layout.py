@@ -100,6 +100,10 @@ MAX_CHUNKS = 256
 
 @njit(cache=True)
 def chunks(n):
-    """Number of chunks a parallel pass splits n items into (fixed: results never depend on it)."""
-    return max(1, min(MAX_CHUNKS, n // 512))
+    """Number of chunks a parallel pass splits n items into (fixed: results never depend on it).
+
+    128 items or more per chunk: at the paper's size (7k elements, 3.7k cells) 58 and 29
+    chunks, so two threads get halves within one chunk of each other (at 512 per chunk the
+    cell pass had 7 chunks: 4 against 3)."""
+    return max(1, min(MAX_CHUNKS, n // 128))
 
