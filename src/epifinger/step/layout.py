@@ -102,8 +102,8 @@ MAX_CHUNKS = 256
 def chunks(n):
     """Number of chunks a parallel pass splits n items into (fixed: results never depend on it).
 
-    128 items or more per chunk: at the paper's size (7k elements, 3.7k cells) 58 and 29
-    chunks, so two threads get halves within one chunk of each other (at 512 per chunk the
-    cell pass had 7 chunks: 4 against 3)."""
-    return max(1, min(MAX_CHUNKS, n // 128))
+    512 items or more per chunk.  128 (58 chunks at the paper's 7k elements, to balance two
+    threads within a chunk) was slower on one thread and no faster on two: each chunk has its
+    own scratch row, and more rows leave the caches (docs/PERFORMANCE.md)."""
+    return max(1, min(MAX_CHUNKS, n // 512))
 
