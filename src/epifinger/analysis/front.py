@@ -377,6 +377,12 @@ def _principal_axis(px, py, guess, yb, dy):
         ax = -ax
     if abs(ax[1]) < 1e-6:  # a horizontal axis cannot cross y_b: keep the base-to-tip one
         ax = guess
+    return _base_tip_along(c, ax, px, py, yb, dy)
+
+
+def _base_tip_along(c, ax, px, py, yb, dy):
+    """(base, tip, axis) for the line through ``c`` along ``ax``: the base where it crosses
+    y_b, the tip half a pixel beyond the farthest pixel centre along it."""
     base = c + ax * (yb - c[1]) / ax[1]
     proj = (px - base[0]) * ax[0] + (py - base[1]) * ax[1]
     tip = base + ax * (proj.max() + 0.5 * dy)
@@ -399,10 +405,7 @@ def _midline_axis(px, py, guess, yb, y_tip, dy):
         b = np.polyfit(rows, xc, 1)[0]
         ax = np.array([b, 1.0]) / np.hypot(b, 1.0)
     c = np.array([px[up].mean(), py[up].mean()]) if up.any() else np.array([px.mean(), yb])
-    base = c + ax * (yb - c[1]) / ax[1]
-    proj = (px - base[0]) * ax[0] + (py - base[1]) * ax[1]
-    tip = base + ax * (proj.max() + 0.5 * dy)
-    return base, tip, ax
+    return _base_tip_along(c, ax, px, py, yb, dy)
 
 
 def find_fingers(
@@ -439,16 +442,15 @@ def find_fingers(
         lowers the median, which raises more bumps, until only the troughs are left and the
         bumps are measured from them.  (With leaders, only fingers are left out.)
     axis : {"base_tip", "principal", "midline"} or None
-        How the finger's axis e_f is drawn (None: :data:`AXIS`, ``"midline"``).  ``"base_tip"``
-        (the default before ``ANALYSIS_VERSION`` 4): from the
-        base point (centroid of the mask's lowest 1 l0) to the tip point, so a skirt on one
-        side of the base tilts it; ``"principal"``: the principal axis of the mask's pixels
-        (through their centroid) nearest to the base-to-tip direction (a one-sided skirt tilts
-        it nearly as much); ``"midline"``: the least-squares line through the centroids of
-        the mask's rows from L/3 to 3L/4 above y_b, which neither a skirt at the base nor the
-        tip's rounding reaches.  With either of the last two the base point is where the
-        axis crosses y_b.  L_f is
-        y_tip - y_b whatever the axis.
+        How the finger's axis e_f is drawn (None: :data:`AXIS`, ``"midline"``).
+        ``"midline"``: the least-squares line through the centroids of the mask's rows from
+        L/3 to 3L/4 above y_b, which neither a skirt at the base nor the tip's rounding
+        reaches.  ``"base_tip"`` (the default before ``ANALYSIS_VERSION`` 4): from the base
+        point (centroid of the mask's lowest 1 l0) to the tip point, so a skirt on one side of
+        the base tilts it.  ``"principal"``: the principal axis of the mask's pixels (through
+        their centroid) nearest to the base-to-tip direction (a one-sided skirt tilts it nearly
+        as much).  With the first and the last, the base point is where the axis crosses y_b.
+        L_f is y_tip - y_b whatever the axis.
     Returns
     -------
     fingers : list of Finger, sorted by x
@@ -770,6 +772,7 @@ def analyze_front(
     list is then empty): for the time series that need only the front and the fingers.
     ``axis``: how each finger's axis is drawn (:func:`find_fingers`; None: :data:`AXIS`).
     """
+    axis = AXIS if axis is None else axis
     if vimg is None:
         # only the rows the sheet can occupy, with room for the body's closing and opening
         # above its top (the rows left out are empty: the same results, fewer pixels)
@@ -805,7 +808,7 @@ def analyze_front(
         wall_margin=wall_margin,
         threshold=threshold,
         require_leader=require_leader,
-        axis=AXIS if axis is None else axis,
+        axis=axis,
     )
     return FrontAnalysis(frame, vimg, parts, body, front, yb, fingers, prot, params)
 

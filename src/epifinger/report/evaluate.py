@@ -138,10 +138,9 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
     from ..analysis.frames import open_trajectory
 
     run = Path(run)
-    use_cache = cache
-    cache = run.parent / "claims.json"
-    if use_cache and cache.is_file():
-        d = json.loads(cache.read_text())
+    cache_file = run.parent / "claims.json"
+    if cache and cache_file.is_file():
+        d = json.loads(cache_file.read_text())
         if (d.get("scale") == scale.name and d.get("experiment") == experiment
                 and d.get("analysis_version") == ANALYSIS_VERSION):
             return d["quantities"]
@@ -158,8 +157,8 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
             if experiment == "s7":
                 dd = C.division_depth_fraction(traj)
                 q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
-    if use_cache:
-        cache.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
+    if cache:
+        cache_file.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
                                      "analysis_version": ANALYSIS_VERSION, "quantities": q},
                                     indent=1) + "\n")
     return q
