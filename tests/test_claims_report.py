@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
 from epifinger.analysis import ANALYSIS_VERSION
 from epifinger.cli import main
+from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
 from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
@@ -108,7 +110,7 @@ def test_c12_fails_when_one_variant_loses_the_finger():
 def test_ablation_configs_move_the_events_to_the_scale():
     text = experiment_config("s5", SCALES["demo"])
     assert 'preset = "s5"' in text and text.count("[[events]]") == 3
-    assert "at = 250.0" in text and "until = 350.0" in text
+    assert "at = 300.0" in text and "until = 400.0" in text
     assert "forbid_radius = 10.0" in text
     paper = experiment_config("s4", SCALES["paper"])
     assert "at = 610.0" in paper and "until = 810.0" in paper
@@ -131,6 +133,16 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
     assert all(set(r["values"]) == seeds for r in records)
     runs = list(out.glob("sweeps/*/runs/*/rows.json"))
     assert len(runs) == 2 * (7 + 2 * len(C12_VARIANTS))
+    # S4 and S5 went on from S1's run of the same seed at t_r, its end
+    for abl in ("s4", "s5"):
+        for ck in out.glob(f"sweeps/{abl}/runs/*/run/checkpoint"):
+            _, meta = load_state(checkpoint_path(ck.parent))
+            src = Path(meta["branched_from"]["run"])
+            s1_runs = (out / "sweeps" / "s1" / "runs").resolve()
+            assert src.name == "run" and src.parent.parent == s1_runs
+            assert meta["branched_from"]["time"] == SCALES["tiny"].t_r == SCALES["tiny"].t_main
+            seed = json.loads((ck.parent.parent / "task.json").read_text())["seed"]
+            assert json.loads((src.parent / "task.json").read_text())["seed"] == seed
     stamps = {p: p.stat().st_mtime_ns for p in runs}
     capsys.readouterr()
     assert main(["claims", "--scale", "tiny", "--seeds", "2", "-o", str(out), "--quiet"]) == 0

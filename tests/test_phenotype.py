@@ -684,11 +684,12 @@ def test_events_remove_exactly_what_they_name_at_their_step(tmp_path):
     run(cfg, tmp_path / "r", quiet=True)
     frames = _frames(tmp_path / "r" / "trajectory.gsd")
     by_t = {round(t, 6): (typ, nb, tags) for t, typ, nb, tags in frames}
-    lead_before = by_t[1.0][0] == LEADER
+    # a frame at an event's step shows the state the steps made, before the event acts
+    lead_before = by_t[1.25][0] == LEADER
     assert lead_before.sum() >= 1  # leaders were there just before
-    for t in (1.25, 1.5, 2.0, 3.0):
-        assert not np.any(by_t[t][0] == LEADER)  # removed at 1.25 (the frame after the event)
-    assert by_t[1.75][1] > 0 and by_t[2.0][1] == 0 and by_t[3.0][1] == 0  # cable gone at 2.0
+    for t in (1.5, 2.0, 3.0):
+        assert not np.any(by_t[t][0] == LEADER)  # removed at 1.25 (seen in the next frame)
+    assert by_t[2.0][1] > 0 and by_t[2.25][1] == 0 and by_t[3.0][1] == 0  # cable gone at 2.0
     assert np.any(by_t[3.0][0] == BOUNDARY)  # boundary cells stay
     s, _ = load_state(checkpoint_path(tmp_path / "r"))
     assert s.ints[I_REMOVED] == lead_before.sum() >= 1
@@ -747,6 +748,6 @@ def test_remove_boundary_event_makes_every_boundary_cell_regular_for_good(tmp_pa
     run(cfg, tmp_path / "r", quiet=True)
     frames = _frames(tmp_path / "r" / "trajectory.gsd")
     by_t = {round(t, 6): (typ, nb) for t, typ, nb, _ in frames}
-    assert np.any(by_t[0.5][0] == BOUNDARY) and by_t[0.5][1] > 0
-    for t in (1.0, 1.5, 2.0):
+    assert np.any(by_t[1.0][0] == BOUNDARY) and by_t[1.0][1] > 0  # the frame before the event
+    for t in (1.5, 2.0):
         assert not np.any(by_t[t][0] == BOUNDARY) and by_t[t][1] == 0

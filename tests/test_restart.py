@@ -18,7 +18,7 @@ from epifinger.io.checkpoint import checkpoint_path, load_state
 from epifinger.io.config import load
 from epifinger.params import ConfigError
 from epifinger.runner import prepare, resume, run
-from epifinger.state import I_REBUILD, I_SORTED, I_STEP
+from epifinger.state import I_REBUILD, I_SORTED, I_STEP, LEADER
 
 from helpers import REGULAR_ONLY, config, tissue
 
@@ -49,6 +49,9 @@ def assert_same_trajectory(a: Path, b: Path):
         for fa, fb in zip(ta, tb):
             assert fa.configuration.step == fb.configuration.step
             np.testing.assert_array_equal(fa.particles.position, fb.particles.position)
+            np.testing.assert_array_equal(fa.particles.velocity, fb.particles.velocity)
+            np.testing.assert_array_equal(fa.particles.typeid, fb.particles.typeid)
+            np.testing.assert_array_equal(fa.bonds.group, fb.bonds.group)
             for key in fa.log:
                 np.testing.assert_array_equal(fa.log[key], fb.log[key], err_msg=key)
 
@@ -362,6 +365,57 @@ def test_run_with_every_phenotype_rule_resumes_bitwise_across_its_events(tmp_pat
     b = json.loads((tmp_path / "cut" / "summary.json").read_text())
     for k in ("leaders_selected", "leader_demotions", "detachments", "phenotype"):
         assert a[k] == b[k], k
+
+
+def test_a_branch_from_the_end_of_a_run_is_bitwise_the_run_from_the_strip(tmp_path):
+    """S4 = S1 to t_r, then the removal: branching S1's finished run at t_r gives the same
+    frames (the frame at t_r shows the leaders, the events act after it) and the same end."""
+    from epifinger.runner import branch
+
+    cfg = pheno_cfg("run.until=5.0")  # events at t = 3, on the frame and checkpoint grid
+    assert run(cfg, tmp_path / "ref", quiet=True).exit_reason == "completed"
+    grown = cfg.replace(run={"until": 3.0}, events=[])
+    assert run(grown, tmp_path / "grown", quiet=True).exit_reason == "completed"
+    res = branch(tmp_path / "grown", cfg, tmp_path / "br", quiet=True)
+    assert res.exit_reason == "completed"
+    assert_same_state(tmp_path / "ref", tmp_path / "br")
+    assert_same_trajectory(tmp_path / "ref" / "trajectory.gsd", tmp_path / "br" / "trajectory.gsd")
+    a = json.loads((tmp_path / "ref" / "summary.json").read_text())
+    b = json.loads((tmp_path / "br" / "summary.json").read_text())
+    assert b["exit_reason"] == "completed" and b["time"] == a["time"] == 5.0
+    for k in ("leaders_selected", "leader_demotions", "detachments", "phenotype"):
+        assert a[k] == b[k], k
+    assert a["phenotype"]["leaders_removed"] >= 1  # the events did act
+    with gsd.hoomd.open(str(tmp_path / "br" / "trajectory.gsd")) as t:
+        by_t = {round(float(f.log["time"][0]), 6): (f.particles.typeid, int(f.bonds.N or 0))
+                for f in t}
+    # the frame at t = 3 is the state before the removals, the next one after them
+    assert np.any(by_t[3.0][0] == LEADER) and by_t[3.0][1] > 0 and by_t[3.5][1] == 0
+    _, meta = load_state(checkpoint_path(tmp_path / "br"))
+    assert meta["branched_from"]["time"] == 3.0
+    assert load_state(checkpoint_path(tmp_path / "grown"))[1].get("branched_from") is None
+
+
+def test_a_branch_refuses_what_the_source_run_did_not_do(tmp_path):
+    from epifinger.runner import branch
+
+    grown = pheno_cfg("run.until=3.0").replace(events=[])
+    run(grown, tmp_path / "grown", quiet=True)
+    cfg = pheno_cfg("run.until=5.0")
+    with pytest.raises(ConfigError, match="cell.k_div = 0.25 differs"):
+        branch(tmp_path / "grown", cfg.replace(cell={"k_div": 0.25}), tmp_path / "b1")
+    early = [{"at": 2.0, "action": "remove_cable"}]
+    with pytest.raises(ConfigError, match="remove_cable at t = 2 is before the branch time 3"):
+        branch(tmp_path / "grown", cfg.replace(events=early), tmp_path / "b2")
+    with pytest.raises(ConfigError, match="run.until = 3 is not after the branch time 3"):
+        branch(tmp_path / "grown", cfg.replace(run={"until": 3.0}), tmp_path / "b3")
+    assert not (tmp_path / "b1").exists() and not (tmp_path / "b2").exists()
+    # an unfinished run cannot be branched
+    s = json.loads((tmp_path / "grown" / "summary.json").read_text())
+    s["exit_reason"] = "interrupted"
+    (tmp_path / "grown" / "summary.json").write_text(json.dumps(s))
+    with pytest.raises(ConfigError, match="has not completed"):
+        branch(tmp_path / "grown", cfg, tmp_path / "b4")
 
 
 @pytest.mark.parametrize("event_at, kill_after", [(3.0, 5.0), (40.0, 2.0)])

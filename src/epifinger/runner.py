@@ -39,7 +39,7 @@ from .state import (BOUNDARY, I_CAB_BROKEN, I_DEFERRED, I_DEM_BEHIND, I_DEM_FRON
                     I_NBUILDS, I_NCAP, I_NDIVLOG, I_NLINKS, I_REBUILD, I_REMOVED, I_SELECTED,
                     I_STEP, I_WALL_TOP, LEADER)
 
-__all__ = ["prepare", "run", "resume", "RunResult", "OutputExists", "PHASE_PREPARE",
+__all__ = ["prepare", "run", "resume", "branch", "RunResult", "OutputExists", "PHASE_PREPARE",
            "PHASE_RUN"]
 
 PHASE_PREPARE, PHASE_RUN = 0, 1
@@ -314,9 +314,12 @@ class _Driver:
                     # aim at about 0.3 s of stepping per chunk so signals are seen quickly
                     chunk = int(min(max(10, chunk * (0.3 / max(el, 1e-4))), 20000))
                     s = sim.step
-                    self.apply_due_events()
+                    # the frame of step s is the state the steps made; the events of step s
+                    # act after it (so a run that ends at s and one that goes on from there
+                    # with events at s share every frame: `branch`)
                     if (s - meta["origin_step"]) % fe == 0:
                         self.write_frame()
+                    self.apply_due_events()
                     prog.update(self.time(), sim.n_cells,
                                 meta["particle_steps"] / max(meta["wall_time_s"], 1e-9))
                     if stop_check is not None and s == meta["next_check"] and stop_check(s):
@@ -674,3 +677,81 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
     reason = drv.drive(meta["end_step"])
     return RunResult(out, reason, sim.step - meta["origin_step"], meta["wall_time_s"],
                      meta["cells_start"], sim.n_cells)
+
+
+def branch_mismatch(src: Config, cfg: Config, t_b: float) -> str:
+    """Why ``cfg`` cannot go on from the end (time ``t_b``) of a run of ``src`` as if it had run
+    from the start; empty if it can.
+
+    It can when every key is the same but ``run.until`` (later than ``t_b``) and the events:
+    those of ``src`` come first, in the same order, and the others are at ``t_b`` or later.
+    """
+    a, b = src.to_dict(), cfg.to_dict()
+    ea, eb = a.pop("events", []), b.pop("events", [])
+    if cfg.run.until <= t_b + 1e-9:
+        return f"run.until = {cfg.run.until:g} is not after the branch time {t_b:g}"
+    if eb[:len(ea)] != ea:
+        return "its [[events]] do not begin with those of the run it goes on from"
+    early = [e for e in eb[len(ea):] if e["at"] < t_b - 1e-9]
+    if early:
+        return (f"its event {early[0]['action']} at t = {early[0]['at']:g} is before the "
+                f"branch time {t_b:g}, so the run it goes on from did not have it")
+    a["run"].pop("until")
+    b["run"].pop("until")
+    for sec in a:
+        for k in a[sec]:
+            if a[sec][k] != b[sec].get(k):
+                return (f"{sec}.{k} = {b[sec].get(k)!r} differs from the run it goes on from "
+                        f"({a[sec][k]!r})")
+    return ""
+
+
+def branch(src: str | Path, cfg: Config, out: str | Path, force: bool = False,
+           quiet: bool = False, threads: int | None = None) -> RunResult:
+    """Go on from the end of the completed run ``src`` with ``cfg``, in the new folder ``out``.
+
+    ``cfg`` must be ``src``'s config but for a later ``run.until`` and events added at or after
+    ``src``'s end (an ablation at the end of a run that grew the fingers).  ``out`` starts as a
+    copy of ``src`` (its strip, its frames, its last checkpoint) and is resumed: the run of
+    ``cfg`` from the strip would pass through the same state at ``src``'s end, write the same
+    frames up to there (a frame shows the state before the events of its step) and apply its
+    events to the same state with the same generator, so ``out`` is bitwise that run
+    (``tests/test_restart.py``), for the cost of the steps after the branch time only.  The
+    checkpoint's ``branched_from`` says where it came from.
+    """
+    src, out = Path(src), Path(out)
+    check_threads(threads)
+    if not (src / "config.toml").is_file() or _folder_kind(src) != "run":
+        raise ConfigError(f"branch: {str(src)!r} is not a run folder")
+    try:
+        done = json.loads((src / "summary.json").read_text()).get("exit_reason") == "completed"
+    except (OSError, ValueError):
+        done = False
+    if not done or not checkpoint_path(src).is_file():
+        raise ConfigError(f"branch: the run {str(src)!r} has not completed (resume it first)")
+    state, meta = load_state(checkpoint_path(src))
+    src_cfg = load_config(src)
+    t_b = (int(state.ints[I_STEP]) - meta["origin_step"]) * src_cfg.run.dt
+    why = branch_mismatch(src_cfg, cfg, t_b)
+    if why:
+        raise ConfigError(f"branch from {str(src)!r}: {why}")
+    a, b = src.resolve(), out.resolve()
+    if a == b or b in a.parents or a in b.parents:
+        raise ConfigError(f"branch: {str(out)!r} and {str(src)!r} lie in each other")
+    if out.exists() and not force:
+        raise OutputExists(f"output folder {str(out)!r} exists; use --force to overwrite it")
+    # built beside ``out`` and renamed into place: a folder named ``out`` is always whole
+    tmp = out.with_name(out.name + ".branching")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    shutil.copytree(src, tmp, ignore=shutil.ignore_patterns("*.tmp", ".lock"))
+    (tmp / "config.toml").write_text(to_toml(cfg))
+    meta["branched_from"] = {"run": str(a), "time": t_b}
+    save_state(checkpoint_path(tmp), state, meta)
+    summary = json.loads((tmp / "summary.json").read_text())
+    summary["exit_reason"] = "running"  # not done until resumed to cfg's end
+    _write_json(tmp / "summary.json", summary)
+    if out.exists():
+        shutil.rmtree(out)
+    os.replace(tmp, out)
+    return resume(out, quiet=quiet, threads=threads)

@@ -21,6 +21,7 @@ from .profiles import (
     traction_longitudinal,
     traction_transverse,
 )
+from .runinfo import run_event_times
 from .voronoi import VoronoiImage
 from .window import DEFAULT_WINDOW, windowed_frame
 
@@ -330,11 +331,17 @@ def passes_c8(frame: Frame, finger: Finger, vimg: VoronoiImage) -> bool:
 
 
 def removal_time(traj: Trajectory) -> float | None:
-    """t_r of a leader-ablation run, read from the trajectory alone.
+    """t_r of a leader-ablation run.
 
-    The time of the first frame after the last frame holding a leader, when the run had leaders
-    and its last frame has none; ``None`` otherwise (not an ablation run).
+    The time of the run's first ``remove_leaders`` event when ``config.toml`` lies next to the
+    trajectory (a run folder); otherwise read from the frames alone: the time of the first frame
+    after the last frame holding a leader, when the run had leaders and its last frame has none
+    (a frame at an event's time shows the state just before the event, so this is t_r plus one
+    output interval for runs of this version).  ``None``: not an ablation run.
     """
+    at = run_event_times(traj.path, "remove_leaders")
+    if at is not None:
+        return at[0] if at else None
     had = [bool(lead.any()) for _, _, lead in _typeid_cells(traj)]
     if not any(had) or had[-1]:
         return None
@@ -348,7 +355,9 @@ def ablation_orientations(
 ) -> list[dict]:
     """Orientation of the finger's cells at t_r + delay (Fig 4; C9, C10).
 
-    The fingers are those of the last frame before t_r (holding the leader). Their cells are
+    The fingers are those of the last frame at or before t_r that holds a leader (the frame at
+    t_r itself in runs of this version, where a frame shows the state before the events of its
+    step; the frame before it in older runs). Their cells are
     followed by cell id (the finger may dissolve, so it is not re-detected), and their velocities
     are measured against that frame's axis, as displacements over ``window`` t0 ending at each
     time (:mod:`.window`; 0: the stored instantaneous velocities). Returns one dict per
@@ -359,10 +368,13 @@ def ablation_orientations(
     from .profiles import orientation_of
 
     times = traj.times
-    before = np.flatnonzero(times < t_r - 1e-9)
+    before = np.flatnonzero(times <= t_r + 1e-9)
     if before.size == 0:
         return []
     k0 = int(before[-1])
+    leads = [bool(lead.any()) for _, _, lead in _typeid_cells(traj)]
+    if k0 > 0 and not leads[k0] and leads[k0 - 1]:
+        k0 -= 1  # an older run's frame at t_r, taken after the removal
     hist = leader_history(traj, k0)
     fr0 = traj[k0]
     fa0 = analyze_front(fr0, leader_ids=hist, **front_kw)

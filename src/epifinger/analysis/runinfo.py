@@ -1,6 +1,7 @@
 """What the commands and pictures of a run need to know about it besides its frames.
 
-:func:`run_d_max` reads the run's D_max from its ``config.toml``; :func:`no_finger_reason` says
+:func:`run_d_max` reads the run's D_max from its ``config.toml``, :func:`run_event_times` the
+times of its ``[[events]]`` of one action; :func:`no_finger_reason` says
 in words why a frame has no finger. Both sit in the analysis package, below ``render`` and
 ``analysis.cli``, which both use them: the analysis never imports the figures or the commands.
 """
@@ -14,7 +15,7 @@ import numpy as np
 
 from .voronoi import D_MAX_DEFAULT
 
-__all__ = ["run_d_max", "no_finger_reason"]
+__all__ = ["run_d_max", "run_event_times", "no_finger_reason"]
 
 
 def run_d_max(path) -> float:
@@ -43,6 +44,24 @@ def run_d_max(path) -> float:
     return float(v) if ok else D_MAX_DEFAULT
 
 
+def run_event_times(path, action: str) -> list[float] | None:
+    """The times [t0] of a run's ``[[events]]`` entries with ``action``, sorted.
+
+    ``path`` is a run folder or its GSD file; None when there is no readable ``config.toml``
+    next to it (a trajectory copied out of its folder).
+    """
+    import tomllib
+
+    p = Path(path)
+    cfg = (p if p.is_dir() else p.parent) / "config.toml"
+    try:
+        events = tomllib.loads(cfg.read_text()).get("events", [])
+        return sorted(float(e["at"]) for e in events if e.get("action") == action)
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError, KeyError,
+            TypeError, ValueError):
+        return None
+
+
 def no_finger_reason(traj, k: int, fa, hist: set, require_leader: bool = True) -> str:
     """Why frame ``k`` of ``traj`` has no finger, in words.
 
@@ -65,8 +84,7 @@ def no_finger_reason(traj, k: int, fa, hist: set, require_leader: bool = True) -
     str
         One sentence starting with ``no finger:``.
     """
-    # (claims brings scipy.stats: imported here so that loading the commands stays quick)
-    from . import claims
+    from .frame import _typeid_cells
 
     fr = traj[k]
     if not fa.front.valid.any():
@@ -76,7 +94,7 @@ def no_finger_reason(traj, k: int, fa, hist: set, require_leader: bool = True) -
     if not require_leader:
         return f"no finger: no bump of the front {rise} ({yb})"
     if fr.leader_cells.size == 0 and not hist:
-        later = [t for t, _, lead in claims._typeid_cells(traj) if t > fr.time and lead.any()]
+        later = [t for t, _, lead in _typeid_cells(traj) if t > fr.time and lead.any()]
         if later:
             return (f"no finger: no leader yet at t = {fr.time:g} t0 (the first is seen at "
                     f"t = {later[0]:g} t0)")

@@ -3,7 +3,10 @@
 Every experiment is a config file written into ``REPORT/configs/`` (the experiment's preset plus
 the scale's box, times and events) and a sweep of it into ``REPORT/sweeps/NAME/``; all start
 from one strip, ``REPORT/strip/``.  The replicate seeds are those of :data:`ROOT_SEED`, the
-same for every experiment, so seed k of S4 and seed k of S5 share their history up to t_r.
+same for every experiment, so seed k of S1, S4 and S5 share their history up to t_r.  Where
+t_r is S1's end (every built-in scale, as in the paper: the removal at 610), S4 and S5 go on
+from S1's run of the same seed (:func:`epifinger.runner.branch`): bitwise the runs from the
+strip, for the steps after t_r only.
 """
 
 from __future__ import annotations
@@ -67,14 +70,14 @@ SCALES = {
     "paper": Scale("paper", "the paper's strip (120 x 30 l0, ~3300 cells), its times",
                    (), 610.0, 550.0, 610.0, (50.0, 100.0, 200.0), (300.0, 610.0), 20.0),
     "demo": Scale("demo", "the demo's small strip (80 x 20 l0, one leader), times scaled",
-                  _demo_sets(), 300.0, 270.0, 250.0, (25.0, 50.0, 100.0), (150.0, 300.0), 10.0),
+                  _demo_sets(), 300.0, 270.0, 300.0, (25.0, 50.0, 100.0), (150.0, 300.0), 10.0),
     "tiny": Scale("tiny", "a plumbing check of the report (seconds per run; verdicts meaningless)",
                   _demo_sets() + ("box.width=24.0", "box.height=34.0", "box.strip_height=10.0",
                                   "prepare.relax_time=2.0", "output.interval=1.0",
                                   "output.checkpoint_interval=5.0", "run.dt=0.01",
                                   "prepare.dt=0.0", "leader.side_margin=4.0",
                                   "leader.exclusion_radius=10.0"),
-                  16.0, 12.0, 10.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0,
+                  16.0, 12.0, 16.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0,
                   warning="--scale tiny is a plumbing check of the report (a 24 x 10 l0 strip "
                           "for 16 t0: too small and too short to grow a finger), so most claims "
                           "fail there whatever the model does; the verdicts below say nothing "
@@ -164,6 +167,9 @@ def sweep_specs(report: Path, scale: Scale, seeds: int, configs: dict[str, Path]
         if workers:
             d["workers"] = workers
         specs[name] = (parse_spec(d, source=f"claims:{name}"), report / "sweeps" / name)
+    if abs(scale.t_r - scale.t_main) < 1e-9:  # the ablations go on from S1's runs at t_r
+        for name in ("s4", "s5"):
+            specs[name][0].branch = specs["s1"]
     base = load(configs["s1"])
     points = []
     for key in C12_VARIANTS:

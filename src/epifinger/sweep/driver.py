@@ -362,8 +362,14 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> dict:
     bar = _progress(total, total - len(todo), quiet)
     unfinished: dict = {}
     try:
-        futures = {client.submit(run_task, t, key=f"epifinger-run-{t.key}-{i}", pure=False): t
-                   for i, t in enumerate(todo)}
+        futures = {}
+        by_key = {}
+        for i, t in enumerate(sorted(todo, key=lambda t: t.after is not None)):
+            # a branch waits for the task whose run it goes on from (when that one is to run)
+            dep = [by_key[t.after]] if t.after in by_key else []
+            fut = client.submit(run_task, t, *dep, key=f"epifinger-run-{t.key}-{i}", pure=False)
+            futures[fut] = t
+            by_key[t.key] = fut
         for fut in as_completed(list(futures)):
             t = futures[fut]
             if fut.status == "cancelled":

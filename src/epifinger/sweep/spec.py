@@ -84,6 +84,8 @@ class Task:
     from_dir: str | None
     metrics: tuple[str, ...]
     times: tuple[float, ...]
+    branch: str | None = None  # the run folder this task goes on from (runner.branch)
+    after: str | None = None  # the key of the task that makes that run
 
 
 @dataclass
@@ -104,6 +106,11 @@ class SweepSpec:
     points: list = field(default_factory=list)  # one dict key -> value per point
     slurm: dict = field(default_factory=dict)
     source: str = "<spec>"
+    #: (source spec, its sweep folder): replicate r of every point goes on from the end of
+    #: replicate r of the source's single point (:func:`epifinger.runner.branch`) instead of
+    #: starting from the strip; the same runs, for the steps after the source's end only.
+    #: Python API only (the claims report's ablations); a spec file has no such key.
+    branch: tuple | None = None
 
     @property
     def is_grid(self) -> bool:
@@ -118,6 +125,7 @@ class SweepSpec:
         strip = strip_folder(self.from_dir) if self.from_dir else None
         strip_id = _strip_identity(strip) if strip else ""
         seeds = self.seeds()
+        sources = self._branch_sources(seeds)
         tasks = []
         keys: dict = {}
         for p, ov in enumerate(self.points):
@@ -147,7 +155,15 @@ class SweepSpec:
             for r, seed in enumerate(seeds):
                 c = cfg.replace(run={"seed": seed})
                 text = to_toml(c, comments=False)
-                key = point_key(text, strip_id)
+                src_task = sources[r] if sources else None
+                if src_task is not None:
+                    from ..runner import branch_mismatch
+
+                    src_cfg = resolved_config(src_task)
+                    why = branch_mismatch(src_cfg, c, src_cfg.run.until)
+                    if why:
+                        raise ConfigError(f"{self.source}: point {p}: branch: {why}")
+                key = point_key(text, strip_id + (f"\0branch:{src_task.key}" if src_task else ""))
                 if key in keys:
                     raise ConfigError(f"{self.source}: points {keys[key]} and {p} are the same "
                                       "run (the same resolved config and seed)")
@@ -156,8 +172,27 @@ class SweepSpec:
                                   config_toml=text, folder=str(out / "runs" / key),
                                   from_dir=str(strip.resolve()) if strip else None,
                                   metrics=self.metrics,
-                                  times=self.times or (float(c.run.until),)))
+                                  times=self.times or (float(c.run.until),),
+                                  branch=str(Path(src_task.folder) / "run") if src_task else None,
+                                  after=src_task.key if src_task else None))
         return tasks
+
+    def _branch_sources(self, seeds: list[int]) -> list | None:
+        """The source task of each replicate (``branch``), checked: one point, the same seeds
+        and strip."""
+        if self.branch is None:
+            return None
+        src_spec, src_out = self.branch
+        if len(src_spec.points) != 1:
+            raise ConfigError(f"{self.source}: branch: the source sweep {src_spec.source} has "
+                              f"{len(src_spec.points)} points; it must have one")
+        if src_spec.seeds()[:len(seeds)] != seeds:
+            raise ConfigError(f"{self.source}: branch: the source sweep {src_spec.source} has "
+                              "other replicate seeds (root_seed and replicates must match)")
+        if src_spec.from_dir != self.from_dir:
+            raise ConfigError(f"{self.source}: branch: the source sweep {src_spec.source} "
+                              "starts from another strip")
+        return src_spec.tasks(src_out)[:len(seeds)]
 
 
 def replicate_seeds(root_seed: int, replicates: int) -> list[int]:
@@ -406,6 +441,8 @@ def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:
         d["points"] = spec.points
     if spec.slurm:
         d["slurm"] = spec.slurm
+    if spec.branch is not None:  # for the record (not a key of a spec file)
+        d["branch"] = str(spec.branch[1])
     return d
 
 

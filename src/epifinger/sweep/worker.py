@@ -91,7 +91,7 @@ def _summary(run: Path) -> dict:
 def _advance(task: Task, run: Path) -> dict:
     """Bring the run folder to its end; returns its summary."""
     from ..io.checkpoint import checkpoint_path
-    from ..runner import resume
+    from ..runner import branch, resume
     from ..runner import run as start
 
     s = _summary(run)
@@ -99,6 +99,15 @@ def _advance(task: Task, run: Path) -> dict:
             s.get("exit_reason") == "completed" and (run / "trajectory.gsd").is_file()):
         return s
     cfg = resolved_config(task)
+    if task.branch is not None:
+        # goes on from another task's finished run; once branched, an ordinary run folder
+        if checkpoint_path(run).is_file():
+            res = resume(run, quiet=True, threads=1)
+        else:
+            res = branch(task.branch, cfg, run, force=True, quiet=True, threads=1)
+        if res.exit_reason == "interrupted":
+            raise InterruptedError(f"{run}: interrupted at a checkpoint; rerun the sweep to go on")
+        return _summary(run)
     if task.from_dir is not None:
         # from a given strip: only a run checkpoint counts (before it, the copied strip has no
         # checkpoint of its own, and resume would prepare a new one)
@@ -140,8 +149,10 @@ class _Lock:
         self.fh.close()
 
 
-def run_task(task: Task) -> list[dict]:
+def run_task(task: Task, *after) -> list[dict]:
     """Run one task to the end (or take it up where it stopped) and return its rows.
+
+    ``after``: the results of the tasks it must wait for (the scheduler passes them; unused).
 
     A blow-up, a bad parameter or an analysis error gives rows holding the error instead of
     metrics; the rows of a finished folder are read back, not recomputed (a completed run asked
