@@ -339,7 +339,7 @@ def test_blow_up_is_said_once(tmp_path, capsys, monkeypatch):
 
 
 def test_commands_have_a_description_and_demo_takes_threads(capsys):
-    for cmd in ("run", "prepare", "resume", "presets", "bench", "demo"):
+    for cmd in ("run", "prepare", "resume", "branch", "presets", "bench", "demo"):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
         text = capsys.readouterr().out

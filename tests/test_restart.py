@@ -418,6 +418,24 @@ def test_a_branch_refuses_what_the_source_run_did_not_do(tmp_path):
         branch(tmp_path / "grown", cfg, tmp_path / "b4")
 
 
+def test_the_branch_command_goes_on_from_a_run_and_names_what_differs(tmp_path):
+    sets = [a for x in SMALL + PHENO for a in ("--set", x)]
+    r = _cli("run", "demo", "--quiet", *sets, "--set", "run.until=2.0", "-o", str(tmp_path / "a"))
+    assert r.returncode == 0, r.stderr
+    cfg = tmp_path / "abl.toml"
+    cfg.write_text('preset = "demo"\n[[events]]\nat = 2.0\naction = "remove_leaders"\n')
+    r = _cli("branch", str(tmp_path / "a"), str(cfg), "--quiet", *sets, "--until", "3.0",
+             "-o", str(tmp_path / "b"))
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert s["exit_reason"] == "completed" and s["time"] == 3.0
+    assert [e["time"] for e in s["phenotype"]["events_applied"]] == [2.0]
+    r = _cli("branch", str(tmp_path / "a"), str(cfg), "--quiet", *sets, "--until", "3.0",
+             "--set", "run.seed=9", "-o", str(tmp_path / "c"))
+    assert r.returncode == 2 and "run.seed = 9 differs" in r.stderr, r.stderr
+    assert not (tmp_path / "c").exists()
+
+
 @pytest.mark.parametrize("event_at, kill_after", [(3.0, 5.0), (40.0, 2.0)])
 def test_kill9_of_a_run_with_phenotypes_resumes_bitwise_after_and_before_its_event(
         tmp_path, event_at, kill_after):

@@ -27,7 +27,7 @@ from epifinger.analysis.frames import open_trajectory
 from epifinger.analysis.front import analyze_front
 from epifinger.engine import SimulationError
 from epifinger.io.config import load
-from epifinger.runner import prepare, resume, run
+from epifinger.runner import branch, prepare, resume, run
 
 pytestmark = pytest.mark.validate
 
@@ -99,6 +99,11 @@ def experiment(vdir, strip, name, seed):
         try:
             if not stale and (out / "checkpoint" / "state.npz").is_file():
                 resume(out, quiet=True)
+            elif name in ("s4", "s5"):  # the removal at S1's end: go on from S1's run
+                s1 = experiment(vdir, strip, "s1", seed)
+                if s1 is None:
+                    return None
+                branch(s1, cfg, out, force=True, quiet=True)
             else:
                 run(cfg, out, from_dir=strip, force=True, quiet=True)
         except SimulationError as e:

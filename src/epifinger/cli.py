@@ -24,6 +24,7 @@ a first session:
   epifinger analyze s1/                       the finger's length, width, speeds, tractions
   epifinger figures s1/                       the paper's panels into s1/figures/
   epifinger movie s1/ --color speed           a movie of the run
+  epifinger branch s1/ s4 -o s4/              remove the leader at s1's end, t = 610 (Fig 4)
   epifinger demo                              all of it on a small strip, in a few minutes
 
 exit codes: 0 done, 2 bad input (one line naming the option), 3 blow-up, 130 interrupted
@@ -75,6 +76,13 @@ def cmd_prepare(args) -> int:
 def cmd_resume(args) -> int:
     from .runner import resume
     return _report(resume(args.folder, until=args.until, quiet=args.quiet,
+                          threads=args.threads), args.quiet)
+
+
+def cmd_branch(args) -> int:
+    from .runner import branch
+    cfg = _config(args)
+    return _report(branch(args.source, cfg, args.output, force=args.force, quiet=args.quiet,
                           threads=args.threads), args.quiet)
 
 
@@ -140,6 +148,12 @@ PREPARE_DESCRIPTION = ("Prepare a walled strip of cells once (prepare.protocol: 
 RESUME_DESCRIPTION = ("Continue a run or prepare folder from its last checkpoint (after "
                       "Ctrl-C or a kill, or with --until to run it longer); a folder with no "
                       "checkpoint yet is refused, not started afresh.")
+BRANCH_DESCRIPTION = ("Go on from the end of a completed run with another config: the run's "
+                      "own config but a later run.until and events at or after its end (e.g. "
+                      "`epifinger branch runs/s1 s4 -o runs/s4`: the leader removed at t = 610 "
+                      "of an S1 run). The new folder starts as a copy of the run and is bitwise "
+                      "the run of CONFIG from the strip; a config that differs otherwise is "
+                      "refused with the first key that differs.")
 PRESETS_DESCRIPTION = ("List the built-in presets (s1 ... s7, paper, demo, ...) with one line "
                        "each; `epifinger config NAME` prints one in full.")
 BENCH_DESCRIPTION = ("Measure the throughput of the compiled step (particle-steps per second) "
@@ -183,6 +197,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_resume)
+
+    p = sub.add_parser("branch", help="go on from the end of a finished run with events added",
+                       description=BRANCH_DESCRIPTION)
+    p.add_argument("source", type=Path, metavar="RUN", help="a completed run folder")
+    _common_run_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
+    p.set_defaults(func=cmd_branch)
 
     p = sub.add_parser("presets", help="list the built-in presets",
                        description=PRESETS_DESCRIPTION)
