@@ -717,7 +717,8 @@ def branch(src: str | Path, cfg: Config, out: str | Path, force: bool = False,
     frames up to there (a frame shows the state before the events of its step) and apply its
     events to the same state with the same generator, so ``out`` is bitwise that run
     (``tests/test_restart.py``), for the cost of the steps after the branch time only.  The
-    checkpoint's ``branched_from`` says where it came from.
+    checkpoint's ``branched_from`` says where it came from; ``summary.json``'s wall time and
+    particle-steps, like the state's, count from the release, the source's steps included.
     """
     src, out = Path(src), Path(out)
     check_threads(threads)
