@@ -8,11 +8,10 @@ for the single-run criteria. Statistics over seeds (median, IQR) belong to the s
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
 
 from .frame import _typeid_cells
 from .frames import Frame, Trajectory
-from .front import FrontAnalysis, Finger, analyze_front, front_roughness
+from .front import FrontAnalysis, Finger, analyze_front, front_roughness, sheet_front
 from .profiles import (
     Profile,
     division_depths,
@@ -93,6 +92,8 @@ def speed_spearman(profile: Profile) -> float:
     d, v = _nonempty(profile)
     if d.size < 3 or np.ptp(v) == 0:  # a constant profile has no rank correlation
         return float("nan")
+    from scipy import stats  # (imported here: scipy.stats takes about a second to import)
+
     return float(stats.spearmanr(d, v).statistic)
 
 
@@ -218,8 +219,8 @@ def division_depth_fraction(
             continue
         if fr.divisions.shape[0] == 0:
             continue
-        fa = analyze_front(fr, require_leader=False, with_protrusions=False, **front_kw)
-        depths.append(division_depths(fr.divisions, fa.front.col_x, fa.front.col_top))
+        _, _, front = sheet_front(fr, **front_kw)
+        depths.append(division_depths(fr.divisions, front.col_x, front.col_top))
     dd = np.concatenate(depths) if depths else np.zeros(0)
     dd = dd[np.isfinite(dd)]
     frac = float(np.mean(dd > depth)) if dd.size else float("nan")
@@ -242,7 +243,8 @@ def tip_speed_ratio(
     hist = leader_history(traj, int(idx[-1]))
     series = []
     for k in idx:
-        fa = analyze_front(traj[int(k)], leader_ids=hist, with_protrusions=False, **front_kw)
+        fa = analyze_front(traj[int(k)], leader_ids=hist, with_protrusions=False,
+                           with_components=False, **front_kw)
         series.append((times[k], fa.baseline, [(f.tip[0], f.tip[1]) for f in fa.fingers]))
     out = []
     t_end, _, tips_end = series[-1]

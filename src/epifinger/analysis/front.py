@@ -52,6 +52,9 @@ __all__ = [
     "Finger",
     "FrontAnalysis",
     "tissue_parts",
+    "sheet_mask",
+    "front_picture",
+    "sheet_front",
     "body_mask",
     "front_profile",
     "find_fingers",
@@ -125,6 +128,59 @@ def _label_components(mask: np.ndarray, periodic_x: bool, structure=_FOUR):
     return lab, n
 
 
+def _centres_of_components(lab: np.ndarray, n: int, skip: int) -> np.ndarray:
+    """(n, 2) (row, col) pixel centroids of the components 1..n of ``lab``, those of ``skip``
+    (the sheet, most of the image) left as NaN: ``ndimage.center_of_mass`` of the others, the
+    same sums (each component's pixels in raster order) over their pixels only."""
+    rows, cols = np.nonzero((lab > 0) & (lab != skip))
+    k = lab[rows, cols]
+    cnt = np.bincount(k, minlength=n + 1)[1:].astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cy = np.bincount(k, weights=rows.astype(np.float64), minlength=n + 1)[1:] / cnt
+        cx = np.bincount(k, weights=cols.astype(np.float64), minlength=n + 1)[1:] / cnt
+    return np.stack([cy, cx], axis=1)
+
+
+def _largest(areas: np.ndarray) -> int:
+    """The label of the largest component (the first of equals) from the areas of 1..n."""
+    return int(np.argmax(areas)) + 1
+
+
+def sheet_mask(vimg: VoronoiImage) -> np.ndarray:
+    """The sheet alone: the largest component of the tissue mask, as :func:`tissue_parts`
+    finds it, without the census of the detached components."""
+    lab, n = _label_components(vimg.mask, vimg.periodic_x)
+    if n == 0:
+        return np.zeros_like(vimg.mask)
+    return lab == _largest(np.bincount(lab.ravel(), minlength=n + 1)[1:])
+
+
+def _largest_share(cells: np.ndarray, comps: np.ndarray, ncell: int, n: int,
+                   table: bool | None = None):
+    """(the cells that own a pixel, each cell's component) from the pixels' cell and component
+    labels: the component holding most of the cell's pixels, the lowest label on a tie (0 for
+    cells owning none).  The (cell, component) pairs are counted in a table of ncell x (n + 1)
+    while it is small against the pixels (``table`` None), else as sorted unique keys; both
+    give the keys in ascending order, so the same result."""
+    key = cells * (n + 1) + comps
+    if table is None:
+        table = ncell * (n + 1) <= 4 * key.size + 1024
+    if table:
+        counts = np.bincount(key, minlength=ncell * (n + 1))
+        uk = np.flatnonzero(counts)
+        cnt = counts[uk]
+    else:
+        uk, cnt = np.unique(key, return_counts=True)
+    kc, kk = uk // (n + 1), uk % (n + 1)
+    best = np.lexsort((-cnt, kc))  # per cell, largest count first
+    kc_s, kk_s = kc[best], kk[best]
+    first = np.ones(kc_s.size, bool)
+    first[1:] = kc_s[1:] != kc_s[:-1]
+    cell_label = np.zeros(ncell, np.int64)
+    cell_label[kc_s[first]] = kk_s[first]
+    return kc_s[first], cell_label
+
+
 def tissue_parts(
     frame: Frame, vimg: VoronoiImage, *, cluster_min: int = 10
 ) -> TissueParts:
@@ -135,26 +191,15 @@ def tissue_parts(
     if n == 0:
         return TissueParts(np.zeros_like(vimg.mask), [], cell_comp, np.zeros(0, np.int64))
     areas = np.bincount(lab.ravel(), minlength=n + 1)[1:]
-    sheet_label = int(np.argmax(areas)) + 1
-    # each cell -> the component holding most of its pixels
+    sheet_label = _largest(areas)
+    # each cell -> the component holding most of its pixels (the lowest label on a tie)
     owned = vimg.labels >= 0
-    cl = vimg.labels[owned]
+    cl = vimg.labels[owned].astype(np.int64)
     co = lab[owned]
-    order = np.lexsort((co, cl))
-    cl, co = cl[order], co[order]
-    # mode per cell: count (cell, comp) pairs
-    key = cl.astype(np.int64) * (n + 1) + co
-    uk, cnt = np.unique(key, return_counts=True)
-    kc, kk = uk // (n + 1), uk % (n + 1)
-    best = np.lexsort((-cnt, kc))  # per cell, largest count first
-    kc_s, kk_s = kc[best], kk[best]
-    first = np.ones(kc_s.size, bool)
-    first[1:] = kc_s[1:] != kc_s[:-1]
-    cell_label = np.zeros(ncell, np.int64)
-    cell_label[kc_s[first]] = kk_s[first]
+    cells_owning, cell_label = _largest_share(cl, co, ncell, n)
     # cells owning no pixel: the component at their centre
     none = np.ones(ncell, bool)
-    none[kc_s[first]] = False
+    none[cells_owning] = False
     if none.any():
         r, c = vimg.pixel_of(frame.cell_centre[none])
         cell_label[none] = lab[r, c]
@@ -162,7 +207,7 @@ def tissue_parts(
     comps: list[Component] = []
     ctype = frame.cell_type
     remap = {sheet_label: 0}
-    com = ndimage.center_of_mass(np.ones_like(lab), lab, index=np.arange(1, n + 1))
+    com = _centres_of_components(lab, n, sheet_label)
     for k in range(1, n + 1):
         if k == sheet_label:
             continue
@@ -194,6 +239,18 @@ def _disk(radius_px: float) -> np.ndarray:
     return (x * x + y * y) <= radius_px * radius_px + 1e-9
 
 
+def _fill_holes(m: np.ndarray) -> np.ndarray:
+    """``ndimage.binary_fill_holes(m)``: the unset pixels not 4-connected to the image's edge
+    set; found by labelling the unset pixels once instead of dilating from the edge."""
+    bg, n = ndimage.label(~m, structure=_FOUR)
+    if n == 0:
+        return m.copy()
+    edge = np.zeros(n + 1, bool)
+    edge[bg[0]] = edge[bg[-1]] = edge[bg[:, 0]] = edge[bg[:, -1]] = True
+    edge[0] = True  # label 0: the set pixels
+    return m | ~edge[bg]
+
+
 def body_mask(
     sheet: np.ndarray,
     dx: float,
@@ -218,7 +275,7 @@ def body_mask(
     # (morphology.disk_*: the ndimage operations with the structure _disk, exactly, 7x faster)
     if close_radius > 0:
         m = disk_closing(m, close_radius / dx)
-    m = ndimage.binary_fill_holes(m)
+    m = _fill_holes(m)
     if open_radius > 0:
         m = disk_opening(m, open_radius / dx)
     return m[pad:-pad, pad:-pad]
@@ -318,15 +375,6 @@ class Finger:
         return float(self.tip[1])
 
 
-def _runs_of(mask: np.ndarray):
-    """Horizontal runs of a mask: (run label image, left col, right col) per run."""
-    lab, n = ndimage.label(mask, structure=np.array([[0, 0, 0], [1, 1, 1], [0, 0, 0]]))
-    sl = ndimage.find_objects(lab)
-    left = np.array([s[1].start for s in sl], np.int64)
-    right = np.array([s[1].stop - 1 for s in sl], np.int64)
-    return lab, left, right
-
-
 def _windows_for_cores(col_top, yb, core_cols, tol=0.0):
     """Base window (first, last column) of each core; shared windows split at the lowest column."""
     above = np.isfinite(col_top) & (col_top > yb + tol)
@@ -408,6 +456,38 @@ def _midline_axis(px, py, guess, yb, y_tip, dy):
     return _base_tip_along(c, ax, px, py, yb, dy)
 
 
+def _first_row_above(yrow_c: np.ndarray, y: float) -> int:
+    """The first row whose centre lies above ``y`` (``yrow_c`` ascending)."""
+    return int(np.searchsorted(yrow_c, y, side="right"))
+
+
+def _label_from_row(mask: np.ndarray, j0: int):
+    """``ndimage.label`` (4-connected) of ``mask`` with its rows below ``j0`` left out: the rows
+    from ``j0`` on are labelled alone (the same labels, in the same order, as the whole image
+    with those rows cleared)."""
+    lab = np.zeros(mask.shape, np.int32)
+    sub, n = ndimage.label(mask[j0:], structure=_FOUR)
+    lab[j0:] = sub
+    return lab, n
+
+
+def _near_set(mask: np.ndarray, rows: np.ndarray, cols: np.ndarray, reach: int) -> np.ndarray:
+    """For each pixel (rows[i], cols[i]): whether a set pixel of ``mask`` lies within ``reach``
+    4-connected steps (|dr| + |dc| <= reach), i.e. ``ndimage.binary_dilation(mask, _FOUR,
+    iterations=reach)`` at those pixels, looked up in a window around each instead of dilating
+    the whole image."""
+    ny, nx = mask.shape
+    d = np.abs(np.arange(-reach, reach + 1))
+    diamond = (d[:, None] + d[None, :]) <= reach
+    out = np.zeros(rows.size, bool)
+    for i, (r, c) in enumerate(zip(rows.tolist(), cols.tolist())):
+        r0, r1 = max(r - reach, 0), min(r + reach + 1, ny)
+        c0, c1 = max(c - reach, 0), min(c + reach + 1, nx)
+        win = diamond[r0 - r + reach : r1 - r + reach, c0 - c + reach : c1 - c + reach]
+        out[i] = bool((mask[r0:r1, c0:c1] & win).any())
+    return out
+
+
 def find_fingers(
     body: np.ndarray,
     vimg: VoronoiImage,
@@ -486,10 +566,10 @@ def find_fingers(
 
     # the opening that made the body strips one-cell chains, so a leader at the end of a short
     # chain at the tip lies just outside the body: test against the body grown by a cell
-    near_body = body
+    lead_near = None
     if lead_r is not None and lead_r.size:
         grow = int(np.ceil(leader_reach / min(dx, dy)))
-        near_body = ndimage.binary_dilation(body, structure=_FOUR, iterations=grow)
+        lead_near = _near_set(body, lead_r, lead_c, grow)
 
     def leader_in(a, b):
         if not require_leader:
@@ -497,7 +577,7 @@ def find_fingers(
         if lead_r is None or lead_r.size == 0:
             return False
         sel = (lead_c >= a) & (lead_c <= b) & (yrow_c[lead_r] > yb)
-        return bool(near_body[lead_r[sel], lead_c[sel]].any())
+        return bool(lead_near[sel].any())
 
     def outside_of(windows):
         """Valid front bins outside the windows."""
@@ -518,12 +598,14 @@ def find_fingers(
     prev = None
     history = []  # (y_b, cores, windows, core_lab) of each step
     for _ in range(max_iter):
-        core_lab, ncore = ndimage.label(body & (yrow_c[:, None] > yb + threshold), structure=_FOUR)
+        j0 = _first_row_above(yrow_c, yb + threshold)
+        core_lab, ncore = _label_from_row(body, j0)
         cores = []
-        for k, sl in enumerate(ndimage.find_objects(core_lab), start=1):
+        # (the cores' boxes in the rows from j0 on: their columns are the whole image's)
+        for k, sl in enumerate(ndimage.find_objects(core_lab[j0:]), start=1):
             if sl is None:
                 continue
-            cols = np.flatnonzero((core_lab[sl] == k).any(axis=0)) + sl[1].start
+            cols = np.flatnonzero((core_lab[j0:][sl] == k).any(axis=0)) + sl[1].start
             # a core reaching into a wall margin is the cells climbing that wall, not a finger,
             # unless a leader holds it outside the margin: then it is a finger beside the wall,
             # and its part outside the margin is its core
@@ -565,7 +647,11 @@ def find_fingers(
         yb = new
     # (max_iter ran out: y_b is the median outside the last cores' windows, as defined)
     fingers = []
-    above_b = body & (yrow_c[:, None] > yb)
+    j_b = _first_row_above(yrow_c, yb)  # the rows above y_b: j_b on
+    j_core = max(_first_row_above(yrow_c, yb + threshold), j_b)
+    el_r = el_c = None
+    if frame is not None:
+        el_r, el_c = vimg.pixel_of(frame.pos)
     # The windows say which bins belong to a finger for the baseline.  The finger's own mask
     # and base use the columns clearly above the baseline (half the threshold), so that a low
     # plateau next to a finger does not join its mask and drag its base (and axis) sideways;
@@ -581,24 +667,31 @@ def find_fingers(
         core = core_lab == k
         colmask = np.zeros(nx, bool)
         colmask[max(a, ma) : min(b, mb) + 1] = True
-        region = above_b & (colmask[None, :] | (yrow_c[:, None] > yb + threshold))
+        # the body above y_b, in the window's columns below the cores' level, all above it
+        region = body[j_b:] & colmask[None, :]
+        region[j_core - j_b :] = body[j_core:]
         rl, _ = ndimage.label(region, structure=_FOUR)
-        ids_here = np.unique(rl[core & region])
+        ids_here = np.unique(rl[core[j_b:] & region])
         ids_here = ids_here[ids_here > 0]
-        mask = np.isin(rl, ids_here) | core
+        mask = core.copy()
+        mask[j_b:] |= np.isin(rl, ids_here)
         rows = np.flatnonzero(mask.any(axis=1))
         jtop = rows.max()
         y_tip = float(yrow_top[jtop])
         length = y_tip - yb
-        base_sel = mask & (yrow_c[:, None] <= yb + 1.0)
+        # (the pixels are looked up in the mask's own rows, j_lo..jtop: the same, in order)
+        j_lo = int(rows.min())
+        sub, yc = mask[j_lo : jtop + 1], yrow_c[j_lo : jtop + 1, None]
+        base_sel = sub & (yc <= yb + 1.0)
         if not base_sel.any():
-            base_sel = mask & (yrow_c[:, None] <= yrow_c[rows.min()] + 1.0)
-        jj, ii = np.nonzero(base_sel)
+            base_sel = sub & (yc <= yrow_c[j_lo] + 1.0)
+        _, ii = np.nonzero(base_sel)
         base = np.array([col_x[ii].mean(), yb])
         # the tip: start from the centroid of the top tip_depth of the finger, then move it to
         # the far end along the current axis (centroid of the pixels within tip_depth of the
         # largest projection) a few times; for a tilted finger this converges onto its axis
-        jj, ii = np.nonzero(mask)
+        jj, ii = np.nonzero(sub)
+        jj += j_lo
         px, py = col_x[ii], yrow_c[jj]
         top = py >= yrow_c[jtop] - tip_depth
         tip = np.array([px[top].mean(), y_tip])
@@ -649,8 +742,7 @@ def find_fingers(
             x_window=(float(col_x[pa] - 0.5 * dx), float(col_x[pb] + 0.5 * dx)),
         )
         if frame is not None:
-            r, c = vimg.pixel_of(frame.pos)
-            inside = mask[r, c]
+            inside = mask[el_r, el_c]
             f.elements = np.flatnonzero(inside)
             lab_in = vimg.labels[mask]
             f.cells = np.unique(lab_in[lab_in >= 0])
@@ -722,11 +814,12 @@ def front_roughness(front: FrontProfile, fingers: list[Finger] | None = None) ->
 
 @dataclass
 class FrontAnalysis:
-    """Everything :func:`analyze_front` measures on one frame."""
+    """Everything :func:`analyze_front` measures on one frame (``parts``: None when it was
+    asked for no census of the detached components)."""
 
     frame: Frame
     vimg: VoronoiImage
-    parts: TissueParts
+    parts: TissueParts | None
     body: np.ndarray
     front: FrontProfile
     baseline: float
@@ -748,6 +841,35 @@ class FrontAnalysis:
         return 100.0 * len(self.protrusions) / w if w > 0 else float("nan")
 
 
+def front_picture(
+    frame: Frame, *, resolution: float = 0.1, d_max: float = 0.75, open_radius: float = 0.75
+) -> VoronoiImage:
+    """The Voronoi picture :func:`analyze_front` measures: only the rows the sheet can occupy,
+    with room for the body's closing and opening above its top (the rows left out are empty:
+    the same results, fewer pixels)."""
+    return voronoi(frame, resolution=resolution, d_max=d_max,
+                   top_margin=CROP_MARGIN + 2.0 * open_radius)
+
+
+def sheet_front(
+    frame: Frame,
+    *,
+    vimg: VoronoiImage | None = None,
+    resolution: float = 0.1,
+    d_max: float = 0.75,
+    open_radius: float = 0.75,
+    bin_width: float = 1.0,
+    wall_margin: float = 5.0,
+) -> tuple[VoronoiImage, np.ndarray, FrontProfile]:
+    """Steps 1-3 of :func:`analyze_front` for the sheet alone: (picture, body, front h(x)),
+    the same as its ``vimg``, ``body`` and ``front``, without the detached components, the
+    fingers or the protrusions (for the measures that need only h(x): the division depths)."""
+    if vimg is None:
+        vimg = front_picture(frame, resolution=resolution, d_max=d_max, open_radius=open_radius)
+    body = body_mask(sheet_mask(vimg), vimg.dx, open_radius, vimg.periodic_x)
+    return vimg, body, front_profile(body, vimg, bin_width=bin_width, wall_margin=wall_margin)
+
+
 def analyze_front(
     frame: Frame,
     *,
@@ -764,22 +886,25 @@ def analyze_front(
     protrusion_min_length: float = 3.0,
     protrusion_max_width: float = 1.5,
     with_protrusions: bool = True,
+    with_components: bool = True,
     axis: str | None = None,
 ) -> FrontAnalysis:
     """Run the whole front pipeline on one frame (defaults: the docs/CLAIMS.md definitions).
 
-    ``with_protrusions=False`` skips the one-cell protrusions (a quarter of the time; their
-    list is then empty): for the time series that need only the front and the fingers.
+    ``with_protrusions=False`` skips the one-cell protrusions (their list is then empty), and
+    ``with_components=False`` the census of the detached components (``parts`` is then None):
+    for the time series that need only the front and the fingers, which are the same.
     ``axis``: how each finger's axis is drawn (:func:`find_fingers`; None: :data:`AXIS`).
     """
     axis = AXIS if axis is None else axis
     if vimg is None:
-        # only the rows the sheet can occupy, with room for the body's closing and opening
-        # above its top (the rows left out are empty: the same results, fewer pixels)
-        vimg = voronoi(frame, resolution=resolution, d_max=d_max,
-                       top_margin=CROP_MARGIN + 2.0 * open_radius)
-    parts = tissue_parts(frame, vimg, cluster_min=cluster_min)
-    body = body_mask(parts.sheet, vimg.dx, open_radius, vimg.periodic_x)
+        vimg = front_picture(frame, resolution=resolution, d_max=d_max, open_radius=open_radius)
+    if with_components:
+        parts = tissue_parts(frame, vimg, cluster_min=cluster_min)
+        sheet = parts.sheet
+    else:
+        parts, sheet = None, sheet_mask(vimg)
+    body = body_mask(sheet, vimg.dx, open_radius, vimg.periodic_x)
     front = front_profile(body, vimg, bin_width=bin_width, wall_margin=wall_margin)
     fingers, yb = find_fingers(
         body,
@@ -793,7 +918,7 @@ def analyze_front(
         axis=axis,
     )
     prot = protrusions(
-        parts.sheet,
+        sheet,
         body,
         vimg,
         max_width=protrusion_max_width,

@@ -8,8 +8,8 @@ of B spans |dx| <= w(dy) = floor(sqrt(r^2 - dy^2)), so
   ``scipy.ndimage``);
 - a pixel is set by the dilation when, in some row y + dy, a set pixel lies within w(dy) of x.
 
-Both need per row only the distances to the nearest unset (erosion) or set (dilation) pixel on
-either side, so a pass costs (2 r + 1) look-ups per pixel instead of |B| (177 pixels for
+Both need per row only the distance to the nearest unset (erosion) or set (dilation) pixel,
+the nearer side's, so a pass costs (2 r + 1) look-ups per pixel instead of |B| (177 pixels for
 0.75 l0 at 0.1 l0) shifted passes over the image.  The results are those of
 ``ndimage.binary_erosion`` / ``binary_dilation`` with that structure, exactly (tested).
 """
@@ -35,64 +35,70 @@ def _half_widths(radius_px: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _runs_to_unset(m, left, right):
-    """left[y, x] / right[y, x]: set pixels from x to the left / right, x included (0 if unset)."""
+def _run_to_unset(m, reach):
+    """reach[y, x]: the set pixels from x to the nearer unset pixel of its row, x included (0
+    if x is unset): the smaller of the runs to the left and to the right."""
     ny, nx = m.shape
     for y in range(ny):
         c = 0
         for x in range(nx):
             c = c + 1 if m[y, x] else 0
-            left[y, x] = c
+            reach[y, x] = c
         c = 0
         for x in range(nx - 1, -1, -1):
             c = c + 1 if m[y, x] else 0
-            right[y, x] = c
+            if c < reach[y, x]:
+                reach[y, x] = c
 
 
 @njit(cache=True)
 def _erode(m, w, out):
     ny, nx = m.shape
-    left = np.empty((ny, nx), np.int64)
-    right = np.empty((ny, nx), np.int64)
-    _runs_to_unset(m, left, right)
+    reach = np.empty((ny, nx), np.int32)
+    _run_to_unset(m, reach)
     R = (len(w) - 1) // 2
+    # row by row, each row of the disk over the whole image row (no early exit: the loop over
+    # x vectorises); a row whose disk leaves the image is unset (outside counts as unset)
     for y in range(ny):
+        if y < R or y + R >= ny:
+            for x in range(nx):
+                out[y, x] = False
+            continue
         for x in range(nx):
-            keep = m[y, x]
-            if keep:
-                for k in range(len(w)):
-                    yy = y + k - R
-                    if yy < 0 or yy >= ny or left[yy, x] <= w[k] or right[yy, x] <= w[k]:
-                        keep = False
-                        break
-            out[y, x] = keep
+            out[y, x] = m[y, x]
+        for k in range(len(w)):
+            yy = y + k - R
+            wk = np.int32(w[k])
+            for x in range(nx):
+                out[y, x] = out[y, x] & (reach[yy, x] > wk)
 
 
 @njit(cache=True)
 def _dilate(m, w, out):
     ny, nx = m.shape
-    big = 1 << 40  # "no set pixel in this row" (beyond any half-width)
-    left = np.empty((ny, nx), np.int64)   # distance to the nearest set pixel at or left of x
-    right = np.empty((ny, nx), np.int64)  # ... at or right of x
+    big = 1 << 30  # "no set pixel in this row" (beyond any half-width)
+    near = np.empty((ny, nx), np.int32)  # distance to the nearest set pixel of the row
     for y in range(ny):
         d = big
         for x in range(nx):
             d = 0 if m[y, x] else min(d + 1, big)
-            left[y, x] = d
+            near[y, x] = d
         d = big
         for x in range(nx - 1, -1, -1):
             d = 0 if m[y, x] else min(d + 1, big)
-            right[y, x] = d
+            if d < near[y, x]:
+                near[y, x] = d
     R = (len(w) - 1) // 2
     for y in range(ny):
         for x in range(nx):
-            hit = False
-            for k in range(len(w)):
-                yy = y + k - R
-                if 0 <= yy < ny and (left[yy, x] <= w[k] or right[yy, x] <= w[k]):
-                    hit = True
-                    break
-            out[y, x] = hit
+            out[y, x] = False
+        for k in range(len(w)):
+            yy = y + k - R
+            if yy < 0 or yy >= ny:
+                continue
+            wk = np.int32(w[k])
+            for x in range(nx):
+                out[y, x] = out[y, x] | (near[yy, x] <= wk)
 
 
 def disk_erosion(mask: np.ndarray, radius_px: float) -> np.ndarray:
