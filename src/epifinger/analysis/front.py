@@ -272,7 +272,8 @@ def body_mask(
         m[-pad:] = False
     else:
         m = np.pad(sheet, pad, mode="constant")
-    # (morphology.disk_*: the ndimage operations with the structure _disk, exactly, 7x faster)
+    # (morphology.disk_*: the ndimage operations with the structure _disk, exactly, and
+    # 6-24x faster; the holes: ndimage.binary_fill_holes, by labelling)
     if close_radius > 0:
         m = disk_closing(m, close_radius / dx)
     m = _fill_holes(m)
