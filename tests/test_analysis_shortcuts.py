@@ -36,14 +36,16 @@ def test_fill_holes_is_ndimages():
         np.testing.assert_array_equal(F._fill_holes(m), ndimage.binary_fill_holes(m))
 
 
-@pytest.mark.parametrize("reach", [1, 3, 8, 25])
+@pytest.mark.parametrize("reach", [0, 1, 3, 8, 25])
 def test_near_set_is_the_dilation_at_those_pixels(reach):
     rng = np.random.default_rng(reach)
     for m in _masks(seed=reach):
         m = m & (rng.random(m.shape) < 0.05)  # sparse: distances matter
         r = rng.integers(0, m.shape[0], 40)
         c = rng.integers(0, m.shape[1], 40)
-        grown = ndimage.binary_dilation(m, structure=F._FOUR, iterations=reach)
+        # (ndimage reads iterations=0 as "until nothing changes": reach 0 is the mask itself)
+        grown = (ndimage.binary_dilation(m, structure=F._FOUR, iterations=reach) if reach
+                 else m)
         np.testing.assert_array_equal(F._near_set(m, r, c, reach), grown[r, c])
 
 
@@ -56,6 +58,10 @@ def test_label_from_row_is_the_label_of_those_rows():
             got, n_got = F._label_from_row(m, j0)
             assert n_got == n_want
             np.testing.assert_array_equal(got, want)
+            # the boxes of the rows from j0 on (none when j0 is past the last row)
+            boxes = ndimage.find_objects(got[j0:], max_label=n_got) if n_got else []
+            assert [(b[0].start + j0, b[1].start) for b in boxes] == [
+                (b[0].start, b[1].start) for b in ndimage.find_objects(want)]
 
 
 def test_centres_of_components_are_center_of_mass():
@@ -111,7 +117,7 @@ def test_tissue_parts_on_a_sheet_with_detached_cells():
 
 
 def test_front_alone_and_fingers_without_census_are_the_pipelines():
-    fr, vimg = _sheet_with_detached_parts()
+    fr, _ = _sheet_with_detached_parts()
     full = F.analyze_front(fr)
     lean = F.analyze_front(fr, with_components=False, with_protrusions=False)
     assert lean.parts is None and full.parts is not None
@@ -121,7 +127,18 @@ def test_front_alone_and_fingers_without_census_are_the_pipelines():
         np.testing.assert_array_equal(a.tip, b.tip)
         np.testing.assert_array_equal(a.mask, b.mask)
         np.testing.assert_array_equal(a.cells, b.cells)
-    vimg2, body, front = F.sheet_front(fr)
+        np.testing.assert_array_equal(a.elements, b.elements)
+        np.testing.assert_array_equal(a.leaders, b.leaders)
+    _, body, front = F.sheet_front(fr)
     np.testing.assert_array_equal(body, full.body)
     np.testing.assert_array_equal(front.col_top, full.front.col_top)
     np.testing.assert_array_equal(front.h, full.front.h)
+
+
+def test_a_negative_leader_reach_is_refused_by_name():
+    fr, _ = _sheet_with_detached_parts()
+    fa = F.analyze_front(fr)
+    with pytest.raises(ValueError, match="leader_reach = -1.0: must be >= 0"):
+        F.find_fingers(fa.body, fa.vimg, fa.front, fr, leader_reach=-1.0)
+    fingers, _ = F.find_fingers(fa.body, fa.vimg, fa.front, fr, leader_reach=0.0)
+    assert len(fingers) == 1  # the leader sits inside the body: no reach needed

@@ -522,6 +522,10 @@ def find_fingers(
         of the valid front outside them.  On a rough leaderless front, leaving the bumps out
         lowers the median, which raises more bumps, until only the troughs are left and the
         bumps are measured from them.  (With leaders, only fingers are left out.)
+    leader_reach : float
+        A leader counts as in a region when it lies within this distance [l0] of the body
+        (4-connected pixel steps; >= 0): the opening strips the one-cell chain a tip's
+        leader may sit at the end of.
     axis : {"base_tip", "principal", "midline"} or None
         How the finger's axis e_f is drawn (None: :data:`AXIS`, ``"midline"``).
         ``"midline"``: the least-squares line through the centroids of the mask's rows from
@@ -541,6 +545,8 @@ def find_fingers(
     axis = AXIS if axis is None else axis
     if axis not in AXES:
         raise ValueError(f"axis = {axis!r}: must be one of {', '.join(AXES)}")
+    if not leader_reach >= 0.0:
+        raise ValueError(f"leader_reach = {leader_reach!r}: must be >= 0 [l0]")
     ny, nx = body.shape
     dx, dy = vimg.dx, vimg.dy
     Lx = nx * dx
@@ -603,7 +609,8 @@ def find_fingers(
         core_lab, ncore = _label_from_row(body, j0)
         cores = []
         # (the cores' boxes in the rows from j0 on: their columns are the whole image's)
-        for k, sl in enumerate(ndimage.find_objects(core_lab[j0:]), start=1):
+        boxes = ndimage.find_objects(core_lab[j0:], max_label=ncore) if ncore else []
+        for k, sl in enumerate(boxes, start=1):
             if sl is None:
                 continue
             cols = np.flatnonzero((core_lab[j0:][sl] == k).any(axis=0)) + sl[1].start
