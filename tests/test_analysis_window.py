@@ -168,3 +168,32 @@ def test_fields_command_writes_netcdf_csv_png_and_refuses_bad_arguments(tmp_path
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("epifinger: error:"), (bad, err)
     assert main(["fields", str(tmp_path / "missing")]) == 2
+
+
+def test_a_view_at_a_longer_interval_is_the_trajectory_written_at_it(tmp_path):
+    """A run written every 2 t0 seen every 4 t0 gives the numbers of the run written every 4 t0:
+    the windowed fields, the times, and the readers that open the file by its path (the cell
+    types, the lineage) follow the view.  The claims report measures S1 so on S7's runs."""
+    from epifinger.analysis.frame import _typeid_cells
+
+    frames = _frames(born_at=6.0)
+    every2 = write_trajectory(tmp_path / "every2.gsd", frames)
+    every4 = write_trajectory(tmp_path / "every4.gsd", [f for f in frames if f.time % 4 == 0])
+    with open_trajectory(every2, interval=4.0) as a, open_trajectory(every4) as b, \
+            open_trajectory(every2) as full:
+        assert len(full) == 7 and len(a) == len(b) == 4
+        assert list(a.file_frames) == [0, 2, 4, 6] and np.array_equal(a.times, b.times)
+        for k in range(len(b)):
+            fa, fb = windowed_frame(a, k, 8.0), windowed_frame(b, k, 8.0)
+            for name in ("pos", "vel", "traction", "cell_tag"):
+                np.testing.assert_array_equal(getattr(fa, name), getattr(fb, name))
+        # the view matters: over every frame the window's traction noise cancels
+        assert not np.allclose(windowed_frame(full, 6, 8.0).traction,
+                               windowed_frame(a, 3, 8.0).traction)
+        ta, tb = list(_typeid_cells(a)), list(_typeid_cells(b))
+        assert len(ta) == 4 and all(x[0] == y[0] and np.array_equal(x[1], y[1])
+                                    and np.array_equal(x[2], y[2]) for x, y in zip(ta, tb))
+        la, lb = a.lineage(), b.lineage()
+        assert la.equals(lb) and int(la.loc[la.tag == 10_000, "first_frame"].iloc[0]) == 2
+    with pytest.raises(ValueError, match="interval"):
+        open_trajectory(every2, interval=0.0)

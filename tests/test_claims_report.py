@@ -12,6 +12,7 @@ import pytest
 from epifinger.analysis import ANALYSIS_VERSION
 from epifinger.cli import main
 from epifinger.io.checkpoint import checkpoint_path, load_state
+from epifinger.io.config import load
 from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
 from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
@@ -114,6 +115,23 @@ def test_ablation_configs_move_the_events_to_the_scale():
     assert "forbid_radius = 10.0" in text
     paper = experiment_config("s4", SCALES["paper"])
     assert "at = 610.0" in paper and "until = 810.0" in paper
+    # written as often as S7, so that they go on from S1's runs, which are S7's
+    assert "[output]\ninterval = 1.0" in paper
+
+
+def test_s1_s4_s5_are_measured_at_s1s_cadence_and_the_rest_on_every_frame(tmp_path):
+    from epifinger.report.plan import measure_intervals, sweep_specs, write_configs
+
+    configs = write_configs(tmp_path / "configs", SCALES["paper"])
+    iv = measure_intervals(configs)
+    assert iv == {"s1": 5.0, "s2": None, "s3": None, "s4": 5.0, "s5": 5.0, "s6": None,
+                  "s7": None}
+    specs = sweep_specs(tmp_path, SCALES["paper"], 2, configs)
+    assert "s7" not in specs and specs["s1"][0].base == str(configs["s7"])
+    assert specs["s4"][0].branch is specs["s1"] and specs["s5"][0].branch is specs["s1"]
+    # the tiny scale writes every experiment every t0: nothing to thin
+    tiny = write_configs(tmp_path / "tiny", SCALES["tiny"])
+    assert set(measure_intervals(tiny).values()) == {None}
 
 
 def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
@@ -132,7 +150,19 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
     seeds = set(records[0]["values"])
     assert all(set(r["values"]) == seeds for r in records)
     runs = list(out.glob("sweeps/*/runs/*/rows.json"))
-    assert len(runs) == 2 * (7 + 2 * len(C12_VARIANTS))
+    # S7 is S1's runs (written every t0): no sweep of its own
+    assert len(runs) == 2 * (6 + 2 * len(C12_VARIANTS)) and not (out / "sweeps" / "s7").exists()
+    s7 = load(out / "configs" / "s7.toml")
+    for ck in out.glob("sweeps/s1/runs/*/run/config.toml"):
+        assert load(ck).output.interval == s7.output.interval
+    # C11 is measured on S1's runs: their cached quantities hold its divisions
+    c11 = next(r for r in records if r["id"] == "C11")
+    caches = list(out.glob("sweeps/s1/runs/*/claims.json"))
+    assert len(caches) == 2
+    for p in caches:
+        seed = json.loads((p.parent / "task.json").read_text())["seed"]
+        dv = json.loads(p.read_text())["quantities"]["divisions"]
+        assert c11["values"][str(seed)].get("n", 0) == dv["n"]
     # S4 and S5 went on from S1's run of the same seed at t_r, its end
     for abl in ("s4", "s5"):
         for ck in out.glob(f"sweeps/{abl}/runs/*/run/checkpoint"):

@@ -360,8 +360,9 @@ def _frame_from_snapshot(snap) -> Frame:
     )
 
 
-def _chunks_per_frame(path: str | os.PathLike, names: tuple[str, ...]):
-    """Yield, per frame of a GSD file, ``{name: array or None}`` of a few chunks only.
+def _chunks_per_frame(path: str | os.PathLike, names: tuple[str, ...], frames=None):
+    """Yield, per frame of a GSD file (``frames``: of those file frames only, in order),
+    ``{name: array or None}`` of a few chunks only.
 
     HOOMD schema: a chunk absent from frame k takes its value from frame 0 (None: in neither).
     """
@@ -370,7 +371,7 @@ def _chunks_per_frame(path: str | os.PathLike, names: tuple[str, ...]):
     with gsd.fl.open(str(path), "r") as f:
         first = {n: (np.asarray(f.read_chunk(0, n)) if f.chunk_exists(0, n) else None)
                  for n in names}
-        for k in range(f.nframes):
+        for k in (range(f.nframes) if frames is None else (int(j) for j in frames)):
             yield {n: (np.asarray(f.read_chunk(k, n)) if f.chunk_exists(k, n) else first[n])
                    for n in names}
 
@@ -381,7 +382,8 @@ def _typeid_cells(traj):
     ``traj`` is a :class:`~epifinger.analysis.frames.Trajectory` (its ``path`` and ``times``).
     """
     names = ("particles/typeid", "log/particles/cell", "particles/N")
-    for k, row in enumerate(_chunks_per_frame(traj.path, names)):
+    rows = _chunks_per_frame(traj.path, names, getattr(traj, "file_frames", None))
+    for k, row in enumerate(rows):
         tid = row["particles/typeid"]
         if tid is None:  # all regular: the writer may leave the default out
             tid = np.zeros(int(np.asarray(row["particles/N"]).reshape(-1)[0]), np.int64)
@@ -392,13 +394,14 @@ def _typeid_cells(traj):
         yield traj.times[k], np.asarray(cid[0::2], np.int64), lead
 
 
-def _cell_parents(path: str | os.PathLike):
-    """Yield (cell tags, their parents' tags) per frame, per cell, reading three chunks.
+def _cell_parents(path: str | os.PathLike, frames=None):
+    """Yield (cell tags, their parents' tags) per frame (``frames``: of those file frames
+    only), per cell, reading three chunks.
 
     The parents are -1 where the file does not record them (``log/particles/parent``).
     """
     names = ("log/particles/cell", "log/particles/parent", "particles/N")
-    for row in _chunks_per_frame(path, names):
+    for row in _chunks_per_frame(path, names, frames):
         cid = row["log/particles/cell"]
         if cid is None:
             n = row["particles/N"]

@@ -45,17 +45,32 @@ class Trajectory:
     """A read-only view of ``trajectory.gsd`` returning :class:`Frame` objects.
 
     Use as a context manager or call :meth:`close`. ``times`` holds ``log/time`` of every frame.
+
+    ``interval`` [t0]: a view of the frames at multiples of ``interval`` only (None: all). A run
+    with a frame every t0 seen with ``interval = 5`` is, frame for frame, the same run written
+    every 5 t0 (the output does not act on the dynamics), so a measure that depends on the
+    frame cadence (the window's traction, the leaders' history) gives that run's numbers. The
+    indices of the view count its own frames; :attr:`file_frames` maps them to the file's.
     """
 
-    def __init__(self, path: str | os.PathLike):
+    def __init__(self, path: str | os.PathLike, *, interval: float | None = None):
         import gsd.hoomd
 
         self.path = Path(path)
         self._f = gsd.hoomd.open(str(self.path), "r")
         self._times: np.ndarray | None = None
+        self.file_frames: np.ndarray | None = None  # None: every frame of the file
+        if interval is not None:
+            iv = float(interval)
+            if not (math.isfinite(iv) and iv > 0):
+                self._f.close()
+                raise ValueError(f"interval = {interval}: must be a number of t0 > 0")
+            t = self._file_times()
+            q = t / iv
+            self.file_frames = np.flatnonzero(np.abs(q - np.round(q)) <= 1e-6 * np.maximum(1.0, q))
 
     def __len__(self) -> int:
-        return len(self._f)
+        return len(self._f) if self.file_frames is None else len(self.file_frames)
 
     def __getitem__(self, i: int) -> Frame:
         n = len(self)
@@ -63,29 +78,35 @@ class Trajectory:
             i += n
         if not 0 <= i < n:
             raise IndexError(f"frame {i} out of range (trajectory has {n} frames)")
-        return _frame_from_snapshot(self._f[i])
+        k = i if self.file_frames is None else int(self.file_frames[i])
+        return _frame_from_snapshot(self._f[k])
 
     def __iter__(self):
         for i in range(len(self)):
             yield self[i]
 
+    def _file_times(self) -> np.ndarray:
+        """(F,) ``log/time`` of every frame of the file, read without the particle data."""
+        import gsd.fl
+
+        with gsd.fl.open(str(self.path), "r") as f:
+            nf = f.nframes
+            t = np.empty(nf)
+            for k in range(nf):
+                if f.chunk_exists(k, "log/time"):
+                    t[k] = float(np.asarray(f.read_chunk(k, "log/time")).reshape(-1)[0])
+                elif f.chunk_exists(0, "log/time"):
+                    t[k] = float(np.asarray(f.read_chunk(0, "log/time")).reshape(-1)[0])
+                else:
+                    t[k] = float(k)
+        return t
+
     @property
     def times(self) -> np.ndarray:
-        """(F,) ``log/time`` of every frame, read without the particle data."""
+        """(F,) ``log/time`` of every frame (of the view), read without the particle data."""
         if self._times is None:
-            import gsd.fl
-
-            with gsd.fl.open(str(self.path), "r") as f:
-                nf = f.nframes
-                t = np.empty(nf)
-                for k in range(nf):
-                    if f.chunk_exists(k, "log/time"):
-                        t[k] = float(np.asarray(f.read_chunk(k, "log/time")).reshape(-1)[0])
-                    elif f.chunk_exists(0, "log/time"):
-                        t[k] = float(np.asarray(f.read_chunk(0, "log/time")).reshape(-1)[0])
-                    else:
-                        t[k] = float(k)
-            self._times = t
+            t = self._file_times()
+            self._times = t if self.file_frames is None else t[self.file_frames]
         return self._times
 
     def index_at(self, time: float | None, tol: float | None = None) -> int:
@@ -220,9 +241,10 @@ def find_trajectory(path: str | os.PathLike) -> Path:
     return t
 
 
-def open_trajectory(path: str | os.PathLike) -> Trajectory:
-    """Open a run folder (``OUT``) or a ``.gsd`` file."""
-    return Trajectory(find_trajectory(path))
+def open_trajectory(path: str | os.PathLike, *, interval: float | None = None) -> Trajectory:
+    """Open a run folder (``OUT``) or a ``.gsd`` file (``interval``: its frames at multiples
+    of ``interval`` t0 only, :class:`Trajectory`)."""
+    return Trajectory(find_trajectory(path), interval=interval)
 
 
 def read_frame(path: str | os.PathLike, time: float | None = None) -> Frame:

@@ -129,38 +129,52 @@ def _ablation_quantities(traj, scale: Scale) -> dict:
 
 
 def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
-                   cache: bool = True) -> dict:
+                   cache: bool = True, interval: float | None = None,
+                   divisions: bool | None = None) -> dict:
     """What one run contributes to the claims (cached in ``RUN/../claims.json``, the run's
     task folder; ``cache=False`` neither reads nor writes it, for run folders that share a
-    parent, as the validation's do)."""
+    parent, as the validation's do).
+
+    ``interval`` [t0]: measure on the run's frames at multiples of ``interval`` only
+    (:class:`~epifinger.analysis.frames.Trajectory`), so that a run written more often gives
+    the numbers of the same run at that cadence; None: every frame.  ``divisions``: also C11's
+    division depths, over every frame (None: for S7 only).
+    """
     from ..analysis import ANALYSIS_VERSION
     from ..analysis import claims as C
     from ..analysis.frames import open_trajectory
 
     run = Path(run)
+    if divisions is None:
+        divisions = experiment == "s7"
+    interval = None if interval is None else float(interval)
     cache_file = run.parent / "claims.json"
     if cache and cache_file.is_file():
         d = json.loads(cache_file.read_text())
         if (d.get("scale") == scale.name and d.get("experiment") == experiment
-                and d.get("analysis_version") == ANALYSIS_VERSION):
+                and d.get("analysis_version") == ANALYSIS_VERSION
+                and d.get("interval") == interval
+                and d.get("divisions", experiment == "s7") == divisions):
             return d["quantities"]
     summary = json.loads((run / "summary.json").read_text())
     q: dict = {"exit_reason": summary.get("exit_reason"),
                "detachments": int(summary.get("detachments", 0)),
                "leaders_selected": int(summary.get("leaders_selected", 0))}
     if q["exit_reason"] == "completed":
-        with open_trajectory(run) as traj:
+        with open_trajectory(run, interval=interval) as traj:
             if experiment in ("s4", "s5"):
                 q.update(_ablation_quantities(traj, scale))
             else:
                 q.update(_main_quantities(run, traj, scale))
-            if experiment == "s7":
+        if divisions:  # the divisions of every frame, each against the front of its frame
+            with open_trajectory(run) as traj:
                 dd = C.division_depth_fraction(traj)
-                q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
+            q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
     if cache:
         cache_file.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
-                                     "analysis_version": ANALYSIS_VERSION, "quantities": q},
-                                    indent=1) + "\n")
+                                          "analysis_version": ANALYSIS_VERSION,
+                                          "interval": interval, "divisions": divisions,
+                                          "quantities": q}, indent=1) + "\n")
     return q
 
 

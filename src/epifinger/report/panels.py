@@ -97,24 +97,27 @@ class RunFingers:
         return len(self.speed)
 
 
-def _runs(runs) -> list[tuple[str, Path]]:
-    """``(label, folder)`` pairs from folders or pairs; a bare folder is ``run i``."""
+def _runs(runs) -> list[tuple[str, Path, float | None]]:
+    """``(label, folder, interval)`` from folders, ``(label, folder)`` pairs or triples; a bare
+    folder is ``run i``.  ``interval`` [t0]: measure the run on its frames at multiples of it
+    (a run written more often than the cadence it is measured at; None: every frame)."""
     out = []
     for i, r in enumerate(runs or []):
         if isinstance(r, (tuple, list)):
-            out.append((str(r[0]), Path(r[1])))
+            out.append((str(r[0]), Path(r[1]), r[2] if len(r) > 2 else None))
         else:
-            out.append((f"run {i + 1}", Path(r)))
+            out.append((f"run {i + 1}", Path(r), None))
     return out
 
 
 def measure_fingers(run: str | os.PathLike, time: float, label: str = "",
-                    n_bins: int = 10) -> RunFingers:
+                    n_bins: int = 10, interval: float | None = None) -> RunFingers:
     """Speed, orientation and traction profiles of every finger of ``run`` at ``time``.
 
     Measured as the claims are: on ``windowed_frame(traj, k, DEFAULT_WINDOW)``, the fingers of
     ``analyze_front`` with the leader history up to that frame.  A run that cannot be read, or
     holds no frame at ``time``, or has no finger there, comes back with no fingers and ``why``.
+    ``interval``: measured on the run's frames at multiples of it only (None: every frame).
     """
     from ..analysis.claims import T_l_profile, leader_history
     from ..analysis.frames import open_trajectory
@@ -125,7 +128,7 @@ def measure_fingers(run: str | os.PathLike, time: float, label: str = "",
 
     run = Path(run)
     try:
-        traj = open_trajectory(run)
+        traj = open_trajectory(run, interval=interval)
     except Exception as e:  # a run the analysis cannot read: reported, not raised
         return RunFingers(label, run, None, why=f"cannot read the run ({type(e).__name__}: {e})")
     with traj:
@@ -151,11 +154,11 @@ def measure_fingers(run: str | os.PathLike, time: float, label: str = "",
 
 def _collect(runs, time: float, cache: dict | None) -> list[RunFingers]:
     out = []
-    for label, run in _runs(runs):
-        key = (str(run.resolve()), float(time))
+    for label, run, interval in _runs(runs):
+        key = (str(run.resolve()), float(time), interval)
         rf = cache.get(key) if cache is not None else None
         if rf is None:
-            rf = measure_fingers(run, time, label)
+            rf = measure_fingers(run, time, label, interval=interval)
             if cache is not None:
                 cache[key] = rf
         if rf.label != label:  # the same run under another name
@@ -423,13 +426,14 @@ def pooled_orientation(runs, time: float, *, condition: str = "S1",
     return fig
 
 
-def _ablation_run(label: str, run: Path, delays) -> dict:
-    """``{"t_r", "by_delay": {delay: [(time, Orientation)]}, "why"}`` of one ablation run."""
+def _ablation_run(label: str, run: Path, delays, interval: float | None = None) -> dict:
+    """``{"t_r", "by_delay": {delay: [(time, Orientation)]}, "why"}`` of one ablation run
+    (measured on its frames at multiples of ``interval`` only; None: every frame)."""
     from ..analysis.claims import ablation_orientations, removal_time
     from ..analysis.frames import open_trajectory
 
     try:
-        traj = open_trajectory(run)
+        traj = open_trajectory(run, interval=interval)
     except Exception as e:
         return {"t_r": None, "by_delay": {}, "why": f"cannot read the run ({type(e).__name__})"}
     with traj:
@@ -458,7 +462,8 @@ def pooled_orientation_ablation(runs_s4, runs_s5, delays=(50.0, 100.0), *,
     delays = [float(d) for d in delays]
     rows = []
     for cond, runs in zip(conditions, (runs_s4, runs_s5)):
-        rows.append((cond, [(lab, _ablation_run(lab, run, delays)) for lab, run in _runs(runs)]))
+        rows.append((cond, [(lab, _ablation_run(lab, run, delays, iv))
+                             for lab, run, iv in _runs(runs)]))
     if not any(a["by_delay"] for _, rr in rows for _, a in rr):
         raise MissingPanel("; ".join(
             (f"{c}: " + ("; ".join(f"{lab}: {a['why']}" for lab, a in rr) if rr
@@ -515,7 +520,7 @@ def pooled_divisions(runs, time: float, *, condition: str = "S7", bin_size: floa
     box = None
     ytop = 1.0
     t_range = None
-    for lab, run in _runs(runs):
+    for lab, run, _ in _runs(runs):  # every frame: each frame logs its own divisions
         try:
             traj = open_trajectory(run)
         except Exception as e:

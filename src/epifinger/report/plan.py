@@ -7,6 +7,13 @@ same for every experiment, so seed k of S1, S4 and S5 share their history up to 
 t_r is S1's end (every built-in scale, as in the paper: the removal at 610), S4 and S5 go on
 from S1's run of the same seed (:func:`epifinger.runner.branch`): bitwise the runs from the
 strip, for the steps after t_r only.
+
+S7 is S1 with a frame every t0 (the division map's cadence), and the output does not act on the
+dynamics: S1's runs written every t0 are S7's runs.  So the report runs the S1 sweep with S7's
+config (``sweeps/s1/``; there is no ``sweeps/s7/``), gives S4 and S5 S7's output interval (so
+they can go on from those runs), and measures S1, S4 and S5 on the frames at S1's own cadence
+(:func:`measure_intervals`) and C11 on every frame: bitwise the numbers of separate S1 and S7
+sweeps, for 5 runs fewer.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from ..params import ConfigError
 from ..sweep.spec import parse_spec
 
 __all__ = ["Scale", "SCALES", "EXPERIMENTS", "C12_VARIANTS", "ROOT_SEED", "experiment_config",
-           "write_configs", "sweep_specs"]
+           "write_configs", "sweep_specs", "measure_intervals"]
 
 ROOT_SEED = 20010211  # the replicate seeds of every claims report (arXiv:2001.11663)
 METRICS = ["finger_length", "finger_width", "f30", "front_std", "n_fingers", "leader_demotions"]
@@ -118,7 +125,8 @@ def _toml(d: dict) -> str:
 
 
 def experiment_config(name: str, scale: Scale) -> str:
-    """The TOML of one experiment at one scale (a preset name plus the scale's keys)."""
+    """The TOML of one experiment at one scale (a preset name plus the scale's keys; S4 and S5
+    with S7's output interval)."""
     from ..io.config import parse_override, preset_dict
 
     preset = EXPERIMENTS[name][0]
@@ -128,6 +136,9 @@ def experiment_config(name: str, scale: Scale) -> str:
         d.setdefault(sec, {})[k] = v
     until = scale.t_ablation_end if name in ("s4", "s5") else scale.t_main
     d.setdefault("run", {})["until"] = until
+    if name in ("s4", "s5"):  # written as often as S7, whose runs S1's are (the module's doc)
+        d.setdefault("output", {}).setdefault("interval",
+                                              preset_dict("s7")["output"]["interval"])
     events = preset_dict(preset).get("events", [])
     if events:  # the removals move to this scale's t_r
         d["events"] = [dict(e, at=scale.t_r) for e in events]
@@ -149,9 +160,24 @@ def write_configs(folder: Path, scale: Scale) -> dict[str, Path]:
     return out
 
 
+def measure_intervals(configs: dict[str, Path]) -> dict[str, float | None]:
+    """experiment -> the frame interval [t0] its runs are measured at (None: every frame).
+
+    S1's, S4's and S5's runs are written at S7's cadence (the module's doc) and measured at
+    S1's own; the other experiments are measured on every frame they have.
+    """
+    from ..io.config import load
+
+    own = load(configs["s1"]).output.interval
+    written = load(configs["s7"]).output.interval
+    iv = None if abs(own - written) < 1e-12 else own
+    return {name: (iv if name in ("s1", "s4", "s5") else None) for name in configs}
+
+
 def sweep_specs(report: Path, scale: Scale, seeds: int, configs: dict[str, Path],
                 workers: int | None = None) -> dict:
-    """name -> (SweepSpec, sweep folder) for every experiment and for C12's variants."""
+    """name -> (SweepSpec, sweep folder) for every experiment but S7 (S1's runs are S7's, the
+    module's doc) and for C12's variants."""
     from ..io.config import load
 
     if seeds < 1:
@@ -159,6 +185,10 @@ def sweep_specs(report: Path, scale: Scale, seeds: int, configs: dict[str, Path]
     strip = str(report / "strip")
     specs = {}
     for name, cfg in configs.items():
+        if name == "s7":
+            continue
+        if name == "s1":
+            cfg = configs["s7"]
         until = scale.t_ablation_end if name in ("s4", "s5") else scale.t_main
         times = sorted({scale.t_main, scale.t_c4} if name not in ("s4", "s5")
                        else {scale.t_r, *(scale.t_r + d for d in scale.delays)})

@@ -2,9 +2,9 @@
 
 ``REPORT/`` holds ``configs/`` (one TOML per experiment at the chosen scale), ``strip/`` (the
 prepared strip every run starts from), ``sweeps/NAME/`` (ordinary sweep folders: a rerun skips
-what is done), ``figures/`` (``pooled_<name>.png``: the paper's panels from the runs of all
-seeds, :mod:`.panels`; and the panels of the first seed's runs), ``claims.json`` and
-``index.html``.
+what is done; S1's runs, written every t0, serve S7 too: :mod:`.plan`), ``figures/``
+(``pooled_<name>.png``: the paper's panels from the runs of all seeds, :mod:`.panels`; and the
+panels of the first seed's runs), ``claims.json`` and ``index.html``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..params import ConfigError
 from .evaluate import evaluate, run_quantities
-from .plan import ROOT_SEED, SCALES, sweep_specs, write_configs
+from .plan import ROOT_SEED, SCALES, measure_intervals, sweep_specs, write_configs
 
 __all__ = ["claims_report"]
 
@@ -250,13 +250,16 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
         results = dict(zip(specs, run_sweeps(list(specs.values()), client=client,
                                              quiet=quiet)))
         # what each run contributes, measured on the workers (cached next to each run)
+        # S1's runs are S7's too (plan's doc): measured at S1's cadence, with C11's divisions
+        intervals = measure_intervals(configs)
         jobs = []
         for name, (spec, sw) in specs.items():
             for t in spec.tasks(sw):
                 jobs.append((name, t))
         futures = client.map(_quantities, [t for _, t in jobs],
                              [("s1" if n == "c12" else n) for n, _ in jobs],
-                             [sc] * len(jobs), pure=False)
+                             [sc] * len(jobs), [intervals.get(n) for n, _ in jobs],
+                             [n == "s1" for n, _ in jobs], pure=False)
         measured = client.gather(futures)
     finally:
         for c in own:
@@ -264,7 +267,7 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     seed_list = specs["s1"][0].seeds()
     q: dict = {name: {} for name in specs}
     first_runs: dict = {}
-    all_runs: dict = {}  # experiment -> [(seed label, run)] of every completed run
+    all_runs: dict = {}  # experiment -> [(seed label, run, interval)] of every completed run
     for (name, t), qt in zip(jobs, measured):
         if name == "c12":
             (key, val), = t.overrides.items()
@@ -277,7 +280,12 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
         if name not in first_runs:
             first_runs[name] = run
         if qt is not None and qt.get("exit_reason") == "completed":
-            all_runs.setdefault(name, []).append((f"seed {t.seed}", run))
+            all_runs.setdefault(name, []).append((f"seed {t.seed}", run, intervals.get(name)))
+    q["s7"] = q["s1"]  # C11's divisions are measured on S1's runs, on every frame
+    if "s1" in first_runs:
+        first_runs["s7"] = first_runs["s1"]
+    if "s1" in all_runs:
+        all_runs["s7"] = all_runs["s1"]
     records = evaluate(q, seed_list, sc)
     per_variant = next(r for r in records if r["id"] == "C12")["variants"]
     figs = _figures(report, sc, first_runs, per_variant, all_runs)
@@ -319,7 +327,8 @@ def _json_default(v):
         return str(v)
 
 
-def _quantities(task, experiment: str, sc) -> dict | None:
+def _quantities(task, experiment: str, sc, interval: float | None = None,
+                divisions: bool | None = None) -> dict | None:
     from ..sweep.worker import read_rows
 
     run = Path(task.folder) / "run"
@@ -330,7 +339,7 @@ def _quantities(task, experiment: str, sc) -> dict | None:
     if any(errs):
         return {"exit_reason": "failed", "error": errs[0]}
     try:
-        return run_quantities(run, experiment, sc)
+        return run_quantities(run, experiment, sc, interval=interval, divisions=divisions)
     except Exception as e:  # a run the analysis cannot read is a failed seed, with its error
         return {"exit_reason": "failed", "error": f"{type(e).__name__}: {e}"}
 
