@@ -12,7 +12,6 @@ import pytest
 from epifinger.analysis import ANALYSIS_VERSION
 from epifinger.cli import main
 from epifinger.io.checkpoint import checkpoint_path, load_state
-from epifinger.io.config import load
 from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
 from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
@@ -152,9 +151,8 @@ def test_tiny_report_lists_all_twelve_claims_and_resumes(tmp_path, capsys):
     runs = list(out.glob("sweeps/*/runs/*/rows.json"))
     # S7 is S1's runs (written every t0): no sweep of its own
     assert len(runs) == 2 * (6 + 2 * len(C12_VARIANTS)) and not (out / "sweeps" / "s7").exists()
-    s7 = load(out / "configs" / "s7.toml")
-    for ck in out.glob("sweeps/s1/runs/*/run/config.toml"):
-        assert load(ck).output.interval == s7.output.interval
+    spec = json.loads((out / "sweeps" / "s1" / "spec.json").read_text())
+    assert Path(spec["base"]).resolve() == (out / "configs" / "s7.toml").resolve()
     # C11 is measured on S1's runs: their cached quantities hold its divisions
     c11 = next(r for r in records if r["id"] == "C11")
     caches = list(out.glob("sweeps/s1/runs/*/claims.json"))

@@ -68,6 +68,7 @@ class Trajectory:
             t = self._file_times()
             q = t / iv
             self.file_frames = np.flatnonzero(np.abs(q - np.round(q)) <= 1e-6 * np.maximum(1.0, q))
+            self._times = t[self.file_frames]
 
     def __len__(self) -> int:
         return len(self._f) if self.file_frames is None else len(self.file_frames)
@@ -104,9 +105,8 @@ class Trajectory:
     @property
     def times(self) -> np.ndarray:
         """(F,) ``log/time`` of every frame (of the view), read without the particle data."""
-        if self._times is None:
-            t = self._file_times()
-            self._times = t if self.file_frames is None else t[self.file_frames]
+        if self._times is None:  # (a view has its times from the start)
+            self._times = self._file_times()
         return self._times
 
     def index_at(self, time: float | None, tol: float | None = None) -> int:
