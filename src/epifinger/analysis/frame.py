@@ -379,10 +379,11 @@ def _chunks_per_frame(path: str | os.PathLike, names: tuple[str, ...], frames=No
 def _typeid_cells(traj):
     """Yield (time, cell ids, is-leader per cell) per frame, reading only three chunks.
 
-    ``traj`` is a :class:`~epifinger.analysis.frames.Trajectory` (its ``path`` and ``times``).
+    ``traj`` is a :class:`~epifinger.analysis.frames.Trajectory` (its ``path``, ``times`` and
+    ``file_frames``).
     """
     names = ("particles/typeid", "log/particles/cell", "particles/N")
-    rows = _chunks_per_frame(traj.path, names, getattr(traj, "file_frames", None))
+    rows = _chunks_per_frame(traj.path, names, traj.file_frames)
     for k, row in enumerate(rows):
         tid = row["particles/typeid"]
         if tid is None:  # all regular: the writer may leave the default out

@@ -215,7 +215,7 @@ def lineage_table(traj) -> pd.DataFrame:
 
     seen = np.zeros(0, np.int64)
     tags, parents, firsts = [], [], []
-    for k, (tag, par) in enumerate(_cell_parents(traj.path, getattr(traj, "file_frames", None))):
+    for k, (tag, par) in enumerate(_cell_parents(traj.path, traj.file_frames)):
         new = ~np.isin(tag, seen)
         if new.any():
             tags.append(tag[new])
