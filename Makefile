@@ -14,8 +14,10 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/epifinger demo -o demo_out --force
 
+# the default suite spread over every core (pytest-xdist); one pytest process keeps a
+# second core idle most of the time
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 validate: $(STAMP)
 	$(PY) -m pytest -q -s -m validate
