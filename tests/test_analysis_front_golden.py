@@ -4,11 +4,19 @@
 of everything ``analyze_front`` gives on the sheets below. It was written by the pipeline as
 it was before its shortcuts (commit 13e193d: full-image labels, dilations and hole filling),
 with ``python tests/test_analysis_front_golden.py --write``; a change of the pipeline that
-moves any number, pixel or cell of these results fails here.
+moves any pixel or cell of these results, or any number by more than rounding, fails here.
+
+Numbers are compared to a relative 1e-12, not bitwise: the finger's axis comes from
+``np.polyfit`` and ``np.linalg.eigh``, that is from LAPACK, whose kernels OpenBLAS picks for
+the CPU it runs on, so their last bits differ between machines (up to 7e-15 relative on an
+AVX-512 machine against the AVX2 one that wrote the reference). Everything else (masks, cell
+and element lists, kinds) is compared exactly.
 """
 
 import hashlib
 import json
+import math
+import re
 import sys
 from pathlib import Path
 
@@ -78,13 +86,40 @@ def _all() -> dict:
     return {name: fingerprint(analyze_front(fr, **kw)) for name, fr, kw in _sheets()}
 
 
-def test_front_pipeline_reproduces_the_reference_bitwise():
+# the repr of a float (hashes are hex without '.' or a signed exponent, so never match)
+_FLOAT = re.compile(r"-?(\d+\.\d*(e[-+]\d+)?|\d+e[-+]\d+|nan|inf)")
+RTOL = 1e-12
+
+
+def _same(got, want) -> bool:
+    """``got`` equals ``want``, float reprs to ``RTOL`` (and nan to nan), all else exactly."""
+    if isinstance(want, str) and isinstance(got, str) and _FLOAT.fullmatch(want):
+        if not _FLOAT.fullmatch(got):
+            return False
+        g, w = float(got), float(want)
+        return (math.isnan(g) and math.isnan(w)) or math.isclose(g, w, rel_tol=RTOL, abs_tol=RTOL)
+    if isinstance(want, list) and isinstance(got, list):
+        return len(got) == len(want) and all(_same(g, w) for g, w in zip(got, want))
+    if isinstance(want, dict) and isinstance(got, dict):
+        return sorted(got) == sorted(want) and all(_same(got[k], want[k]) for k in want)
+    return got == want
+
+
+def test_same_compares_floats_to_rounding_and_the_rest_exactly():
+    assert _same(["0.04317831699752473", "5ef6f04a"], ["0.043178316997525015", "5ef6f04a"])
+    assert _same("1e-05", "1.0000000000000001e-05") and _same("nan", "nan")
+    assert not _same("0.0431783169", "0.04317831699752473")  # a change past rounding
+    assert not _same("5ef6f04a", "5ef6f04b")  # a hash (a mask) moved
+    assert not _same([502, 503], [502, 504]) and not _same(["1.0"], ["1.0", "2.0"])
+
+
+def test_front_pipeline_reproduces_the_reference():
     want = json.loads(GOLDEN.read_text())
-    got = _all()
+    got = json.loads(json.dumps(_all()))  # the stored form: tuples as lists
     assert sorted(got) == sorted(want)
     for name in want:
         for key in want[name]:
-            assert got[name][key] == want[name][key], f"{name}: {key} moved"
+            assert _same(got[name][key], want[name][key]), f"{name}: {key} moved"
 
 
 def test_the_reference_cases_exercise_the_pipeline():
