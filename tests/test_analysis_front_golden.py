@@ -115,7 +115,7 @@ def test_same_compares_floats_to_rounding_and_the_rest_exactly():
 
 def test_front_pipeline_reproduces_the_reference():
     want = json.loads(GOLDEN.read_text())
-    got = json.loads(json.dumps(_all()))  # the stored form: tuples as lists
+    got = _all()
     assert sorted(got) == sorted(want)
     for name in want:
         for key in want[name]:
