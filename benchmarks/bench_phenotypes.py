@@ -114,8 +114,9 @@ def main(argv=None):
         det = []
         for _ in range(20):
             t0 = time.perf_counter()
-            sim.kernels.boundary_pass(sim.P, sim.Q, n, st.x, st.ctype, sim.bin_start,
-                                      sim.bin_elems, nbx, nby, sim.bflags, sim.cj, sim.cx, sim.cy)
+            sim.kernels.boundary_pass(sim.P, sim.rule_params["boundary"], n, st.x, st.ctype,
+                                      sim.bin_start, sim.bin_elems, nbx, nby, sim.bflags, sim.cj,
+                                      sim.cx, sim.cy)
             det.append(time.perf_counter() - t0)
         print(f"  one boundary detection: {np.median(det) * 1e3:.2f} ms (median of 20)")
 

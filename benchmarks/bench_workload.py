@@ -232,11 +232,11 @@ def counts(sim):
 def detections(sim, s0, s1):
     """Boundary detections the step makes from step s0 to s1 (every boundary.interval)."""
     from epifinger.state import I_BOUNDARY_OFF, I_PHENO, I_PHENO_STEP
-    from epifinger.step import layout as lay
     ints = sim.state.ints
-    if not ints[I_PHENO] or sim.Q[lay.Q_BOUNDARY] < 0.5 or ints[I_BOUNDARY_OFF]:
+    bp = sim.rule_params["boundary"]
+    if not ints[I_PHENO] or bp.enabled < 0.5 or ints[I_BOUNDARY_OFF]:
         return 0
-    every = max(1, int(sim.Q[lay.Q_BEVERY]))
+    every = max(1, int(bp.interval_steps))
     p = int(ints[I_PHENO_STEP])
     return (s1 - 1 - p) // every - (s0 - 1 - p) // every
 
@@ -324,12 +324,12 @@ def passes(source, snap, reps):
     from epifinger.rules.leaders import leader_pass
     from epifinger.state import (I_BOUNDARY_OFF, I_CABLE_OFF, I_CURSOR, I_NBUILDS, I_NCELLS,
                                  I_NDIVLOG, I_NLINKS, I_PHENO, I_REBUILD)
-    from epifinger.step import layout as lay
     from epifinger.step.division import _divide
     from epifinger.step.neighbours import grid_shape
 
     sim = _from_snapshot(source, snap)
-    s, P, Q, t = sim.state, sim.P, sim.Q, sim.tables
+    s, P, t = sim.state, sim.P, sim.tables
+    lq, bq, cq = (sim.rule_params[k] for k in ("leaders", "boundary", "cable"))
     kern = sim._serial if s.n_elements < SERIAL_BELOW else sim.kernels
     out, call = {}, {}
 
@@ -363,7 +363,7 @@ def passes(source, snap, reps):
         sim.state = s = st0
         # 0. resources, as the engine provides them before the step
         n = s.n_cells
-        maxdiv = int(P[lay.P_MAXDIV])
+        maxdiv = int(P.max_divisions_per_step)
         pheno = bool(s.ints[I_PHENO])
         if len(s.ctype) - n < maxdiv:
             s.grow(int(s.capacity * 1.5) + 2 * maxdiv)
@@ -395,20 +395,13 @@ def passes(source, snap, reps):
         else:
             for a, b in zip((s.nbr, s.nn, *bins, s.rcc_ref), saved):
                 a[...] = b
-        hit_j, hit_d = sim._hit_scratch()
         # the compiled step, called for no step: the cost of one call from Python
-        args = [P, Q, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"],
-                t["gadh"], t["rdiv"], s.ints, 0, s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
-                s.ctype, s.motile, s.front, s.vm, s.tag, s.parent, s.clen, s.rcc, s.invrcc,
-                s.rcc_ref, s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn, *bins,
-                hit_j, hit_d, s.zones, sim.lead, sim.cand, sim.bflags, sim.sel, sim.cj, sim.cx,
-                sim.cy, sim.cd, sim.gt, sim.gl, sim.sj, sim.sx, sim.sy]
+        st, scr = s.arrays(), sim.scratch()
+        args = [P, t, sim.R, s.ints, 0, st, scr]
         out["dispatch"], _ = _median_time(lambda: kern.advance(*args), [], 10 * reps)
         # 2. the force pass
-        run("force", lambda k: kern.force_pass(
-            P, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"], t["fadh"], t["gadh"],
-            2 * size(k), s.x, s.v, s.m, s.T, s.g, s.mext, s.ctype, s.motile, s.front, s.clen,
-            s.rcc, s.invrcc, s.nbr, s.nn, hit_j, hit_d), (s.v, s.m, s.T))
+        run("force", lambda k: kern.force_pass(P, t, sim.R, st, scr, 2 * size(k)),
+            (s.v, s.m, s.T))
         # 3. the phenotype rules
         if pheno:
             cur = int(s.ints[I_CURSOR])
@@ -421,36 +414,34 @@ def passes(source, snap, reps):
                     s.zones, sim.bin_start, sim.bin_elems, nbx, nby, s.rng_buf[cur],
                     s.rng_buf[cur + 1], sim.lead, sim.cand, sim.gt, sim.gl, sim.sj, sim.sx,
                     sim.sy)
-            graded = Q[lay.Q_GRADED] > 0.5
+            graded = lq.graded > 0.5
             if graded:  # the pass without the graded field (then put back)
-                q0 = Q.copy()
-                q0[lay.Q_GRADED] = 0.0
+                q0 = lq._replace(graded=0.0)
                 saved = [a.copy() for a in lw]
                 run("leader", lp(q0), lw)
                 for a, b in zip(lw, saved):
                     a[...] = b
                 bare = out["leader"]
-            nlead = run("leader", lp(Q), lw)
+            nlead = run("leader", lp(lq), lw)
             if graded:
                 out["graded"], call["graded"] = max(0.0, out["leader"] - bare), 0.0
                 out["leader"] = bare
             s.ints[I_CURSOR] += 2
-            if Q[lay.Q_BOUNDARY] > 0.5 and not s.ints[I_BOUNDARY_OFF]:
+            if bq.enabled > 0.5 and not s.ints[I_BOUNDARY_OFF]:
                 run("boundary", lambda k: kern.boundary_pass(
-                    P, Q, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
+                    P, bq, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
                     sim.bflags, sim.cj, sim.cx, sim.cy), (s.ctype, sim.bflags))
-                if Q[lay.Q_CABLE] > 0.5 and not s.ints[I_CABLE_OFF]:
+                if cq.enabled > 0.5 and not s.ints[I_CABLE_OFF]:
                     s.ints[I_NLINKS] = run("links", lambda k: kern.link_pass(
-                        P, Q, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
+                        P, cq, size(k), s.x, s.ctype, sim.bin_start, sim.bin_elems, nbx, nby,
                         sim.lead, nlead, sim.sel, s.links, sim.cj, sim.cx, sim.cy, sim.cd),
                         (s.links, sim.sel))
             if s.ints[I_NLINKS] > 0:
-                run("cable", lambda k: kern.cable_pass(
-                    P, Q, t["xi"], P[lay.P_XI_EXT], 2 * size(k), s.x, s.v, s.T, s.g, s.ctype,
-                    s.links), (s.v, s.T))
+                run("cable", lambda k: kern.late_pass(P, t, sim.R, st, 2 * size(k)),
+                    (s.v, s.T))
         # 4. the cell pass
         nbad, _, _ = run("cell", lambda k: kern.cell_pass(
-            P, t["rdiv"], size(k), s.x, s.v, s.xref, s.vm, s.ctype, s.motile, s.front, s.g,
+            P, t.R_div, size(k), s.x, s.v, s.xref, s.vm, s.ctype, s.motile, s.front, s.g,
             s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status, s.divflag, s.rng_buf,
             s.ints[I_CURSOR]), (s.x, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc, s.status,
                                 s.divflag))

@@ -39,7 +39,7 @@ def outward_forces(run: str, below: float = 0.1) -> dict:
             l = max(np.hypot(*d), 1e-12)
             out = -d / l  # away from the partner
             g = 0.5 * (s.g[2 * c] + s.g[2 * c + 1])
-            fc = T["fcontr"][s.ctype[c]] + T["gfcontr"][s.ctype[c]] * g
+            fc = T.f_contr[s.ctype[c]] + T.f_contr_ext[s.ctype[c]] * g
             comp[0] += fc * -l / (cc.R_contr - l) + cc.f_exp / l  # along -d/l: outward
             dd = x[i] - x
             r = np.hypot(dd[:, 0], dd[:, 1])
@@ -49,8 +49,8 @@ def outward_forces(run: str, below: float = 0.1) -> dict:
             R = d / l
             for j in near:
                 w = (1.0 - ad.R_rep_factor) * rc[j]
-                f_adh = (T["fadh"][s.ctype[c], s.ctype[cells[j]]]
-                         + T["gadh"][s.ctype[c], s.ctype[cells[j]]] * (s.g[i] + s.g[j]))
+                f_adh = (T.f_adh[s.ctype[c], s.ctype[cells[j]]]
+                         + T.f_adh_g[s.ctype[c], s.ctype[cells[j]]] * (s.g[i] + s.g[j]))
                 a = f_adh * 3 ** 1.5 / 2 / w
                 q = rc[j] - r[j]
                 F += a * q * (q * q / (w * w) - 1.0) * dd[j] / max(r[j], 1e-12)

@@ -119,3 +119,8 @@ def reference_forces(cfg: Config, sim: Simulation):
     m = -m0[:, None] * R / cnt[:, None]
     v = (F + m) / c.xi
     return F, m, v
+
+
+def rules_off(sim):
+    """Every rule parameter of ``sim`` set to 0 (no phenotype stage acts in its steps)."""
+    sim.rule_params = {k: type(p)(*(0.0 for _ in p)) for k, p in sim.rule_params.items()}

@@ -15,14 +15,14 @@ from epifinger.io.config import load
 from epifinger.step.laws import intracellular_energy, pair_force
 from epifinger.protocols import fill_region
 from epifinger.rules.boundary import ENTER
-from epifinger.rules.cable import cable_force
+from epifinger.step.laws import cable_force
 from epifinger.rules.leaders import graded_value
 from epifinger.step.layout import FORM_CONTRACTION, FORM_PRINTED
 from epifinger.runner import run
 from epifinger.state import (BOUNDARY, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED, I_NLINKS, I_REMOVED,
                              I_SELECTED, LEADER, REGULAR)
 
-from helpers import REGULAR_ONLY, config, make_sim
+from helpers import REGULAR_ONLY, config, make_sim, rules_off
 
 sys.path.insert(0, str(Path(__file__).parent / "data"))
 
@@ -167,8 +167,9 @@ def test_graded_field_is_the_same_when_its_scratch_cannot_keep_every_disk():
         mext = np.zeros((2 * n, 2))
         gt, gl = np.zeros(2 * n), np.zeros(2 * n, np.int64)
         sj, sx, sy = np.zeros(width, np.int64), np.zeros(width), np.zeros(width)
-        graded_field(sim.P, sim.Q, n, s.x, s.ctype, g, mext, sim.bin_start, sim.bin_elems,
-                     nbx, nby, lead, 2, gt, gl, sj, sx, sy, np.zeros(8, np.int64))
+        graded_field(sim.P, sim.rule_params["leaders"], n, s.x, s.ctype, g, mext,
+                     sim.bin_start, sim.bin_elems, nbx, nby, lead, 2, gt, gl, sj, sx, sy,
+                     np.zeros(8, np.int64))
         assert not gt.any()  # the targets' scratch is left zero
         out.append((g, mext))
     assert m[0] + m[1] > 2 * n > m[0]  # the disks overlap
@@ -190,17 +191,17 @@ def test_graded_rule_interpolate_keeps_every_follower_at_or_below_a_regular_foll
     top_adh = A.f_adh_rr + G.f_adh_ext
     top_contr = C.f_contr + G.f_contr_ext
     # added: the boundary pair and the boundary cell overshoot the regular follower's values
-    assert added["fadh"][BOUNDARY, BOUNDARY] + 2 * added["gadh"][BOUNDARY, BOUNDARY] == \
+    assert added.f_adh[BOUNDARY, BOUNDARY] + 2 * added.f_adh_g[BOUNDARY, BOUNDARY] == \
         pytest.approx(9.0)
-    assert added["fcontr"][BOUNDARY] + added["gfcontr"][BOUNDARY] == pytest.approx(4.4)
+    assert added.f_contr[BOUNDARY] + added.f_contr_ext[BOUNDARY] == pytest.approx(4.4)
     for i in follower:
-        assert interp["fcontr"][i] + interp["gfcontr"][i] <= top_contr + 1e-12
+        assert interp.f_contr[i] + interp.f_contr_ext[i] <= top_contr + 1e-12
         for j in follower:
-            assert interp["fadh"][i, j] + 2 * interp["gadh"][i, j] <= top_adh + 1e-12
+            assert interp.f_adh[i, j] + 2 * interp.f_adh_g[i, j] <= top_adh + 1e-12
     # a regular cell's increments are the SI's, exactly, under both rules
-    assert interp["gfcontr"][REGULAR] == added["gfcontr"][REGULAR] == G.f_contr_ext
-    assert interp["gadh"][REGULAR, REGULAR] == added["gadh"][REGULAR, REGULAR]
-    assert interp["gadh"][LEADER].max() == interp["gadh"][:, LEADER].max() == 0.0
+    assert interp.f_contr_ext[REGULAR] == added.f_contr_ext[REGULAR] == G.f_contr_ext
+    assert interp.f_adh_g[REGULAR, REGULAR] == added.f_adh_g[REGULAR, REGULAR]
+    assert interp.f_adh_g[LEADER].max() == interp.f_adh_g[:, LEADER].max() == 0.0
 
 
 def test_follower_at_g_one_has_the_leaders_friction_contraction_and_division_threshold():
@@ -208,10 +209,10 @@ def test_follower_at_g_one_has_the_leaders_friction_contraction_and_division_thr
     P, t = build_parameters(cfg)
     g = cfg.graded
     # friction, contraction, division threshold: regular value + ext * g at g = 1 is Table S1's
-    assert t["xi"][REGULAR] + g.xi_ext == t["xi"][LEADER] == 30.0
-    assert t["fcontr"][REGULAR] + g.f_contr_ext == pytest.approx(t["fcontr"][LEADER])
-    assert t["rdiv"][REGULAR] + g.R_div_ext == t["rdiv"][LEADER] == 1.8
-    assert t["mextra"][LEADER] == 3.5 and t["mextra"][REGULAR] == 0.0
+    assert t.xi[REGULAR] + g.xi_ext == t.xi[LEADER] == 30.0
+    assert t.f_contr[REGULAR] + g.f_contr_ext == pytest.approx(t.f_contr[LEADER])
+    assert t.R_div[REGULAR] + g.R_div_ext == t.R_div[LEADER] == 1.8
+    assert t.m_max[LEADER] == 3.5 and t.m_max[REGULAR] == 0.0
     # in the step: one isolated cell as a follower with g = 1 and as a leader with g = 0 feels
     # the same intracellular force and friction
     cell = [((10.0, 10.0), (11.2, 10.0))]
@@ -248,7 +249,7 @@ def test_a_leaders_daughter_starts_from_the_g_of_graded_leader_daughter_g(rule, 
     cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
                  cell={"k_div": 1e5}, graded={"enabled": graded, "leader_daughter_g": rule})
     sim = _sim(cfg, [((9.0, 10.0), (10.85, 10.0))], types=[LEADER], g=[0.0, 0.0])
-    sim.Q[:] = 0.0  # no phenotype pass in the step: only the division sets g
+    rules_off(sim)  # no phenotype pass in the step: only the division sets g
     sim.advance(1)
     s = sim.state
     assert sim.n_cells == 2
@@ -611,7 +612,7 @@ def test_cable_links_follow_their_elements_through_sort_and_division():
     sim2 = _sim(cfg, [(pts[2 * k], pts[2 * k + 1]) for k in range(10)], types=[BOUNDARY] * 10)
     sim2.update_phenotypes(boundary=False, cable=True)
     before = np.array(_link_positions(sim2))
-    sim2.Q[:] = 0.0  # no phenotype pass in the step: only the division moves links
+    rules_off(sim2)  # no phenotype pass in the step: only the division moves links
     sim2.advance(1)
     assert sim2.n_cells == 20
     after = np.array(_link_positions(sim2))
@@ -638,15 +639,14 @@ def test_cable_force_is_equal_and_opposite_and_enters_the_traction():
     cfg = config(box={"width": 40.0, "height": 40.0, "strip_height": 39.0},
                  cable={"enabled": True})
     sim = _sim(cfg, cells, types=[BOUNDARY, BOUNDARY])
-    sim.Q[:] = 0.0
+    rules_off(sim)
     sim.advance(1)  # v, T without any phenotype rule
     s = sim.state
     s.links[1, 0], s.links[2, 0] = 2, 1  # link 1-2, r = 1.5 - one step's motion
     v0, T0 = s.v[:4].copy(), s.T[:4].copy()
-    from epifinger.engine import build_phenotype_parameters
-    Q = build_phenotype_parameters(cfg)
-    sim.kernels.cable_pass(sim.P, Q, sim.tables["xi"], cfg.graded.xi_ext, 4, s.x, s.v, s.T, s.g,
-                           s.ctype, s.links)
+    from epifinger.engine import rule_parameters
+    sim.rule_params = rule_parameters(cfg, sim.rules)
+    sim.kernels.late_pass(sim.P, sim.tables, sim.R, s.arrays(), 4)
     r = np.hypot(*(s.x[2] - s.x[1]))
     f = cable_force(r, 5.0, 0.12, 3.5, FORM_CONTRACTION, 0.98)
     u = (s.x[2] - s.x[1]) / r

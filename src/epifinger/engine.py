@@ -19,9 +19,11 @@ import math
 import numba
 import numpy as np
 
+from . import rules as _rules  # noqa: F401  (registers the model's rules)
 from .params import Config, ConfigError
 from .rules import cable as _cable
 from .step import layout as lay
+from .step import terms
 from .step.neighbours import grid_shape
 from .step.order import kernels as step_kernels
 from .state import (
@@ -32,7 +34,7 @@ from .state import (
 )
 
 __all__ = ["Simulation", "SimulationError", "blowup_cause", "build_parameters",
-           "build_phenotype_parameters", "check_threads", "division_probability",
+           "rule_parameters", "check_threads", "division_probability",
            "phenotypes_enabled"]
 
 
@@ -135,44 +137,30 @@ def division_probability(k_div: float, dt: float) -> float:
 
 
 def build_parameters(cfg: Config, wall_top: bool = True):
-    """The kernel's flat parameter vector and per-type tables from a Config."""
+    """The step's parameters (``step.layout.StepParams``, by name) and the per-type tables
+    (``step.layout.Tables``) from a Config."""
     c, a, b, w = cfg.cell, cfg.adhesion, cfg.box, cfg.wall
     dt = cfg.run.dt
-    P = np.zeros(lay.N_PARAMS)
-    P[lay.P_DT] = dt
-    P[lay.P_LX] = b.width
-    P[lay.P_LY] = b.height
-    P[lay.P_YTOP] = b.strip_height if wall_top else -1.0
-    P[lay.P_WALL_K] = w.stiffness
-    P[lay.P_WALL_R] = w.range
-    P[lay.P_RCC_F] = a.R_cc_factor
-    P[lay.P_RCC_MIN] = a.R_cc_min
-    P[lay.P_RCC_MAX] = a.R_cc_max
-    P[lay.P_RREP_F] = a.R_rep_factor
-    P[lay.P_RCONTR] = c.R_contr
-    P[lay.P_LCAP] = c.contraction_cap * c.R_contr
-    P[lay.P_FEXP] = c.f_exp
-    P[lay.P_M_FM] = c.m_front_motile
-    P[lay.P_M_FN] = c.m_front_nonmotile
-    P[lay.P_M_R] = c.m_rear
-    P[lay.P_P_PLUS] = -math.expm1(-c.k_plus * dt)
-    P[lay.P_KMINUS0] = c.k_minus0
-    P[lay.P_CTRANS] = c.c_trans
-    P[lay.P_TRELAX] = c.t_relax
-    P[lay.P_P_DIV] = division_probability(c.k_div, dt)
-    P[lay.P_DIV_R] = c.division_radius
-    P[lay.P_DIV_RMIN] = c.division_min_radius
-    # (without the graded field nothing would relax it back: the daughter copies g = 0)
-    P[lay.P_LEADER_DAUGHTER_G] = (1.0 if cfg.graded.enabled
-                                  and cfg.graded.leader_daughter_g == "one" else -1.0)
-    P[lay.P_SKIN] = cfg.engine.skin
-    P[lay.P_MAXDISP] = cfg.engine.max_displacement
-    P[lay.P_RDIV_EXT] = cfg.graded.R_div_ext
-    P[lay.P_XI_EXT] = cfg.graded.xi_ext
-    P[lay.P_PERIODIC] = 1.0 if b.periodic_x else 0.0
-    P[lay.P_RLIST] = a.R_cc_max + cfg.engine.range_grow + cfg.engine.skin
-    P[lay.P_RANGE_GROW] = cfg.engine.range_grow
-    P[lay.P_MAXDIV] = cfg.engine.max_divisions_per_step
+    P = lay.StepParams(
+        dt=dt, width=b.width, height=b.height,
+        y_top=b.strip_height if wall_top else -1.0,
+        wall_stiffness=w.stiffness, wall_range=w.range,
+        R_cc_factor=a.R_cc_factor, R_cc_min=a.R_cc_min, R_cc_max=a.R_cc_max,
+        R_rep_factor=a.R_rep_factor, R_contr=c.R_contr,
+        l_cap=c.contraction_cap * c.R_contr, f_exp=c.f_exp,
+        m_front_motile=c.m_front_motile, m_front_nonmotile=c.m_front_nonmotile,
+        m_rear=c.m_rear, p_plus=-math.expm1(-c.k_plus * dt), k_minus0=c.k_minus0,
+        c_trans=c.c_trans, t_relax=c.t_relax, p_div=division_probability(c.k_div, dt),
+        division_radius=c.division_radius, skin=cfg.engine.skin,
+        max_displacement=cfg.engine.max_displacement, R_div_ext=cfg.graded.R_div_ext,
+        xi_ext=cfg.graded.xi_ext, periodic_x=1.0 if b.periodic_x else 0.0,
+        R_list=a.R_cc_max + cfg.engine.range_grow + cfg.engine.skin,
+        max_divisions_per_step=float(cfg.engine.max_divisions_per_step),
+        range_grow=cfg.engine.range_grow, division_min_radius=c.division_min_radius,
+        # (without the graded field nothing would relax it back: the daughter copies g = 0)
+        leader_daughter_g=(1.0 if cfg.graded.enabled and cfg.graded.leader_daughter_g == "one"
+                           else -1.0))
+    P = lay.StepParams(*(float(v) for v in P))
 
     types = (REGULAR, BOUNDARY, LEADER)
     fcontr = np.array([c.f_contr, cfg.boundary.f_contr, cfg.leader.f_contr])
@@ -204,8 +192,8 @@ def build_parameters(cfg: Config, wall_top: bool = True):
                 gadh[t, u] = 0.5 * max(0.0, G.f_adh_ext + (a.f_adh_rr - fadh[t, u]))
     gadh[LEADER, :] = 0.0
     gadh[:, LEADER] = 0.0
-    return P, dict(fcontr=fcontr, gfcontr=gfcontr, xi=xi, inv_xi=1.0 / xi, mextra=mextra,
-                   fadh=fadh, gadh=gadh, rdiv=rdiv)
+    return P, lay.Tables(f_contr=fcontr, f_contr_ext=gfcontr, xi=xi, inv_xi=1.0 / xi,
+                         m_max=mextra, f_adh=fadh, f_adh_g=gadh, R_div=rdiv)
 
 
 def phenotypes_enabled(cfg: Config) -> bool:
@@ -213,50 +201,10 @@ def phenotypes_enabled(cfg: Config) -> bool:
     return cfg.leader.enabled or cfg.boundary.enabled or cfg.cable.enabled
 
 
-def build_phenotype_parameters(cfg: Config) -> np.ndarray:
-    """The phenotype rules' flat parameter vector ``Q`` (indices ``Q_*`` in ``step/layout.py``)."""
-    dt = cfg.run.dt
-    L, G, B, C = cfg.leader, cfg.graded, cfg.boundary, cfg.cable
-    Q = np.zeros(lay.N_Q)
-    Q[lay.Q_LEADER] = float(L.enabled)
-    Q[lay.Q_GRADED] = float(L.enabled and G.enabled)
-    Q[lay.Q_BOUNDARY] = float(B.enabled or C.enabled)
-    Q[lay.Q_CABLE] = float(C.enabled)
-    Q[lay.Q_P_SEL] = -math.expm1(-L.selection_rate * dt)
-    Q[lay.Q_MAXLEAD] = L.max_leaders
-    Q[lay.Q_EXCL] = L.exclusion_radius
-    Q[lay.Q_MARGIN] = L.side_margin
-    Q[lay.Q_START] = round(L.start_time / dt)
-    Q[lay.Q_RNEI_L] = L.R_nei
-    Q[lay.Q_MIN_BEHIND] = L.min_behind
-    Q[lay.Q_MAX_FRONT] = L.max_front
-    Q[lay.Q_CAND_FRONT] = L.candidate_max_front
-    Q[lay.Q_DIR] = {"normal": lay.DIR_NORMAL, "velocity": lay.DIR_VELOCITY,
-                   "polarity": lay.DIR_POLARITY}[L.direction]
-    Q[lay.Q_D] = G.D
-    Q[lay.Q_RLC] = G.R_LC
-    Q[lay.Q_PULL] = L.m_max * (0.5 if G.pull == "cell" else 1.0)
-    Q[lay.Q_RNEI_B] = B.R_nei
-    Q[lay.Q_E1] = B.entry_one
-    Q[lay.Q_E2] = B.entry_two
-    Q[lay.Q_EXIT] = B.exit_balance
-    Q[lay.Q_MAXDEF] = B.max_deficient
-    Q[lay.Q_MAXDEF_OPEN] = B.max_deficient_open
-    Q[lay.Q_OPEN_RATIO] = B.open_ratio
-    Q[lay.Q_OPEN_FACTOR] = B.open_entry_factor
-    Q[lay.Q_BEVERY] = max(1, round(B.interval / dt))
-    Q[lay.Q_G_RELAX] = -math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0
-    Q[lay.Q_WALLS_OPEN] = float(B.walls_open)
-    Q[lay.Q_EXIT_RULE] = lay.EXIT_BALANCED if B.exit_rule == "balanced" else lay.EXIT_ENTRY_LOST
-    Q[lay.Q_CAB_F] = C.f_contr
-    Q[lay.Q_CAB_EXP] = C.f_exp
-    Q[lay.Q_CAB_R] = C.R
-    Q[lay.Q_CAB_FORM] = lay.FORM_PRINTED if C.form == "printed" else lay.FORM_CONTRACTION
-    Q[lay.Q_LINKMAX] = C.link_max
-    Q[lay.Q_BREAK] = C.break_length
-    Q[lay.Q_TIP] = C.tip_radius
-    Q[lay.Q_CAB_CAP] = cfg.cell.contraction_cap
-    return Q
+def rule_parameters(cfg: Config, rules=None) -> dict:
+    """Each rule's parameters from a Config, by rule name (default: the registered rules)."""
+    rules = terms.registered() if rules is None else rules
+    return {r.name: r.parameters(cfg) for r in rules}
 
 
 class Simulation:
@@ -269,19 +217,23 @@ class Simulation:
     rng : the run's only random generator (it fills ``state.rng_buf``).
     threads : number of threads (default: numba's current setting).  One thread uses the serial
         kernels; results are bitwise identical for any number.
+    rules : the step's rules (``step.terms.Rule``), in order (default: the registered ones,
+        ``step.terms.registered()``).
     """
 
     def __init__(self, cfg: Config, state: State, rng: np.random.Generator,
-                 threads: int | None = None):
+                 threads: int | None = None, rules=None):
         self.cfg = cfg
         self.state = state
         self.rng = rng
         self.threads = check_threads(threads)
-        self.kernels = step_kernels(self.threads)
-        self._serial = step_kernels(1)
+        self.rules = terms.registered() if rules is None else tuple(rules)
+        self.kernels = step_kernels(self.threads, self.rules)
+        self._serial = step_kernels(1, self.rules)
         self.origin_step = 0  # step of t = 0 (the release), for messages; set by the runner
         self.P, self.tables = build_parameters(cfg, bool(state.ints[I_WALL_TOP]))
-        self.Q = build_phenotype_parameters(cfg)
+        #: each rule's parameters by rule name (replace an entry to change them)
+        self.rule_params = rule_parameters(cfg, self.rules)
         nbx, nby = grid_shape(self.P)
         self.bin_start = np.zeros(nbx * nby + 1, np.int64)
         self.bin_fill = np.zeros(nbx * nby, np.int64)
@@ -313,6 +265,18 @@ class Simulation:
         self.sy = np.zeros(n_el)
         self.sel = np.full((n_el, MAX_LINKS), -1, np.int32)
 
+    @property
+    def R(self) -> tuple:
+        """The rules' parameters as the step takes them: one flat tuple (``terms.flatten``)."""
+        return terms.flatten(self.rules, self.rule_params)
+
+    def scratch(self) -> lay.Scratch:
+        """The step's scratch as its named structure."""
+        return lay.Scratch(self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
+                           *self._hit_scratch(), self.lead, self.cand, self.bflags, self.sel,
+                           self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj,
+                           self.sx, self.sy)
+
     def _hit_scratch(self):
         """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""
         width = self.state.nbr.shape[1]
@@ -338,7 +302,7 @@ class Simulation:
         """Remove the upper wall (the paper's release of the strip); the phenotype rules start
         acting at this step (when any is enabled)."""
         self.state.ints[I_WALL_TOP] = 0
-        self.P[lay.P_YTOP] = -1.0
+        self.P = self.P._replace(y_top=-1.0)
         if phenotypes_enabled(self.cfg):
             self.state.ints[I_PHENO] = 1
             self.state.ints[I_PHENO_STEP] = self.step
@@ -378,8 +342,8 @@ class Simulation:
         s, n = self.state, self.state.n_cells
         nbx, nby = grid_shape(self.P)
         x = s.x[0 : 2 * n : 2]
-        bx = np.clip((x[:, 0] / self.P[lay.P_LX] * nbx).astype(np.int64), 0, nbx - 1)
-        by = np.clip((x[:, 1] / self.P[lay.P_LY] * nby).astype(np.int64), 0, nby - 1)
+        bx = np.clip((x[:, 0] / self.P.width * nbx).astype(np.int64), 0, nbx - 1)
+        by = np.clip((x[:, 1] / self.P.height * nby).astype(np.int64), 0, nby - 1)
         perm = np.argsort(by * nbx + bx, kind="stable")
         if np.any(perm != np.arange(n)):
             s.permute_cells(perm)
@@ -390,7 +354,6 @@ class Simulation:
         s = self.state
         target = self.step + nsteps
         every = self.cfg.engine.sort_interval
-        t = self.tables
         # Small tissues step faster on one thread (the parallel regions' start-up dominates);
         # the kernels give bitwise the same results either way.
         kern = self._serial if s.n_elements < SERIAL_BELOW else self.kernels
@@ -399,16 +362,8 @@ class Simulation:
                 if self.step % every == 0 and s.ints[I_SORTED] != self.step:
                     self.sort_cells()
                 stop = min(target, (self.step // every + 1) * every)
-                code = kern.advance(
-                    self.P, self.Q, t["fcontr"], t["gfcontr"], t["xi"], t["inv_xi"], t["mextra"],
-                    t["fadh"], t["gadh"], t["rdiv"], s.ints, stop - self.step,
-                    s.x, s.v, s.m, s.T, s.g, s.mext, s.links, s.xref,
-                    s.ctype, s.motile, s.front, s.vm, s.tag, s.parent, s.clen, s.rcc, s.invrcc,
-                    s.rcc_ref, s.status, s.divflag, s.rng_buf, s.divlog, s.nbr, s.nn,
-                    self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
-                    *self._hit_scratch(), s.zones, self.lead, self.cand, self.bflags, self.sel,
-                    self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj, self.sx,
-                    self.sy)
+                code = kern.advance(self.P, self.tables, self.R, s.ints, stop - self.step,
+                                    s.arrays(), self.scratch())
                 if code == lay.OK:
                     continue
                 if code == lay.NEED_CAPACITY:
@@ -442,7 +397,7 @@ class Simulation:
         if code in (lay.ERR_DISP, lay.ERR_NAN):  # an unstable step: name the likely cause
             e = max(elems, key=lambda e: np.nan_to_num(np.hypot(*s.v[e]), nan=np.inf))
             # the element's friction as the force pass has it: its type's, plus xi_ext g
-            xi = float(self.tables["xi"][int(s.ctype[c])] + self.P[lay.P_XI_EXT] * s.g[e])
+            xi = float(self.tables.xi[int(s.ctype[c])] + self.P.xi_ext * s.g[e])
             present = np.unique(s.ctype[: s.n_cells])
             cause += ": " + blowup_cause(self.cfg, float(np.hypot(*s.v[e])), xi, present)
         if code == lay.ERR_BOX and max(s.x[e, 1] for e in elems) > self.cfg.box.height:
@@ -479,7 +434,8 @@ class Simulation:
             cells = self.leader_cells()
             centres = self.cell_centres(cells)
             s.ctype[cells] = REGULAR
-            if self.Q[lay.Q_GRADED] > 0.5:  # like a demotion: from the leader's values, g = 1
+            # like a demotion: from the leader's values, g = 1
+            if self.rule_params["leaders"].graded > 0.5:
                 s.g[2 * cells] = 1.0
                 s.g[2 * cells + 1] = 1.0
             s.ints[I_REMOVED] += len(cells)
@@ -527,18 +483,19 @@ class Simulation:
         s.xref[: 2 * n] = s.x[: 2 * n]
         s.ints[I_REBUILD] = 0
         nbx, nby = grid_shape(self.P)
-        if boundary and self.Q[lay.Q_BOUNDARY] > 0.5:
-            self.kernels.boundary_pass(self.P, self.Q, n, s.x, s.ctype, self.bin_start,
-                                       self.bin_elems, nbx, nby, self.bflags, self.cj, self.cx,
-                                       self.cy)
+        if boundary and self.rule_params["boundary"].enabled > 0.5:
+            self.kernels.boundary_pass(self.P, self.rule_params["boundary"], n, s.x, s.ctype,
+                                       self.bin_start, self.bin_elems, nbx, nby, self.bflags,
+                                       self.cj, self.cx, self.cy)
         if cable:
             cells = self.leader_cells()
             lead = np.zeros((max(1, len(cells)), 3))
             lead[: len(cells), :2] = self.cell_centres(cells)
             lead[: len(cells), 2] = cells
             s.ints[I_NLINKS] = self.kernels.link_pass(
-                self.P, self.Q, n, s.x, s.ctype, self.bin_start, self.bin_elems, nbx, nby, lead,
-                len(cells), self.sel, s.links, self.cj, self.cx, self.cy, self.cd)
+                self.P, self.rule_params["cable"], n, s.x, s.ctype, self.bin_start,
+                self.bin_elems, nbx, nby, lead, len(cells), self.sel, s.links, self.cj, self.cx,
+                self.cy, self.cd)
         return int(s.ints[I_NLINKS])
 
     def forbid_leaders(self, x: float, y: float, radius: float) -> None:

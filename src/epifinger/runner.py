@@ -34,7 +34,6 @@ from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
 from .params import Config, ConfigError
 from .protocols import initial_state, remove_overlaps
-from .step import layout as lay
 from .state import (BOUNDARY, I_CAB_BROKEN, I_DEFERRED, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED,
                     I_NBUILDS, I_NCAP, I_NDIVLOG, I_NLINKS, I_REBUILD, I_REMOVED, I_SELECTED,
                     I_STEP, I_WALL_TOP, LEADER)
@@ -436,7 +435,7 @@ def _finish_prepare(drv: _Driver) -> RunResult:
     if fill and "grown_step" not in meta:
         # the growth phase: divisions growth_boost times faster (not state: set again on every
         # resume until the strip has grown)
-        sim.P[lay.P_P_DIV] = division_probability(p.growth_boost * cfg.cell.k_div, dt)
+        sim.P = sim.P._replace(p_div=division_probability(p.growth_boost * cfg.cell.k_div, dt))
 
     def release(step: int) -> bool:
         meta["steady"] = True
@@ -451,7 +450,7 @@ def _finish_prepare(drv: _Driver) -> RunResult:
                 meta["next_check"] = step + frame
                 return False
             meta["grown_step"] = step
-            sim.P[lay.P_P_DIV] = division_probability(cfg.cell.k_div, dt)
+            sim.P = sim.P._replace(p_div=division_probability(cfg.cell.k_div, dt))
         if fill and not meta["counts"]:  # the windows have not started
             start = meta["grown_step"] + relax
             if step < start:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 # The cell types and the indices of State.ints are the step's layout (step/layout.py).
+from .step.layout import StepState
 from .step.layout import (  # noqa: F401  (re-exported: the engine reads them from here)
     BOUNDARY, DL_WIDTH, I_BOUNDARY_OFF, I_CABLE_OFF, I_CAB_BROKEN, I_CURSOR, I_DEFERRED,
     I_DEMOTED, I_DEM_BEHIND, I_DEM_FRONT, I_ERR_CELL, I_ERR_CODE, I_LEADERS_OFF, I_NBR_NEED,
@@ -177,6 +178,10 @@ class State:
         self.divlog = d
 
     # ------------------------------------------------------------------ (de)serialisation
+    def arrays(self) -> StepState:
+        """The arrays the compiled step reads and writes, as its named structure (views)."""
+        return StepState(*(getattr(self, f) for f in StepState._fields))
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The exact live state as plain arrays (what a checkpoint stores)."""
         n = self.n_cells

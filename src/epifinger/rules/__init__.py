@@ -1,14 +1,27 @@
-"""The phenotype rules of one step: leaders, graded followers, boundary cells, the cable.
+"""The model's rules, one file each, registered in the order their terms run.
 
-Compiled (numba) passes that run between the force pass and the cell pass of
-``step.order._advance`` once the strip is released (``ints[I_PHENO]``):
+Each file defines one ``step.terms.Rule``: its parameters (a named tuple made from the Config),
+its force terms (summed into F and m by the force pass), its late terms (after the phenotype
+stages) and its stages (passes the step's order calls by name):
 
-- :mod:`.grid`: disk queries on the neighbour list's bin grid (any radius);
-- :mod:`.leaders`: eligibility of every leader, selection of new ones, the graded field
-  ``g`` and the pull ``mext`` of the followers;
-- :mod:`.boundary`: the quadrant count that makes and unmakes boundary cells;
-- :mod:`.cable`: the cable's links (unhidden nearest neighbours) and the cable force.
+- :mod:`.intracellular`: the intracellular force and the partner's contact inhibition;
+- :mod:`.adhesion`: adhesion/repulsion between cells and the contacts' contact inhibition;
+- :mod:`.walls`: the walls;
+- :mod:`.propulsion`: contact-inhibited propulsion;
+- :mod:`.leaders`: eligibility and selection of leaders and the graded field (the ``leaders``
+  stage), and the graded pull (a force term);
+- :mod:`.boundary`: the quadrant count that makes and unmakes boundary cells (``boundary``);
+- :mod:`.cable`: the cable's links (``links``) and the cable force (a late term);
+- :mod:`.grid` (no rule): disk queries on the neighbour list's bins.
 
-Their parameters are the flat vector ``Q`` (indices ``Q_*`` in ``step/layout.py``), built by
-``engine.build_phenotype_parameters``.
+Importing this package registers them (``step.terms.register``); a rule of one's own is
+registered after them the same way (docs/ARCHITECTURE.md, "How to add a rule").
 """
+
+from ..step.terms import register
+from . import adhesion, boundary, cable, intracellular, leaders, propulsion, walls
+
+for _rule in (intracellular.RULE, adhesion.RULE, walls.RULE, propulsion.RULE, leaders.RULE,
+              boundary.RULE, cable.RULE):
+    register(_rule)
+del _rule

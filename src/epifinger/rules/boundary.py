@@ -27,12 +27,13 @@ wall and only the SI's test applies.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
-from ..step.layout import (BOUNDARY, chunks, EXIT_BALANCED, LEADER, P_LX, P_LY, P_PERIODIC, P_YTOP,
-                           Q_E1, Q_E2, Q_EXIT, Q_EXIT_RULE, Q_MAXDEF, Q_MAXDEF_OPEN, Q_OPEN_FACTOR,
-                           Q_OPEN_RATIO, Q_RNEI_B, Q_WALLS_OPEN, REGULAR)
+from ..step.layout import BOUNDARY, EXIT_BALANCED, EXIT_ENTRY_LOST, LEADER, REGULAR, chunks
+from ..step.terms import Rule
 from .grid import disk, min_image, window
 
 ENTER, BALANCED = 1, 2
@@ -117,7 +118,7 @@ def ring_counts(i, x, P, radius, bin_start, bin_elems, nbx, nby):
     """Other cells' elements from ``radius`` to twice it around element i, in NE, SE, SW, NW
     (the ring of the open side; the disk inside it is :func:`quadrant_counts`)."""
     y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], 2.0 * radius, P, nbx, nby)
-    lx = P[P_LX]
+    lx = P.width
     own = i >> 1
     xi = x[i, 0]
     yi = x[i, 1]
@@ -159,9 +160,9 @@ def quadrants_exceed(i, x, P, radius, md, bin_start, bin_elems, nbx, nby, mdo=-1
     the sheet that is after a third of the disk's candidates.
     """
     y0, y1, x0, x1, wrap = window(x[i, 0], x[i, 1], radius, P, nbx, nby)
-    lx = P[P_LX]
+    lx = P.width
     bx = min(max(int(x[i, 0] / (lx / nbx)), 0), nbx - 1)
-    by = min(max(int(x[i, 1] / (P[P_LY] / nby)), 0), nby - 1)
+    by = min(max(int(x[i, 1] / (P.height / nby)), 0), nby - 1)
     own = i >> 1
     xi = x[i, 0]
     yi = x[i, 1]
@@ -248,7 +249,7 @@ def shut_out(c0, c1, c2, c3, md, mdo):
 
 
 @njit(cache=True)
-def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
+def flags_bins(b_lo, b_hi, P, bp, x, ctype, bin_start, bin_elems, nbx, nby, flags, sj, sx, sy):
     """ENTER / BALANCED flags of the elements in bins b_lo..b_hi-1.
 
     Where only ENTER matters (``exit_rule = entry_lost``) and the guard holds
@@ -265,17 +266,17 @@ def flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags
 
     Scratch: ``sj``, ``sx``, ``sy`` (the gathered block in step 1, disk queries in step 2).
     """
-    e1, e2, ex, md = Q[Q_E1], Q[Q_E2], Q[Q_EXIT], int(Q[Q_MAXDEF])
-    mdo, ratio, factor = int(Q[Q_MAXDEF_OPEN]), Q[Q_OPEN_RATIO], Q[Q_OPEN_FACTOR]
+    e1, e2, ex, md = bp.entry_one, bp.entry_two, bp.exit_balance, int(bp.max_deficient)
+    mdo, ratio, factor = int(bp.max_deficient_open), bp.open_ratio, bp.open_entry_factor
     ring = mdo >= 0  # the open side: the rings are counted where it can decide
-    R = Q[Q_RNEI_B]
+    R = bp.R_nei
     r2 = R * R
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
+    lx = P.width
+    periodic = P.periodic_x > 0.5
     sides = not periodic
-    ytop = P[P_YTOP]  # > 0 while the upper wall is in place
-    walls_shut = Q[Q_WALLS_OPEN] < 0.5
-    quick = md >= 0 and Q[Q_EXIT_RULE] != EXIT_BALANCED
+    ytop = P.y_top  # > 0 while the upper wall is in place
+    walls_shut = bp.walls_open < 0.5
+    quick = md >= 0 and bp.exit_rule != EXIT_BALANCED
     cap = len(sj)
     for b in range(b_lo, b_hi):
         k0, k1 = bin_start[b], bin_start[b + 1]
@@ -350,7 +351,7 @@ def types_range(lo, hi, ctype, flags, need_balance):
             ctype[c] = REGULAR
 
 
-def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
+def _boundary_pass(P, bp, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj, cx, cy):
     """Boundary detection over all elements, then all cells (chunks; prange in the parallel
     variant; each element and cell writes only its own entry; chunk ch uses scratch row ch).
 
@@ -363,9 +364,41 @@ def _boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj,
     for ch in prange(nch):
         b_lo = np.searchsorted(bin_start[:nbins], ch * ne // nch)
         b_hi = np.searchsorted(bin_start[:nbins], (ch + 1) * ne // nch)
-        flags_bins(b_lo, b_hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj[ch],
+        flags_bins(b_lo, b_hi, P, bp, x, ctype, bin_start, bin_elems, nbx, nby, flags, cj[ch],
                    cx[ch], cy[ch])
     nch = chunks(n)
     for ch in prange(nch):
         types_range(ch * n // nch, (ch + 1) * n // nch, ctype, flags,
-                    Q[Q_EXIT_RULE] == EXIT_BALANCED)
+                    bp.exit_rule == EXIT_BALANCED)
+
+
+class BoundaryParams(NamedTuple):
+    """The boundary rule's parameters (params.BoundaryParams)."""
+    enabled: float             # boundary.enabled or cable.enabled (the cable needs them)
+    R_nei: float               # boundary.R_nei
+    entry_one: float           # boundary.entry_one
+    entry_two: float           # boundary.entry_two
+    exit_balance: float        # boundary.exit_balance
+    max_deficient: float       # boundary.max_deficient
+    interval_steps: float      # boundary.interval / run.dt, rounded, at least 1
+    walls_open: float          # boundary.walls_open
+    exit_rule: float           # boundary.exit_rule (EXIT_ENTRY_LOST, EXIT_BALANCED)
+    max_deficient_open: float  # boundary.max_deficient_open
+    open_ratio: float          # boundary.open_ratio
+    open_entry_factor: float   # boundary.open_entry_factor
+
+
+def parameters(cfg) -> BoundaryParams:
+    B, C = cfg.boundary, cfg.cable
+    return BoundaryParams(
+        enabled=float(B.enabled or C.enabled), R_nei=B.R_nei, entry_one=B.entry_one,
+        entry_two=B.entry_two, exit_balance=B.exit_balance, max_deficient=B.max_deficient,
+        interval_steps=float(max(1, round(B.interval / cfg.run.dt))),
+        walls_open=float(B.walls_open),
+        exit_rule=float(EXIT_BALANCED if B.exit_rule == "balanced" else EXIT_ENTRY_LOST),
+        max_deficient_open=B.max_deficient_open, open_ratio=B.open_ratio,
+        open_entry_factor=B.open_entry_factor)
+
+
+#: the boundary rule: the boundary stage, every boundary.interval after the release
+RULE = Rule("boundary", parameters, stages={"boundary": _boundary_pass}, params=BoundaryParams)

@@ -11,30 +11,26 @@ has at most three.
 (``contraction``, the form of the intracellular force) or -f_contr/(R - r) + f_exp/r
 (``printed``), evaluated at min(r, contraction_cap R); a link longer than ``break_length``
 gives no force until the next rebuild.  Equal and opposite on the two ends (a pair force
-between cells, so it enters the traction like the adhesion does).
+between cells, so it enters the traction like the adhesion does).  The law is
+``step.laws.cable_force``; the force is a *late term* (``step/terms.py``): it acts after the
+leader and boundary stages of the same step, with the links and g they left.
 """
 
 from __future__ import annotations
 
 import math
 
+from typing import NamedTuple
+
 from numba import njit, prange
 
-from ..step.layout import (BOUNDARY, chunks, FORM_PRINTED, MAX_LINKS, P_LX, P_PERIODIC, Q_BREAK,
-                           Q_CAB_CAP, Q_CAB_EXP, Q_CAB_F, Q_CAB_FORM, Q_CAB_R, Q_LINKMAX, Q_TIP)
+from ..step.laws import cable_force
+from ..step.layout import BOUNDARY, FORM_CONTRACTION, FORM_PRINTED, MAX_LINKS, chunks
+from ..step.terms import Rule
 from .grid import disk, min_image
 
 CAND_WIDTH = 512  # scratch per chunk for the elements within a disk of R_nei or link_max
 # (about 25 at the sheet's density; 512 would need 40 elements per l0^2)
-
-
-@njit(cache=True)
-def cable_force(r, f_contr, f_exp, R, form, cap):
-    """Cable force magnitude along the link (negative: contractile)."""
-    re = min(r, cap * R)
-    if form == FORM_PRINTED:
-        return -f_contr / (R - re) + f_exp / re
-    return -f_contr * re / (R - re) + f_exp / re
 
 
 @njit(cache=True)
@@ -51,22 +47,22 @@ def linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
 
 
 @njit(cache=True)
-def select_range(lo, hi, P, Q, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel,
+def select_range(lo, hi, P, cp, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel,
                  cj, cx, cy, cd):
     """Each linkable element's unhidden nearest neighbours (at most three) into ``sel``.
 
     Candidates are walked by (distance, index), so the result never depends on the bins.
     ``cj``, ``cx``, ``cy``, ``cd``: this chunk's scratch rows.
     """
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
-    tip2 = Q[Q_TIP] * Q[Q_TIP]
+    lx = P.width
+    periodic = P.periodic_x > 0.5
+    tip2 = cp.tip_radius * cp.tip_radius
     for i in range(lo, hi):
         for s in range(MAX_LINKS):
             sel[i, s] = -1
         if not linkable(i, ctype, x, lead, nlead, tip2, lx, periodic):
             continue
-        m = disk(x[i, 0], x[i, 1], Q[Q_LINKMAX], i >> 1, x, P, bin_start, bin_elems, nbx, nby,
+        m = disk(x[i, 0], x[i, 1], cp.link_max, i >> 1, x, P, bin_start, bin_elems, nbx, nby,
                  cj, cx, cy)
         nc = 0
         for q in range(m):  # keep the linkable ones, sorted by (distance, index)
@@ -126,14 +122,14 @@ def mutual_range(lo, hi, sel, links):
     return n
 
 
-def _link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel, links,
+def _link_pass(P, cp, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, sel, links,
                cj, cx, cy, cd):
     """Rebuild every link; returns the number of links (chunks; prange in the parallel
     variant: each element writes only its own rows, chunk ch its own candidate scratch)."""
     ne = 2 * n
     nch = chunks(ne)
     for ch in prange(nch):
-        select_range(ch * ne // nch, (ch + 1) * ne // nch, P, Q, x, ctype, bin_start, bin_elems,
+        select_range(ch * ne // nch, (ch + 1) * ne // nch, P, cp, x, ctype, bin_start, bin_elems,
                      nbx, nby, lead, nlead, sel, cj[ch], cx[ch], cy[ch], cd[ch])
     ends = 0
     for ch in prange(nch):
@@ -141,49 +137,61 @@ def _link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, lead, nlead, s
     return ends // 2
 
 
-@njit(cache=True)
-def force_range(lo, hi, P, Q, xi_t, xi_ext, x, v, T, g, ctype, links):
-    """Add the cable force to v and T of elements lo..hi-1; returns the links found too long."""
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
-    f0, fe, R = Q[Q_CAB_F], Q[Q_CAB_EXP], Q[Q_CAB_R]
-    form = int(Q[Q_CAB_FORM])
-    cap = Q[Q_CAB_CAP]
-    rb = Q[Q_BREAK]
+@njit(cache=True, inline="always")
+def cable_term(i, P, tab, st, cp, acc):
+    """Late term: the cable force on element i, summed over its links (0 when it has none);
+    a link longer than ``break_length`` gives no force and is counted (once per link)."""
+    links = st.links
+    if links[i, 0] < 0:
+        return acc
+    x = st.x
+    lx = P.width
+    periodic = P.periodic_x > 0.5
+    f0, fe, R = cp.f_contr, cp.f_exp, cp.R
+    form = int(cp.form)
+    cap = cp.contraction_cap
+    rb = cp.break_length
     nlong = 0
-    for i in range(lo, hi):
-        if links[i, 0] < 0:
+    fx = 0.0
+    fy = 0.0
+    for s in range(MAX_LINKS):
+        k = links[i, s]
+        if k < 0:
+            break
+        dx = min_image(x[k, 0] - x[i, 0], lx, periodic)
+        dy = x[k, 1] - x[i, 1]
+        r = max(math.sqrt(dx * dx + dy * dy), 1e-12)
+        if r > rb:
+            nlong += i < k
             continue
-        fx = 0.0
-        fy = 0.0
-        for s in range(MAX_LINKS):
-            k = links[i, s]
-            if k < 0:
-                break
-            dx = min_image(x[k, 0] - x[i, 0], lx, periodic)
-            dy = x[k, 1] - x[i, 1]
-            r = max(math.sqrt(dx * dx + dy * dy), 1e-12)
-            if r > rb:
-                nlong += i < k
-                continue
-            f = cable_force(r, f0, fe, R, form, cap)
-            fx -= f * dx / r
-            fy -= f * dy / r
-        inv_xi = 1.0 / (xi_t[ctype[i >> 1]] + xi_ext * g[i])
-        T[i, 0] += fx
-        T[i, 1] += fy
-        v[i, 0] += fx * inv_xi
-        v[i, 1] += fy * inv_xi
-    return nlong
+        f = cable_force(r, f0, fe, R, form, cap)
+        fx -= f * dx / r
+        fy -= f * dy / r
+    return (acc[0] + fx, acc[1] + fy, acc[2] + nlong, 1)
 
 
-def _cable_pass(P, Q, xi_t, xi_ext, n_el, x, v, T, g, ctype, links):
-    """The cable force over all elements (gathered: thread-independent)."""
-    nch = chunks(n_el)
-    nlong = 0
-    for ch in prange(nch):
-        nlong += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, Q, xi_t, xi_ext, x, v,
-                             T, g, ctype, links)
-    return nlong
+class CableParams(NamedTuple):
+    """The cable's parameters (params.CableParams; ``enabled`` also with the boundary rule off)."""
+    enabled: float          # cable.enabled
+    f_contr: float          # cable.f_contr
+    f_exp: float            # cable.f_exp
+    R: float                # cable.R
+    form: float             # cable.form (FORM_CONTRACTION, FORM_PRINTED)
+    link_max: float         # cable.link_max
+    break_length: float     # cable.break_length
+    tip_radius: float       # cable.tip_radius
+    contraction_cap: float  # cell.contraction_cap (the cap of the force at cap R)
 
 
+def parameters(cfg) -> CableParams:
+    C = cfg.cable
+    return CableParams(
+        enabled=float(C.enabled), f_contr=C.f_contr, f_exp=C.f_exp, R=C.R,
+        form=float(FORM_PRINTED if C.form == "printed" else FORM_CONTRACTION),
+        link_max=C.link_max, break_length=C.break_length, tip_radius=C.tip_radius,
+        contraction_cap=cfg.cell.contraction_cap)
+
+
+#: the cable rule: the links stage (right after the boundary stage) and the late cable force
+RULE = Rule("cable", parameters, late_terms=(cable_term,), stages={"links": _link_pass},
+            params=CableParams)

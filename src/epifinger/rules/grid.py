@@ -13,7 +13,6 @@ import math
 import numpy as np
 from numba import njit
 
-from ..step.layout import P_LX, P_LY, P_PERIODIC, P_SKIN
 
 
 @njit(cache=True)
@@ -23,16 +22,16 @@ def window(cx, cy, radius, P, nbx, nby):
     Returns (y0, y1, x0, x1, wrap): rows y0..y1 and columns x0..x1 (inclusive); with ``wrap``
     (periodic x) a column index is taken modulo nbx, and x1 - x0 < nbx so no bin is visited twice.
     """
-    sx = P[P_LX] / nbx
-    sy = P[P_LY] / nby
-    r = radius + 0.5 * P[P_SKIN]
+    sx = P.width / nbx
+    sy = P.height / nby
+    r = radius + 0.5 * P.skin
     bx = min(max(int(cx / sx), 0), nbx - 1)
     by = min(max(int(cy / sy), 0), nby - 1)
     rx = int(math.ceil(r / sx))
     ry = int(math.ceil(r / sy))
     y0 = max(by - ry, 0)
     y1 = min(by + ry, nby - 1)
-    wrap = P[P_PERIODIC] > 0.5
+    wrap = P.periodic_x > 0.5
     if wrap:
         if 2 * rx + 1 >= nbx:
             return y0, y1, 0, nbx - 1, True
@@ -58,7 +57,7 @@ def disk(cx, cy, radius, own, x, P, bin_start, bin_elems, nbx, nby, js, dxs, dys
     contiguous runs of ``bin_elems``: the bins of a row are consecutive.
     """
     y0, y1, x0, x1, wrap = window(cx, cy, radius, P, nbx, nby)
-    lx = P[P_LX]
+    lx = P.width
     r2 = radius * radius
     cap = len(js)
     m = 0

@@ -26,14 +26,15 @@ threshold, and relaxes from there like any element.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from numba import njit
 
-from ..step.layout import (DIR_POLARITY, DIR_VELOCITY, I_DEMOTED, I_DEM_BEHIND, I_DEM_FRONT,
-                           I_LEADERS_OFF, I_NZONES, I_PHENO_STEP, I_SELECTED, I_STEP, LEADER, P_LX,
-                           P_PERIODIC, Q_CAND_FRONT, Q_D, Q_DIR, Q_EXCL, Q_GRADED, Q_G_RELAX,
-                           Q_LEADER, Q_MARGIN, Q_MAXLEAD, Q_MAX_FRONT, Q_MIN_BEHIND, Q_PULL,
-                           Q_P_SEL, Q_RLC, Q_RNEI_L, Q_START, REGULAR)
+
+from ..step.layout import (DIR_NORMAL, DIR_POLARITY, DIR_VELOCITY, I_DEMOTED, I_DEM_BEHIND,
+                           I_DEM_FRONT, I_LEADERS_OFF, I_NZONES, I_PHENO_STEP, I_SELECTED,
+                           I_STEP, LEADER, REGULAR)
+from ..step.terms import Rule
 from .grid import disk, min_image
 
 
@@ -84,16 +85,16 @@ def leader_direction(c, mode, x, vm, front, lx, periodic):
 
 
 @njit(cache=True)
-def eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy):
+def eligible(c, cx, cy, lp, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy):
     """0: cell c may lead; 1: too few elements behind (detached); 2: too many in front."""
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
-    ex, ey = leader_direction(c, int(Q[Q_DIR]), x, vm, front, lx, periodic)
-    nb, nf = half_counts(cx, cy, ex, ey, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems, nbx, nby,
+    lx = P.width
+    periodic = P.periodic_x > 0.5
+    ex, ey = leader_direction(c, int(lp.direction), x, vm, front, lx, periodic)
+    nb, nf = half_counts(cx, cy, ex, ey, lp.R_nei, c, x, P, bin_start, bin_elems, nbx, nby,
                          sj, sx, sy)
-    if nb < Q[Q_MIN_BEHIND]:
+    if nb < lp.min_behind:
         return 1
-    if nf > Q[Q_MAX_FRONT]:
+    if nf > lp.max_front:
         return 2
     return 0
 
@@ -111,7 +112,7 @@ def promote(c, ctype, motile, g, mext, ints):
 
 
 @njit(cache=True)
-def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_start,
+def leader_pass(P, lp, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_start,
                 bin_elems, nbx, nby, u_sel, u_pick, lead, cand, gt, gl, sj, sx, sy):
     """Eligibility, selection and the graded field (serial; see the module docstring).
 
@@ -119,18 +120,18 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
     after this pass; returns their number.  ``cand``, ``gt``, ``gl``, ``sj``, ``sx``, ``sy``:
     scratch as long as the elements.
     """
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
+    lx = P.width
+    periodic = P.periodic_x > 0.5
     nlead = 0
     # 1. eligibility of every leader
     for c in range(n):
         if ctype[c] != LEADER:
             continue
         cx, cy = cell_centre(x, c, lx, periodic)
-        why = eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
+        why = eligible(c, cx, cy, lp, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx, sy)
         if why != 0:
             ctype[c] = REGULAR
-            if Q[Q_GRADED] > 0.5:
+            if lp.graded > 0.5:
                 g[2 * c] = 1.0
                 g[2 * c + 1] = 1.0
             ints[I_DEMOTED] += 1
@@ -141,12 +142,12 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
         lead[nlead, 2] = c
         nlead += 1
     # 2. selection of a new leader
-    maxlead = int(Q[Q_MAXLEAD])
-    started = ints[I_STEP] - ints[I_PHENO_STEP] >= Q[Q_START]
-    if (Q[Q_LEADER] > 0.5 and ints[I_LEADERS_OFF] == 0 and started and u_sel < Q[Q_P_SEL]
+    maxlead = int(lp.max_leaders)
+    started = ints[I_STEP] - ints[I_PHENO_STEP] >= lp.start_step
+    if (lp.enabled > 0.5 and ints[I_LEADERS_OFF] == 0 and started and u_sel < lp.p_select
             and (maxlead == 0 or nlead < maxlead)):
-        margin = Q[Q_MARGIN]
-        excl2 = Q[Q_EXCL] * Q[Q_EXCL]
+        margin = lp.side_margin
+        excl2 = lp.exclusion_radius * lp.exclusion_radius
         nz = ints[I_NZONES]
         ncand = 0
         for c in range(n):
@@ -168,11 +169,11 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
                     near = True
             if near:
                 continue
-            nb, nf = half_counts(cx, cy, 0.0, 1.0, Q[Q_RNEI_L], c, x, P, bin_start, bin_elems,
+            nb, nf = half_counts(cx, cy, 0.0, 1.0, lp.R_nei, c, x, P, bin_start, bin_elems,
                                  nbx, nby, sj, sx, sy)
-            if nf > Q[Q_CAND_FRONT] or nb < Q[Q_MIN_BEHIND]:
+            if nf > lp.candidate_max_front or nb < lp.min_behind:
                 continue
-            if eligible(c, cx, cy, Q, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx,
+            if eligible(c, cx, cy, lp, x, vm, front, P, bin_start, bin_elems, nbx, nby, sj, sx,
                         sy) != 0:
                 continue
             cand[ncand] = c
@@ -186,8 +187,8 @@ def leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones, bin_
             lead[nlead, 2] = c
             nlead += 1
     # 3. the graded field of the followers (also relaxes what is left after the leaders)
-    graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead,
-                 nlead if Q[Q_GRADED] > 0.5 else 0, gt, gl, sj, sx, sy, cand)
+    graded_field(P, lp, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead,
+                 nlead if lp.graded > 0.5 else 0, gt, gl, sj, sx, sy, cand)
     return nlead
 
 
@@ -206,7 +207,7 @@ def graded_value_e(d, D, R_LC, e):
 
 
 @njit(cache=True)
-def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead, gt,
+def graded_field(P, lp, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lead, nlead, gt,
                  gl, sj, sx, sy, seg):
     """g of every element relaxed toward its target, and the pull (see the module docstring).
 
@@ -216,7 +217,7 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
     only if the scratch cannot hold every disk is each disk queried again (the same elements,
     in the same order).
     """
-    a = Q[Q_G_RELAX]
+    a = lp.g_relax
     keep = 1.0 - a
     for i in range(2 * n):
         if g[i] != 0.0:
@@ -224,8 +225,8 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
             g[i] = gi if gi > 1e-9 else 0.0
             mext[i, 0] = 0.0
             mext[i, 1] = 0.0
-    D = Q[Q_D]
-    R = Q[Q_RLC]
+    D = lp.D
+    R = lp.R_LC
     eD = math.exp(-D)
     cap = len(sj)
     kept = 2 * nlead <= len(seg)
@@ -253,7 +254,7 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
                     gl[j] = k
         if kept:
             off += m
-    pull = Q[Q_PULL]
+    pull = lp.m_max * lp.pull_share
     for k in range(nlead):  # apply each target once, with the pull toward its leader
         if kept:
             off = seg[2 * k]
@@ -271,3 +272,53 @@ def graded_field(P, Q, n, x, ctype, g, mext, bin_start, bin_elems, nbx, nby, lea
                 s = pull * g[j] / d if d > 0.0 else 0.0
                 mext[j, 0] = -s * sx[q]
                 mext[j, 1] = -s * sy[q]
+
+
+@njit(cache=True, inline="always")
+def pull_term(i, P, tab, st, lp, sc, acc):
+    """Force term: the graded pull ``mext`` (the field's state, set by the leader stage of the
+    step before) added to the propulsion m; not regulated by contact inhibition."""
+    return (acc[0], acc[1], acc[2] + st.mext[i, 0], acc[3] + st.mext[i, 1], acc[4], acc[5],
+            acc[6], acc[7])
+
+
+class LeaderParams(NamedTuple):
+    """The leader and graded-follower rules' parameters (params.LeaderParams, GradedParams)."""
+    enabled: float              # leader.enabled (selection)
+    graded: float               # leader.enabled and graded.enabled
+    p_select: float             # 1 - exp(-leader.selection_rate dt)
+    max_leaders: float          # leader.max_leaders (0: no limit)
+    exclusion_radius: float     # leader.exclusion_radius
+    side_margin: float          # leader.side_margin
+    start_step: float           # leader.start_time / dt, rounded
+    R_nei: float                # leader.R_nei
+    min_behind: float           # leader.min_behind
+    max_front: float            # leader.max_front
+    candidate_max_front: float  # leader.candidate_max_front
+    direction: float            # leader.direction (DIR_NORMAL, DIR_VELOCITY, DIR_POLARITY)
+    D: float                    # graded.D
+    R_LC: float                 # graded.R_LC
+    m_max: float                # leader.m_max (the pull is m_max pull_share g)
+    pull_share: float           # graded.pull: 1 per element, 0.5 per cell
+    g_relax: float              # 1 - exp(-dt / graded.relax_time) (1: no relaxation)
+
+
+def parameters(cfg) -> LeaderParams:
+    dt = cfg.run.dt
+    L, G = cfg.leader, cfg.graded
+    return LeaderParams(
+        enabled=float(L.enabled), graded=float(L.enabled and G.enabled),
+        p_select=-math.expm1(-L.selection_rate * dt), max_leaders=float(L.max_leaders),
+        exclusion_radius=L.exclusion_radius, side_margin=L.side_margin,
+        start_step=float(round(L.start_time / dt)), R_nei=L.R_nei,
+        min_behind=float(L.min_behind), max_front=float(L.max_front),
+        candidate_max_front=float(L.candidate_max_front),
+        direction=float({"normal": DIR_NORMAL, "velocity": DIR_VELOCITY,
+                         "polarity": DIR_POLARITY}[L.direction]),
+        D=G.D, R_LC=G.R_LC, m_max=L.m_max, pull_share=0.5 if G.pull == "cell" else 1.0,
+        g_relax=-math.expm1(-dt / G.relax_time) if G.relax_time > 0 else 1.0)
+
+
+#: the leader rule: the leader stage (eligibility, selection, graded field) and the pull
+RULE = Rule("leaders", parameters, force_terms=(pull_term,), stages={"leaders": leader_pass},
+            params=LeaderParams)

@@ -10,10 +10,7 @@ import numpy as np
 from numba import njit, prange
 
 from .laws import rcc_of_length
-from .layout import (ERR_BOX, ERR_DISP, ERR_LENGTH, ERR_NAN, LEADER, P_CTRANS, P_DT, P_KMINUS0,
-                     P_LX, P_LY, P_MAXDISP, P_P_DIV, P_P_PLUS, P_PERIODIC, P_RANGE_GROW,
-                     P_RCC_F, P_RCC_MAX, P_RCC_MIN, P_RCONTR, P_RDIV_EXT, P_SKIN, P_TRELAX,
-                     chunks)
+from .layout import (ERR_BOX, ERR_DISP, ERR_LENGTH, ERR_NAN, LEADER, chunks)
 
 
 @njit(cache=True)
@@ -25,26 +22,26 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
     Cell c reads uniforms rng_buf[cursor + 2c] (switching) and rng_buf[cursor + 2c + 1]
     (division).  Returns (faults, divisions flagged, elements past half the skin).
     """
-    dt = P[P_DT]
-    lx = P[P_LX]
-    ly = P[P_LY]
-    periodic = P[P_PERIODIC] > 0.5
-    maxd2 = P[P_MAXDISP] * P[P_MAXDISP]
-    half_skin2 = 0.25 * P[P_SKIN] * P[P_SKIN]
-    grow = P[P_RANGE_GROW]
-    r_contr = P[P_RCONTR]
-    rcc_f = P[P_RCC_F]
-    rcc_min = P[P_RCC_MIN]
-    rcc_max = P[P_RCC_MAX]
-    a_mem = dt / P[P_TRELAX]
-    p_plus = P[P_P_PLUS]
-    kminus0_dt = P[P_KMINUS0] * dt
-    ctrans = P[P_CTRANS]
+    dt = P.dt
+    lx = P.width
+    ly = P.height
+    periodic = P.periodic_x > 0.5
+    maxd2 = P.max_displacement * P.max_displacement
+    half_skin2 = 0.25 * P.skin * P.skin
+    grow = P.range_grow
+    r_contr = P.R_contr
+    rcc_f = P.R_cc_factor
+    rcc_min = P.R_cc_min
+    rcc_max = P.R_cc_max
+    a_mem = dt / P.t_relax
+    p_plus = P.p_plus
+    kminus0_dt = P.k_minus0 * dt
+    ctrans = P.c_trans
     # an upper bound of the switching probability (cos a >= -1, 1 - exp(-a) <= a), with a
     # margin for the rounding of cos a
     kminus_max = kminus0_dt * math.exp(ctrans) * (1.0 + 1e-6)
-    p_div = P[P_P_DIV]
-    rdiv_ext = P[P_RDIV_EXT]
+    p_div = P.p_div
+    rdiv_ext = P.R_div_ext
     nbad = 0
     ndiv = 0
     nfar = 0

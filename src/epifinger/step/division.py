@@ -9,8 +9,7 @@ from numba import njit
 
 from .laws import rcc_of_length
 from .layout import (DL_DAUGHTER, DL_MOTHER, DL_X, DL_Y, I_CURSOR, I_DEFERRED, I_NCELLS,
-                     I_NDIVLOG, I_NEXT_TAG, LEADER, P_DIV_R, P_DIV_RMIN, P_LEADER_DAUGHTER_G, P_LX,
-                     P_LY, P_MAXDIV, P_PERIODIC, P_RCC_F, P_RCC_MAX, P_RCC_MIN, REGULAR)
+                     I_NDIVLOG, I_NEXT_TAG, LEADER, REGULAR)
 
 
 @njit(cache=True)
@@ -20,17 +19,17 @@ def _place_near(x, src, dst, u1, u2, radius, P):
     The hole keeps a daughter from being born with l ~ 0, where f_exp / l would throw its
     elements apart in one step.
     """
-    r0 = P[P_DIV_RMIN]
+    r0 = P.division_min_radius
     rad = math.sqrt(r0 * r0 + u1 * (radius * radius - r0 * r0))
     ang = 2.0 * math.pi * u2
     x[dst, 0] = x[src, 0] + rad * math.cos(ang)
     x[dst, 1] = x[src, 1] + rad * math.sin(ang)
-    lx = P[P_LX]
-    if P[P_PERIODIC] > 0.5:
+    lx = P.width
+    if P.periodic_x > 0.5:
         x[dst, 0] -= lx * math.floor(x[dst, 0] / lx)
     else:
         x[dst, 0] = min(max(x[dst, 0], 0.0), lx)
-    x[dst, 1] = min(max(x[dst, 1], 0.0), P[P_LY])
+    x[dst, 1] = min(max(x[dst, 1], 0.0), P.height)
 
 
 @njit(cache=True)
@@ -46,10 +45,10 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
     The cable links of b move with it to 2d; the new elements have none.
     Uses four uniforms per division from the buffer, after the 2 n_cells of the per-cell pass.
     """
-    lx = P[P_LX]
-    periodic = P[P_PERIODIC] > 0.5
-    radius = P[P_DIV_R]
-    maxdiv = int(P[P_MAXDIV])
+    lx = P.width
+    periodic = P.periodic_x > 0.5
+    radius = P.division_radius
+    maxdiv = int(P.max_divisions_per_step)
     cap = len(ctype)
     base = ints[I_CURSOR]
     done = 0
@@ -88,9 +87,9 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
             g[e_new] = g[e_old]
             mext[e_new, 0] = 0.0 if fresh else mext[e_old, 0]
             mext[e_new, 1] = 0.0 if fresh else mext[e_old, 1]
-        if ctype[c] == LEADER and P[P_LEADER_DAUGHTER_G] >= 0.0:
-            g[2 * d] = P[P_LEADER_DAUGHTER_G]
-            g[2 * d + 1] = P[P_LEADER_DAUGHTER_G]
+        if ctype[c] == LEADER and P.leader_daughter_g >= 0.0:
+            g[2 * d] = P.leader_daughter_g
+            g[2 * d + 1] = P.leader_daughter_g
         for sl in range(links.shape[1]):
             k = links[b, sl]
             links[2 * d, sl] = k
@@ -120,7 +119,7 @@ def _divide(P, ints, n_old, x, v, m, T, g, mext, links, vm, ctype, motile, front
                 px -= lx * np.rint(px / lx)
             py = x[2 * cc, 1] - x[2 * cc + 1, 1]
             clen[cc] = math.sqrt(px * px + py * py)
-            rcc[cc] = rcc_of_length(clen[cc], P[P_RCC_F], P[P_RCC_MIN], P[P_RCC_MAX])
+            rcc[cc] = rcc_of_length(clen[cc], P.R_cc_factor, P.R_cc_min, P.R_cc_max)
             invrcc[cc] = 1.0 / rcc[cc]
         ints[I_NCELLS] = d + 1
         done += 1

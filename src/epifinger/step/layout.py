@@ -1,31 +1,123 @@
 """The layout every stage of the step shares: parameter vectors, state indices, return codes.
 
-The compiled step takes its parameters as two flat float64 vectors, ``P`` (the engine's:
-indices ``P_*``) and ``Q`` (the phenotype rules': ``Q_*``), and keeps the scalars it changes in
-the int64 vector ``State.ints`` (``I_*``).  This module names those positions, the cell types,
-the return codes of :func:`epifinger.step.order.advance` and the fixed chunking of the parallel
-passes.  It imports nothing of the package: every stage and every rule imports it, downward.
+The compiled step takes its inputs as a few named structures: :class:`StepParams` (the step's
+parameters, by the names of params.py), :class:`Tables` (per cell type), each rule's own
+``Params`` (rules/), :class:`StepState` (the state's arrays), :class:`Scratch`, and the int64
+vector ``State.ints`` of the scalars it changes (``I_*``).  This module defines them, the cell
+types, the return codes of the step and the fixed chunking of the parallel passes.  It imports
+nothing of the package: every stage and every rule imports it, downward.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit
 
-# ---------------------------------------------------------------------------- parameter vector P
-# (the graded increments of adhesion and contraction are per type: tables gadh, gfcontr)
-(P_DT, P_LX, P_LY, P_YTOP, P_WALL_K, P_WALL_R, P_RCC_F, P_RCC_MIN, P_RCC_MAX, P_RREP_F,
- P_RCONTR, P_LCAP, P_FEXP, P_M_FM, P_M_FN, P_M_R, P_P_PLUS, P_KMINUS0, P_CTRANS, P_TRELAX,
- P_P_DIV, P_DIV_R, P_SKIN, P_MAXDISP, P_RDIV_EXT, P_XI_EXT,
- P_PERIODIC, P_RLIST, P_MAXDIV, P_RANGE_GROW, P_DIV_RMIN, P_LEADER_DAUGHTER_G) = range(32)
-N_PARAMS = 32
+# ---------------------------------------------------------------------------- named structures
+class StepParams(NamedTuple):
+    """The step's own parameters, by the names of params.py (built by
+    ``engine.build_parameters``; float64 each, flags 1.0 / 0.0).  The phenotype rules' own
+    parameters are their rules' ``Params`` (rules/)."""
+    dt: float                      # run.dt [t0]
+    width: float                   # box.width [l0]
+    height: float                  # box.height [l0]
+    y_top: float                   # strip_height while the upper wall is in place, else -1
+    wall_stiffness: float          # wall.stiffness
+    wall_range: float              # wall.range
+    R_cc_factor: float             # adhesion.R_cc_factor
+    R_cc_min: float                # adhesion.R_cc_min
+    R_cc_max: float                # adhesion.R_cc_max
+    R_rep_factor: float            # adhesion.R_rep_factor
+    R_contr: float                 # cell.R_contr
+    l_cap: float                   # cell.contraction_cap * cell.R_contr
+    f_exp: float                   # cell.f_exp
+    m_front_motile: float          # cell.m_front_motile
+    m_front_nonmotile: float       # cell.m_front_nonmotile
+    m_rear: float                  # cell.m_rear
+    p_plus: float                  # 1 - exp(-cell.k_plus dt)
+    k_minus0: float                # cell.k_minus0
+    c_trans: float                 # cell.c_trans
+    t_relax: float                 # cell.t_relax
+    p_div: float                   # 1 - exp(-cell.k_div dt) (boosted in a preparation's growth)
+    division_radius: float         # cell.division_radius
+    skin: float                    # engine.skin
+    max_displacement: float        # engine.max_displacement
+    R_div_ext: float               # graded.R_div_ext
+    xi_ext: float                  # graded.xi_ext
+    periodic_x: float              # box.periodic_x (1.0 / 0.0)
+    R_list: float                  # R_cc_max + range_grow + skin (the bins' side)
+    max_divisions_per_step: float  # engine.max_divisions_per_step
+    range_grow: float              # engine.range_grow
+    division_min_radius: float     # cell.division_min_radius
+    leader_daughter_g: float       # g of a leader's regular daughter (-1: copy the leader's)
 
-# ---------------------------------------------------------------------------- rules' vector Q
-(Q_LEADER, Q_GRADED, Q_BOUNDARY, Q_CABLE, Q_P_SEL, Q_MAXLEAD, Q_EXCL, Q_MARGIN, Q_START,
- Q_RNEI_L, Q_MIN_BEHIND, Q_MAX_FRONT, Q_CAND_FRONT, Q_DIR, Q_D, Q_RLC, Q_PULL, Q_RNEI_B,
- Q_E1, Q_E2, Q_EXIT, Q_MAXDEF, Q_BEVERY, Q_CAB_F, Q_CAB_EXP, Q_CAB_R, Q_CAB_FORM, Q_LINKMAX,
- Q_BREAK, Q_TIP, Q_CAB_CAP, Q_EXIT_RULE, Q_G_RELAX, Q_WALLS_OPEN, Q_MAXDEF_OPEN,
- Q_OPEN_RATIO, Q_OPEN_FACTOR) = range(37)
-N_Q = 37
+
+class Tables(NamedTuple):
+    """Per cell type (REGULAR, BOUNDARY, LEADER) tables (``engine.build_parameters``)."""
+    f_contr: np.ndarray      # f_contr of the type
+    f_contr_ext: np.ndarray  # graded increment of f_contr per unit mean g of the cell
+    xi: np.ndarray           # friction
+    inv_xi: np.ndarray       # 1 / xi
+    m_max: np.ndarray        # extra propulsion of the type's front and rear (leader.m_max)
+    f_adh: np.ndarray        # 3 x 3 f_adh of the type pair
+    f_adh_g: np.ndarray      # 3 x 3 graded increment of f_adh per unit g_i + g_j
+    R_div: np.ndarray        # division threshold
+
+
+class StepState(NamedTuple):
+    """The state arrays the step reads and writes (views of ``State``: ``State.arrays()``)."""
+    x: np.ndarray
+    v: np.ndarray
+    m: np.ndarray
+    T: np.ndarray
+    g: np.ndarray
+    mext: np.ndarray
+    links: np.ndarray
+    xref: np.ndarray
+    ctype: np.ndarray
+    motile: np.ndarray
+    front: np.ndarray
+    vm: np.ndarray
+    tag: np.ndarray
+    parent: np.ndarray
+    clen: np.ndarray
+    rcc: np.ndarray
+    invrcc: np.ndarray
+    rcc_ref: np.ndarray
+    status: np.ndarray
+    divflag: np.ndarray
+    rng_buf: np.ndarray
+    divlog: np.ndarray
+    nbr: np.ndarray
+    nn: np.ndarray
+    zones: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """The step's scratch (no state: the engine's, sized by the capacity; the bins are those of
+    the last neighbour-list build, which the phenotype rules read)."""
+    bin_start: np.ndarray
+    bin_fill: np.ndarray
+    bin_elems: np.ndarray
+    bin_of: np.ndarray
+    hit_j: np.ndarray   # the force pass's per-chunk pairs
+    hit_d: np.ndarray
+    lead: np.ndarray    # the leaders' centres and cells after the leader pass
+    cand: np.ndarray
+    bflags: np.ndarray
+    sel: np.ndarray
+    cj: np.ndarray      # per-chunk disk queries of the parallel rule passes
+    cx: np.ndarray
+    cy: np.ndarray
+    cd: np.ndarray
+    gt: np.ndarray      # graded targets (zero between steps)
+    gl: np.ndarray
+    sj: np.ndarray      # the serial leader pass's disk queries
+    sx: np.ndarray
+    sy: np.ndarray
+
 
 DIR_NORMAL, DIR_VELOCITY, DIR_POLARITY = 0, 1, 2
 FORM_CONTRACTION, FORM_PRINTED = 0, 1

@@ -8,15 +8,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .layout import P_LX, P_LY, P_PERIODIC, P_RANGE_GROW, P_RLIST, P_SKIN, chunks
+from .layout import (chunks)
 
 
 @njit(cache=True)
 def grid_shape(P):
-    """Bins of side >= P_RLIST covering the box (at least 3 across a periodic x)."""
-    nbx = max(1, int(P[P_LX] / P[P_RLIST]))
-    nby = max(1, int(P[P_LY] / P[P_RLIST]))
-    if P[P_PERIODIC] > 0.5:
+    """Bins of side >= R_list covering the box (at least 3 across a periodic x)."""
+    nbx = max(1, int(P.width / P.R_list))
+    nby = max(1, int(P.height / P.R_list))
+    if P.periodic_x > 0.5:
         nbx = max(3, nbx)
     return nbx, nby
 
@@ -34,8 +34,8 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
     surrounding bins in a fixed order: every list has the same content and order whatever the
     thread count.  Returns the largest count (more than ``nbr.shape[1]`` means overflow).
     """
-    lx = P[P_LX]
-    ly = P[P_LY]
+    lx = P.width
+    ly = P.height
     if not keep_ref:
         for c in prange(n_el >> 1):
             rcc_ref[c] = rcc[c]
@@ -66,9 +66,9 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
 @njit(cache=True)
 def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref, nbx, nby):
     """Neighbour lists of elements lo..hi-1 from the sorted bins; returns the largest count."""
-    lx = P[P_LX]
-    pad = P[P_RANGE_GROW] + P[P_SKIN]
-    periodic = P[P_PERIODIC] > 0.5
+    lx = P.width
+    pad = P.range_grow + P.skin
+    periodic = P.periodic_x > 0.5
     last = nbr.shape[1] - 1
     most = 0
     for i in range(lo, hi):

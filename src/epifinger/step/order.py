@@ -1,7 +1,9 @@
 """The order of one time step, and its kernels compiled serial and parallel.
 
-:func:`_advance` runs the stages of this package and the phenotype rules of ``rules/`` in the
-order its docstring gives (the order is part of the model).  Each pass exists twice, compiled
+:func:`_advance` runs the passes of this package, the rules' terms and the phenotype stages in
+the order its docstring gives (the order is part of the model).  The rules are not imported
+here: :class:`Kernels` is given them (``terms.registered()``, filled by ``epifinger.rules``)
+and binds their composed terms and their stages into the passes.  Each pass exists twice, compiled
 serial and with ``prange`` over 2+ threads (:class:`Kernels`); the serial one is faster on one
 thread and gives bitwise the same results, since every per-element sum is a gather in a fixed
 order and every random number sits at a fixed place of the buffer.
@@ -9,50 +11,61 @@ order and every random number sits at a fixed place of the buffer.
 
 from __future__ import annotations
 
-import types
-
 from numba import njit
 
-from ..rules import boundary, cable, leaders
-from . import cells, forces, neighbours
+from . import cells, forces, neighbours, terms
 from .division import _divide
 from .layout import (I_BOUNDARY_OFF, I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_ERR_CELL,
                      I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NLINKS,
                      I_PHENO, I_PHENO_STEP, I_REBUILD, I_STEP, NEED_CAPACITY, NEED_DIVLOG,
-                     NEED_NBR, NEED_RNG, OK, P_MAXDIV, P_XI_EXT, Q_BEVERY, Q_BOUNDARY, Q_CABLE)
+                     NEED_NBR, NEED_RNG, OK)
 from .neighbours import grid_shape
 
-# The kernels _advance calls are bound per variant (serial / parallel) by Kernels below.
-build_neighbors = force_pass = cell_pass = None
-leader_pass = boundary_pass = link_pass = cable_pass = None
+#: the rules whose stages the step's order calls by name (their parameters by their index)
+STAGE_RULES = ("leaders", "boundary", "cable")
 
 
-def _advance(P, Q, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, rdiv_t, ints,
-             nsteps, x, v, m, T, g, mext, links, xref, ctype, motile, front, vm, tag, parent, clen,
-             rcc, invrcc, rcc_ref, status, divflag, rng_buf, divlog, nbr, nn, bin_start, bin_fill,
-             bin_elems, bin_of, hit_j, hit_d, zones, lead, cand, bflags, sel, cj, cx, cy, cd, gt,
-             gl, sj, sx, sy):
+def _advance(P, tab, R, ints, nsteps, st, scr):
     """Advance up to ``nsteps`` steps; return a code (OK, NEED_*, ERR_*).
+
+    ``P``: the step's parameters (``layout.StepParams``), ``tab``: the type tables, ``R``: the
+    rules' parameters as one flat tuple (``terms.flatten``; the leader, boundary and cable
+    rules' named tuples back by ``own_leaders`` etc., ``terms.own``), ``ints``: the kernel
+    scalars, ``st``: the state's arrays (``layout.StepState``), ``scr``: the scratch
+    (``layout.Scratch``).
 
     One step (the order is part of the model; docs/ARCHITECTURE.md):
       0. resources: free cell slots, random uniforms and division-log room for this step, else
          return NEED_* *before* touching the state (the caller grows and calls again);
       1. neighbour list, if flagged (after divisions, an element moved > skin/2, or a cell's
          R_cc grew by more than range_grow);
-      2. force pass (parallel over elements): forces, propulsion, velocity, traction;
-      3. phenotype rules, once released (``ints[I_PHENO]``; rules/): leader eligibility and
-         selection and the graded field (serial, two uniforms), every boundary.interval the
-         boundary cells and the cable's links (parallel), then the cable force (parallel);
+      2. force pass (parallel over elements): every rule's force terms in the rules' order
+         (intracellular, adhesion, walls, propulsion, the graded pull, any registered after
+         them) summed into F and m; v = (F + m) / xi, T = F;
+      3. phenotype stages, once released (``ints[I_PHENO]``; rules/): the leader stage
+         (eligibility, selection, the graded field; serial, two uniforms), every
+         boundary.interval the boundary stage and, right after, the cable's links stage
+         (parallel), then the late pass (parallel): the late terms (the cable force) added
+         to T and, divided by xi, to v;
       4. cell pass (parallel over cells): Euler update, fault checks, lengths, R_cc, velocity
          memory, motility switching, division flags;
       5. a fault stops here with ERR_* (the state of this step is not to be saved);
       6. divisions (serial, in cell order);
       7. step counter.
     """
-    maxdiv = int(P[P_MAXDIV])
+    lp = own_leaders(R)  # noqa: F821 (own_*, the passes: bound by Kernels)
+    bp = own_boundary(R)  # noqa: F821
+    cp = own_cable(R)  # noqa: F821
+    x = st.x
+    v = st.v
+    ctype = st.ctype
+    rng_buf = st.rng_buf
+    divlog = st.divlog
+    nbr = st.nbr
+    maxdiv = int(P.max_divisions_per_step)
     nbx, nby = grid_shape(P)
     pheno = ints[I_PHENO] != 0
-    bevery = max(1, int(Q[Q_BEVERY]))
+    bevery = max(1, int(bp.interval_steps))
     for _ in range(nsteps):
         n = ints[I_NCELLS]
         if len(ctype) - n < maxdiv:
@@ -62,39 +75,41 @@ def _advance(P, Q, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t
         if ints[I_NDIVLOG] + maxdiv > len(divlog):
             return NEED_DIVLOG
         if ints[I_REBUILD]:
-            most = build_neighbors(P, x, 2 * n, nbr, nn, bin_start, bin_fill, bin_elems, bin_of,
-                                   rcc, rcc_ref, False)
+            most = build_neighbors(P, x, 2 * n, nbr, st.nn, scr.bin_start,  # noqa: F821
+                                   scr.bin_fill, scr.bin_elems, scr.bin_of, st.rcc, st.rcc_ref,
+                                   False)
             if most > nbr.shape[1]:
                 ints[I_NBR_NEED] = most
                 return NEED_NBR
-            xref[: 2 * n] = x[: 2 * n]
+            st.xref[: 2 * n] = x[: 2 * n]
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
-        ncap = force_pass(P, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t, 2 * n,
-                          x, v, m, T, g, mext, ctype, motile, front, clen, rcc, invrcc, nbr, nn,
-                          hit_j, hit_d)
+        ncap = force_pass(P, tab, R, st, scr, 2 * n)  # noqa: F821
         if ncap > 0:
             ints[I_NCAP] += 1
         if pheno:
             cur = ints[I_CURSOR]
-            nlead = leader_pass(P, Q, ints, n, x, vm, ctype, motile, front, g, mext, zones,
-                                bin_start, bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
-                                lead, cand, gt, gl, sj, sx, sy)
+            nlead = leader_pass(P, lp, ints, n, x, st.vm, ctype, st.motile,  # noqa: F821
+                                st.front, st.g, st.mext, st.zones, scr.bin_start,
+                                scr.bin_elems, nbx, nby, rng_buf[cur], rng_buf[cur + 1],
+                                scr.lead, scr.cand, scr.gt, scr.gl, scr.sj, scr.sx, scr.sy)
             ints[I_CURSOR] += 2
-            if (Q[Q_BOUNDARY] > 0.5 and ints[I_BOUNDARY_OFF] == 0
+            if (bp.enabled > 0.5 and ints[I_BOUNDARY_OFF] == 0
                     and (ints[I_STEP] - ints[I_PHENO_STEP]) % bevery == 0):
-                boundary_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx, nby, bflags,
-                              cj, cx, cy)
-                if Q[Q_CABLE] > 0.5 and ints[I_CABLE_OFF] == 0:
-                    ints[I_NLINKS] = link_pass(P, Q, n, x, ctype, bin_start, bin_elems, nbx,
-                                               nby, lead, nlead, sel, links, cj, cx, cy, cd)
-            if ints[I_NLINKS] > 0:
-                ints[I_CAB_BROKEN] += cable_pass(P, Q, xi_t, P[P_XI_EXT], 2 * n, x, v, T, g,
-                                                 ctype, links)
-        nbad, ndiv, nfar = cell_pass(P, rdiv_t, n, x, v, xref, vm, ctype, motile, front, g, clen,
-                                     rcc, invrcc, rcc_ref, status, divflag, rng_buf,
+                boundary_pass(P, bp, n, x, ctype, scr.bin_start, scr.bin_elems,  # noqa: F821
+                              nbx, nby, scr.bflags, scr.cj, scr.cx, scr.cy)
+                if cp.enabled > 0.5 and ints[I_CABLE_OFF] == 0:
+                    ints[I_NLINKS] = link_pass(  # noqa: F821
+                        P, cp, n, x, ctype, scr.bin_start, scr.bin_elems, nbx, nby, scr.lead,
+                        nlead, scr.sel, st.links, scr.cj, scr.cx, scr.cy, scr.cd)
+            if NLATE > 0 and (ints[I_NLINKS] > 0 or NLATE > 1):  # noqa: F821
+                ints[I_CAB_BROKEN] += late_pass(P, tab, R, st, 2 * n)  # noqa: F821
+        nbad, ndiv, nfar = cell_pass(P, tab.R_div, n, x, v, st.xref, st.vm,  # noqa: F821
+                                     ctype, st.motile, st.front, st.g, st.clen, st.rcc,
+                                     st.invrcc, st.rcc_ref, st.status, st.divflag, rng_buf,
                                      ints[I_CURSOR])
         if nbad > 0:
+            status = st.status
             for c in range(n):
                 if status[c] != 0:
                     ints[I_ERR_CELL] = c
@@ -102,8 +117,9 @@ def _advance(P, Q, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t
                     return status[c]
         ints[I_CURSOR] += 2 * n
         if ndiv > 0:
-            _divide(P, ints, n, x, v, m, T, g, mext, links, vm, ctype, motile, front, tag,
-                    parent, clen, rcc, invrcc, divflag, rng_buf, divlog)
+            _divide(P, ints, n, x, v, st.m, st.T, st.g, st.mext, st.links, st.vm, ctype,
+                    st.motile, st.front, st.tag, st.parent, st.clen, st.rcc, st.invrcc,
+                    st.divflag, rng_buf, divlog)
             ints[I_REBUILD] = 1
         if nfar > 0:
             ints[I_REBUILD] = 1
@@ -111,46 +127,63 @@ def _advance(P, Q, fcontr_t, gfcontr_t, xi_t, inv_xi_t, mextra_t, fadh_t, gadh_t
     return OK
 
 
-
-def _copy(fn, name, glb):
-    f = types.FunctionType(fn.__code__, glb, name, fn.__defaults__)
-    f.__qualname__ = name
-    f.__module__ = fn.__module__
-    f.__doc__ = fn.__doc__
-    return f
-
-
 class Kernels:
-    """The step's kernels compiled for one thread (serial) or several (``prange``)."""
+    """The step's kernels for one set of rules, compiled for one thread (serial) or several
+    (``prange``): the force and late passes with the rules' terms composed
+    (``terms.compose``), the stages the rules supply, and the step ``advance``."""
 
-    def __init__(self, parallel: bool):
+    def __init__(self, parallel: bool, rules):
+        rules = tuple(rules)
+        for name in STAGE_RULES:
+            if terms.index(rules, name) < 0:
+                raise ValueError(f"the step needs the rule {name!r} (rules: "
+                                 f"{[r.name for r in rules]})")
+        key = terms.rules_key(rules)
+        cache = all(r.cacheable for r in rules)
         suffix = "_par" if parallel else "_ser"
 
-        def variant(fn, name):
-            return njit(parallel=parallel, cache=True)(
-                _copy(fn, name + suffix, dict(fn.__globals__)))
+        def variant(fn, name, **glb):
+            return njit(parallel=parallel, cache=cache)(
+                terms.bind(fn, name + suffix, **glb))
 
         self.parallel = parallel
+        self.rules = rules
+        force_terms, _ = terms.compose(rules)
+        late_terms, nlate = terms.compose(rules, late=True)
+        # The per-element loops are compiled without reference counting (numba's ``_nrt``
+        # off): every term gets the state's named tuple once per element, and counting its
+        # two dozen arrays in and out of each inlined term was 50 atomic operations per
+        # element and term (the pass ran 30x slower).  It also makes the compiler refuse a
+        # term that allocates: the loops only borrow views of arrays the caller holds.
+        self.force_range = njit(cache=cache, _nrt=False)(
+            terms.bind(forces._force_range, f"force_range_{key}", TERMS=force_terms))
+        self.late_range = njit(cache=cache, _nrt=False)(
+            terms.bind(forces._late_range, f"late_range_{key}", LATE=late_terms))
+        self.force_pass = variant(forces._force_pass, f"force_pass_{key}",
+                                  force_range=self.force_range)
+        self.late_pass = variant(forces._late_pass, f"late_pass_{key}",
+                                 late_range=self.late_range)
         self.build_neighbors = variant(neighbours._build_neighbors, "build_neighbors")
-        self.force_pass = variant(forces._force_pass, "force_pass")
         self.cell_pass = variant(cells._cell_pass, "cell_pass")
-        self.boundary_pass = variant(boundary._boundary_pass, "boundary_pass")
-        self.link_pass = variant(cable._link_pass, "link_pass")
-        self.cable_pass = variant(cable._cable_pass, "cable_pass")
-        glb = dict(globals())
-        glb.update(build_neighbors=self.build_neighbors, force_pass=self.force_pass,
-                   cell_pass=self.cell_pass, leader_pass=leaders.leader_pass,
-                   boundary_pass=self.boundary_pass, link_pass=self.link_pass,
-                   cable_pass=self.cable_pass)
-        self.advance = njit(cache=True)(_copy(_advance, "advance" + suffix, glb))
+        self.leader_pass = terms.stage(rules, "leaders")
+        self.boundary_pass = variant(terms.stage(rules, "boundary"), "boundary_pass")
+        self.link_pass = variant(terms.stage(rules, "links"), "link_pass")
+        self.advance = njit(cache=cache)(terms.bind(
+            _advance, f"advance{suffix}_{key}", build_neighbors=self.build_neighbors,
+            force_pass=self.force_pass, cell_pass=self.cell_pass, leader_pass=self.leader_pass,
+            boundary_pass=self.boundary_pass, link_pass=self.link_pass,
+            late_pass=self.late_pass, NLATE=nlate, own_leaders=terms.own(rules, "leaders"),
+            own_boundary=terms.own(rules, "boundary"), own_cable=terms.own(rules, "cable")))
 
 
-_VARIANTS: dict[bool, Kernels] = {}
+_VARIANTS: dict[tuple, Kernels] = {}
 
 
-def kernels(threads: int) -> Kernels:
-    """The kernels to use with this many threads (serial for one)."""
-    par = threads > 1
-    if par not in _VARIANTS:
-        _VARIANTS[par] = Kernels(par)
-    return _VARIANTS[par]
+def kernels(threads: int, rules=None) -> Kernels:
+    """The kernels to use with this many threads (serial for one) and these rules (default:
+    the registered ones, ``terms.registered()``)."""
+    rules = terms.registered() if rules is None else tuple(rules)
+    k = (threads > 1, terms.rules_key(rules))
+    if k not in _VARIANTS:
+        _VARIANTS[k] = Kernels(threads > 1, rules)
+    return _VARIANTS[k]
