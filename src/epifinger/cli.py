@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from . import __version__
+from .outdir import OutputRefused
 from .params import ConfigError
 
 DESCRIPTION = """\
@@ -106,6 +108,8 @@ def cmd_bench(args) -> int:
     for n in args.n:
         if n < 100:
             raise ConfigError(f"--n {n}: must be >= 100 particles")
+    if not (args.seconds > 0 and math.isfinite(args.seconds)):
+        raise ConfigError(f"--seconds {args.seconds:g}: must be a finite number of seconds > 0")
     results = [bench(n, threads=args.threads, seconds=args.seconds) for n in args.n]
     for r in results:
         if args.json:
@@ -132,10 +136,21 @@ def _common_run_args(p, config=True):
     p.add_argument("--protocol", choices=("fill", "proliferate"),
                    help="how the strip is prepared (overrides prepare.protocol)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
 
 
+def _folder(s: str) -> Path:
+    """An output folder's name: never empty (Path('') would be the working directory)."""
+    if not s.strip():
+        raise argparse.ArgumentTypeError("'': give the name of a folder")
+    return Path(s)
+
+
+OUTPUT_HELP = ("output folder: a new or empty one, or with --force one epifinger wrote "
+               "(docs/CLI.md)")
+FORCE_HELP = ("replace an existing output folder, if epifinger wrote it (or it is empty); "
+              "any other folder is refused (docs/CLI.md)")
 THREADS_HELP = "threads (default: NUMBA_NUM_THREADS); results do not depend on it"
 
 #: the one-line description of each command, shown under its usage by `COMMAND --help`
@@ -167,9 +182,21 @@ CONFIG_DESCRIPTION = ("Print the fully resolved configuration of a preset or a T
                       "starting point to edit (`epifinger config paper > my.toml`). ")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Bad arguments: one line in the form of every other refusal, exit 2 (no usage block).
+
+    ``epifinger run: argument --threads: invalid int value: 'x' (epifinger run --help)``; the
+    sub-commands' parsers are of this class too (``add_subparsers`` makes them so).
+    """
+
+    def error(self, message):
+        print(f"{self.prog}: {message} ({self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="epifinger", description=DESCRIPTION, epilog=EPILOG,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = OneLineParser(prog="epifinger", description=DESCRIPTION, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--version", action="version", version=f"epifinger {__version__}",
                     help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -177,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)",
                        description=RUN_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.add_argument("--from", dest="from_dir", type=Path,
                    help="start from the strip prepared in this folder (`epifinger prepare`)")
@@ -186,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from",
                        description=PREPARE_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.set_defaults(func=cmd_prepare, until=None)
 
     p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint",
@@ -202,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=BRANCH_DESCRIPTION)
     p.add_argument("source", type=Path, metavar="RUN", help="a completed run folder")
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.set_defaults(func=cmd_branch)
 
@@ -232,9 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures",
                        description=DEMO_DESCRIPTION)
-    p.add_argument("-o", "--output", type=Path, default=Path("demo_out"),
+    p.add_argument("-o", "--output", type=_folder, default=Path("demo_out"),
                    help="output folder (default: demo_out)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_demo)
@@ -256,14 +283,18 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ConfigError as e:
-        print(f"epifinger: error: {e}", file=sys.stderr)
+    except (ConfigError, OutputRefused) as e:
+        print(f"epifinger {args.command}: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as e:  # its text says what happened ("blow-up at step ...")
         print(f"epifinger: {e}", file=sys.stderr)
         return EXIT_BLOWUP
-    except KeyboardInterrupt:
-        print("epifinger: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # (a run's driver checkpoints and returns instead)
+        out = getattr(args, "output", None)
+        hint = (f"; `epifinger resume {out}` goes on from its last checkpoint, if it has one"
+                if out is not None and args.command in ("run", "prepare", "branch", "demo")
+                else "")
+        print(f"epifinger {args.command}: interrupted{hint}", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

@@ -32,6 +32,7 @@ from .engine import Simulation, SimulationError, check_threads, division_probabi
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
+from .outdir import OutputRefused, Replacement, check_output
 from .params import Config, ConfigError
 from .protocols import initial_state, remove_overlaps
 from .step import layout as lay
@@ -47,7 +48,9 @@ STRIP_FILE = "strip.npz"
 
 
 class OutputExists(ConfigError):
-    """The output folder exists and ``force`` was not given."""
+    """The output folder may not be used: it exists and ``force`` was not given, or ``force``
+    was given for a folder epifinger did not write, or it is a protected path
+    (:func:`epifinger.outdir.check_output`)."""
 
 
 @dataclass
@@ -82,15 +85,18 @@ def _steps(t: float, dt: float) -> int:
 FOLDER_FILE = "folder.json"  # {"kind": "prepare" | "run"}: what `resume` should do
 
 
-def _new_folder(out: Path, force: bool, kind: str) -> None:
-    if out.exists():
-        if not force:
-            raise OutputExists(f"output folder {str(out)!r} exists; use --force to overwrite it")
-        if not out.is_dir():
-            raise ConfigError(f"output {str(out)!r} is a file, not a folder")
-        shutil.rmtree(out)
+def _claim(out: Path, force: bool) -> None:
+    """The output rule of :mod:`epifinger.outdir` (``replace``), as a ConfigError."""
     try:
-        out.mkdir(parents=True)
+        check_output(out, "replace", force=force, kind="run")
+    except OutputRefused as e:
+        raise OutputExists(str(e)) from None
+
+
+def _new_folder(out: Path, kind: str) -> None:
+    """Mark the (new, empty) folder ``out`` as a ``kind`` folder: what `resume` should do."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ConfigError(f"cannot create the output folder {str(out)!r}: {e.strerror}") from None
     _write_json(out / FOLDER_FILE, {"kind": kind, "version": __version__})
@@ -255,6 +261,14 @@ class _Driver:
                     "events_applied": list(m.get("events_log", [])),
                 },
             })
+        bf = m.get("branched_from")
+        if bf is not None:  # this folder's own part, from the branch time (`epifinger branch`)
+            own_wall = wall - bf["wall_time_s"]
+            data["branch"] = {
+                "from": bf["run"], "time": bf["time"], "steps": self.sim.step - bf["step"],
+                "wall_time_s": own_wall,
+                "particle_steps_per_s": (m["particle_steps"] - bf["particle_steps"]) / own_wall
+                if own_wall > 0 else 0.0}
         if message:
             data["message"] = message
         _write_json(self.folder / "summary.json", data)
@@ -512,7 +526,15 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     """
     out = Path(out)
     check_threads(threads)  # before the folder: a refused --threads leaves nothing behind
-    _new_folder(out, force, "prepare")
+    _claim(out, force)
+    with Replacement(out, keep_on=(SimulationError,)) as work:
+        res = _prepare_in(work, cfg, quiet, threads)
+    res.path = out
+    return res
+
+
+def _prepare_in(out: Path, cfg: Config, quiet: bool, threads: int | None) -> RunResult:
+    _new_folder(out, "prepare")
     (out / "config.toml").write_text(to_toml(cfg))
     cfg = preparation_config(cfg)
     rng = phase_rng(cfg.run.seed, PHASE_PREPARE)
@@ -576,6 +598,7 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
     """
     out = Path(out)
     check_threads(threads)
+    _claim(out, force)
     if from_dir is not None:
         from_dir = Path(from_dir)
         if not (from_dir / STRIP_FILE).is_file() and (from_dir / "strip" / STRIP_FILE).is_file():
@@ -588,7 +611,15 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
             raise ConfigError(f"--from {str(from_dir)!r}: no prepared strip there (expected "
                               f"{from_dir / STRIP_FILE}; make one with `epifinger prepare`)")
         _check_strip(cfg, load_config(from_dir), from_dir)
-    _new_folder(out, force, "run")
+    with Replacement(out, keep_on=(SimulationError,)) as work:
+        res = _run_in(work, cfg, from_dir, quiet, threads)
+    res.path = out
+    return res
+
+
+def _run_in(out: Path, cfg: Config, from_dir: Path | None, quiet: bool,
+            threads: int | None) -> RunResult:
+    _new_folder(out, "run")
     (out / "config.toml").write_text(to_toml(cfg))
     if from_dir is not None:
         (out / "strip").mkdir()
@@ -630,6 +661,10 @@ def resume(out: str | Path, until: float | None = None, quiet: bool = False,
     if until is not None:
         cfg = cfg.replace(run={"until": until})
     kind = _folder_kind(out)
+    if until is not None and kind == "prepare":
+        raise ConfigError(f"resume --until: {str(out)!r} is a preparation folder, which runs "
+                          "until its cell count is steady (prepare.max_time at most); --until "
+                          "applies to run folders")
     ck = checkpoint_path(out)
     if not ck.is_file():
         strip = out / "strip"
@@ -718,18 +753,21 @@ def branch(src: str | Path, cfg: Config, out: str | Path, force: bool = False,
     events to the same state with the same generator, so ``out`` is bitwise that run
     (``tests/test_restart.py``), for the cost of the steps after the branch time only.  The
     checkpoint's ``branched_from`` says where it came from; ``summary.json``'s wall time and
-    particle-steps, like the state's, count from the release, the source's steps included.
+    particle-steps, like the state's, count from the release, the source's steps included, and
+    its ``branch`` entry (like the returned RunResult) counts the branch's own steps and time.
+    The source's figures, fields, movies and snapshots are not copied: they describe it.
     """
     src, out = Path(src), Path(out)
     check_threads(threads)
+    _claim(out, force)
     if not (src / "config.toml").is_file() or _folder_kind(src) != "run":
-        raise ConfigError(f"branch: {str(src)!r} is not a run folder")
+        raise ConfigError(f"{str(src)!r} is not a run folder")
     try:
         done = json.loads((src / "summary.json").read_text()).get("exit_reason") == "completed"
     except (OSError, ValueError):
         done = False
     if not done or not checkpoint_path(src).is_file():
-        raise ConfigError(f"branch: the run {str(src)!r} has not completed (resume it first)")
+        raise ConfigError(f"the run {str(src)!r} has not completed (resume it first)")
     state, meta = load_state(checkpoint_path(src))
     src_cfg = load_config(src)
     t_b = (int(state.ints[I_STEP]) - meta["origin_step"]) * src_cfg.run.dt
@@ -738,21 +776,26 @@ def branch(src: str | Path, cfg: Config, out: str | Path, force: bool = False,
         raise ConfigError(f"branch from {str(src)!r}: {why}")
     a, b = src.resolve(), out.resolve()
     if a == b or b in a.parents or a in b.parents:
-        raise ConfigError(f"branch: {str(out)!r} and {str(src)!r} lie in each other")
-    if out.exists() and not force:
-        raise OutputExists(f"output folder {str(out)!r} exists; use --force to overwrite it")
-    # built beside ``out`` and renamed into place: a folder named ``out`` is always whole
-    tmp = out.with_name(out.name + ".branching")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    shutil.copytree(src, tmp, ignore=shutil.ignore_patterns("*.tmp", ".lock"))
-    (tmp / "config.toml").write_text(to_toml(cfg))
-    meta["branched_from"] = {"run": str(a), "time": t_b}
-    save_state(checkpoint_path(tmp), state, meta)
-    summary = json.loads((tmp / "summary.json").read_text())
-    summary["exit_reason"] = "running"  # not done until resumed to cfg's end
-    _write_json(tmp / "summary.json", summary)
-    if out.exists():
-        shutil.rmtree(out)
-    os.replace(tmp, out)
-    return resume(out, quiet=quiet, threads=threads)
+        raise ConfigError(f"{str(out)!r} and {str(src)!r} lie in each other")
+    with Replacement(out, keep_on=(SimulationError,)) as work:
+        # the source's run, not its pictures: figures, fields, movies and snapshots describe
+        # the source and are not copied
+        shutil.copytree(src, work, dirs_exist_ok=True, ignore=shutil.ignore_patterns(
+            "*.tmp", ".lock", "figures", "fields", "movie*.mp4", "movie*.gif", "snapshot*.png"))
+        (work / "config.toml").write_text(to_toml(cfg))
+        meta["branched_from"] = {"run": str(a), "time": t_b, "step": int(state.ints[I_STEP]),
+                                 "wall_time_s": meta["wall_time_s"],
+                                 "particle_steps": meta["particle_steps"]}
+        save_state(checkpoint_path(work), state, meta)
+        summary = json.loads((work / "summary.json").read_text())
+        summary["exit_reason"] = "running"  # not done until resumed to cfg's end
+        _write_json(work / "summary.json", summary)
+        res = resume(work, quiet=quiet, threads=threads)
+    res.path = out
+    # the report line counts the branch's own steps and stepping time (summary.json's
+    # "branch" entry too); the totals from the release stay in summary.json
+    res.steps -= int(state.ints[I_STEP]) - meta["origin_step"]
+    res.wall_time_s -= meta["branched_from"]["wall_time_s"]
+    res.message = (res.message + "; " if res.message else "") + \
+        f"branched from {str(src)!r} at t = {t_b:g}"
+    return res
