@@ -258,3 +258,16 @@ def test_argparse_errors_are_one_line_in_the_same_form(capsys):
     assert "usage" not in line
     rc = _rc(["no-such-command"])
     _one_line_refusal(capsys, rc, "epifinger: ", "no-such-command", "epifinger --help")
+
+
+def test_run_from_a_strip_refuses_protocol_and_notes_prepare_keys(strip, tmp_path, capsys):
+    rc = main(["run", "demo", *SETS, "--from", str(strip), "--protocol", "fill", "-o",
+               str(tmp_path / "r")])
+    _one_line_refusal(capsys, rc, "epifinger run: ", "--protocol fill", "--from")
+    assert not (tmp_path / "r").exists()
+    run_sets = sum((["--set", s] for s in TINY if not s.startswith("prepare.")), [])
+    rc = main(["run", "demo", *run_sets, "--from", str(strip), "--set", "prepare.density=1.1",
+               "-o", str(tmp_path / "r"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 0 and err == ["epifinger run: note: prepare.density take no effect with "
+                               "--from (the strip is prepared already)"]

@@ -63,6 +63,14 @@ def _report(res, quiet: bool) -> int:
 
 def cmd_run(args) -> int:
     from .runner import run
+    if args.from_dir is not None:
+        if args.protocol:
+            raise ConfigError(f"--protocol {args.protocol}: the strip of --from is prepared "
+                              "already; --protocol applies to a strip prepared by this command")
+        unused = [s.split("=", 1)[0] for s in args.set or [] if s.startswith("prepare.")]
+        if unused:  # kept in config.toml (the config is whole), but it cannot act
+            print(f"epifinger run: note: {', '.join(unused)} take no effect with --from (the "
+                  "strip is prepared already)", file=sys.stderr)
     cfg = _config(args)
     return _report(run(cfg, args.output, from_dir=args.from_dir, force=args.force,
                        quiet=args.quiet, threads=args.threads), args.quiet)
