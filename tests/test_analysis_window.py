@@ -153,9 +153,9 @@ def test_fields_command_writes_netcdf_csv_png_and_refuses_bad_arguments(tmp_path
     write_trajectory(run / "trajectory.gsd", _frames())
     assert main(["fields", str(run), "--time", "12", "--grid", "2"]) == 0
     out = capsys.readouterr().out.split()
-    assert [p.rsplit("/", 1)[-1] for p in out] == ["fields_t12.nc", "fields_t12.csv",
-                                                   "fields_t12.png"]
-    with xr.open_dataset(run / "fields" / "fields_t12.nc") as ds:
+    stem = "fields_t12_grid2_window10"  # every option that changes the files names them
+    assert [p.rsplit("/", 1)[-1] for p in out] == [f"{stem}.nc", f"{stem}.csv", f"{stem}.png"]
+    with xr.open_dataset(run / "fields" / f"{stem}.nc") as ds:
         full = ds["count"].values == 8
         np.testing.assert_allclose(ds["vx"].values[full],
                                    (0.1 + 0.02 * ds["y"].values[:, None] + 0 * ds["x"].values

@@ -114,14 +114,18 @@ def blowup_cause(cfg: Config, speed: float, xi: float, types=(REGULAR,)) -> str:
                                 f"below its default {d:g}: a tiny friction makes v = F/xi huge; "
                                 f"raise {key}"))
     d_dt = defaults.run.dt
+    # the advice quotes this config's step: a preset may run below the built-in default (the
+    # sN presets and demo at 0.0025, half of it), and going back up to the default is no cure
     suspects.append((dt / d_dt, f"the time step {dt_key} = {dt:g} t0 is {dt / d_dt:.3g} times "
-                                f"its default {d_dt:g}: the explicit step overshoots; reduce it"))
+                                f"its default (the built-in {d_dt:g}; a preset may set less): "
+                                f"the explicit step overshoots; reduce it below {dt:g} t0, e.g. "
+                                f"to {dt / 2:g}"))
     forces = [(_value(cfg, k) / _value(defaults, k), k) for k in _FORCE_KEYS
               if _value(defaults, k) > 0]
     r, k = max(forces)
     suspects.append((r, f"the force {k} = {_value(cfg, k):g} F0 is {r:.3g} times its default "
-                        f"{_value(defaults, k):g}: forces that strong need a smaller run.dt "
-                        f"or lower {k}"))
+                        f"{_value(defaults, k):g}: forces that strong need a run.dt below this "
+                        f"run's {dt:g} t0, or lower {k}"))
     factor, text = max(suspects, key=lambda s: s[0])
     if factor < _FAR_OFF:
         text = (f"no friction, time step or force is far from its default; the step is "

@@ -551,6 +551,10 @@ EVENT_ACTIONS = ("remove_leaders", "remove_cable", "remove_boundary", "forbid_le
 class EventParams(_Section):
     """One event of a run (a ``[[events]]`` table), applied at the step of time ``at``.
 
+    ``at`` must not be after ``run.until`` (:class:`Config` refuses it: it would never act); an
+    event at ``run.until`` acts after the last frame, on the final state only (the checkpoint
+    a ``resume --until`` or ``branch`` goes on from).
+
     Actions: ``remove_leaders`` demotes every leader (and, with ``forbid_radius`` > 0, forbids new
     leaders within that distance of where each one was); ``remove_cable`` deletes the cable's
     links and builds none after; ``remove_boundary`` makes every boundary cell regular and
@@ -558,7 +562,8 @@ class EventParams(_Section):
     within ``radius`` of (``x``, ``y``); ``stop_leaders`` stops the selection of new leaders.
     """
 
-    at: float = param(610.0, "time of the event, counted from the release", "t0", lo=0.0)
+    at: float = param(610.0, "time of the event, counted from the release (at most run.until)",
+                      "t0", lo=0.0)
     action: str = param("remove_leaders", "what happens", choices=EVENT_ACTIONS)
     forbid_radius: float = param(0.0, "remove_leaders: no new leader within this distance of a "
                                  "removed leader's centre (0: none forbidden)", "l0", lo=0.0)
@@ -637,6 +642,17 @@ class Config:
         if p.protocol == "fill" and p.start_density > p.density:
             raise ConfigError(f"prepare.start_density = {p.start_density} must be <= "
                               f"prepare.density = {p.density}")
+        until = self.run.until
+        for k, e in enumerate(self.events):
+            # an event at run.until acts after the last frame: the trajectory does not show
+            # it, but the final state (checkpoint), summary.json's events_applied and a
+            # `resume --until` or `branch` that goes on from there do; one after it never acts
+            if isinstance(e, EventParams) and e.at > until:
+                raise ConfigError(
+                    f"events[{k}].at = {e.at:g} ({e.action}) is after run.until = {until:g}, so "
+                    f"it would never act: give events[{k}].at from 0 to {until:g} (at "
+                    f"{until:g} it acts after the last frame, on the final state only), or "
+                    f"run.until >= {e.at:g}")
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Config:

@@ -1,8 +1,13 @@
-"""``epifinger analyze``, ``epifinger figures`` and ``epifinger movie``.
+"""``epifinger analyze``, ``fields``, ``figures``, ``movie`` and ``compare``.
 
-:func:`add_parsers` adds the three subcommands to the top-level parser; :func:`main` builds a
+:func:`add_parsers` adds the subcommands to the top-level parser; :func:`main` builds a
 standalone parser with the same subcommands (for tests and ``python -m``). Every command returns
-an exit code: 0 on success, 2 on bad input (one line on stderr, no traceback).
+an exit code: 0 on success, 2 on bad input (one line on stderr, no traceback; ``compare``: 1
+when the two trajectories differ). An input that could not take effect (a time outside the
+run's frames, a window reaching before its first frame, a grid or pixel larger than the box,
+``--every`` beyond the frames) is refused, naming the option and the range it may take; where a
+refusal would be wrong (``movie --cable`` on a run without cable links, a time between two
+frames) a line on stderr says what is done instead.
 """
 
 from __future__ import annotations
@@ -13,21 +18,89 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 # (both live in .runinfo, below render, which uses them too; run_d_max stays importable here)
 from .runinfo import no_finger_reason, run_d_max
 from .window import DEFAULT_WINDOW, check_window, windowed_frame
 
 __all__ = ["add_parsers", "main", "analyze_run", "fields_run", "run_d_max",
-           "write_demo_outputs"]
+           "write_demo_outputs", "frame_index"]
 
 
 class _BadInput(Exception):
     pass
 
 
-def _fail(msg: str) -> int:
-    print(f"epifinger: error: {msg}", file=sys.stderr)
+def _fail(msg: str, command: str = "") -> int:
+    """One line on stderr, ``epifinger: error: COMMAND: MSG`` (as the commands' argument
+    errors, :func:`_one_line_errors`); exit code 2."""
+    who = f"{command}: " if command else ""
+    print(f"epifinger: error: {who}{msg}", file=sys.stderr)
     return 2
+
+
+def _note(msg: str) -> None:
+    print(f"epifinger: note: {msg}", file=sys.stderr)
+
+
+def _warn(msg: str) -> None:
+    print(f"epifinger: warning: {msg}", file=sys.stderr)
+
+
+def _eps(t) -> float:
+    """Float slack for comparing times [t0] (times are sums of steps)."""
+    return 1e-9 * max(1.0, float(np.max(np.abs(t)))) if len(t) else 1e-9
+
+
+def run_span(traj) -> str:
+    """The run's frames in words: ``frames at t = 0-420 t0, every 2 t0``."""
+    t = traj.times
+    if len(t) == 1:
+        return f"one frame, at t = {t[0]:g} t0"
+    every = float(np.median(np.diff(t)))
+    return f"frames at t = {t.min():g}-{t.max():g} t0, every {every:g} t0"
+
+
+def frame_index(traj, time: float | None, option: str = "--time", notes: bool = True) -> int:
+    """The frame of ``time`` [t0] for a command's ``option`` (the last frame when None).
+
+    A time outside the run's frames (before the first or after the last, beyond float slack)
+    raises ``_BadInput`` naming the option and the run's range; a time between two frames uses
+    the nearest one (the earlier at a tie) and, with ``notes``, says so on stderr.
+    """
+    t = traj.times
+    if len(t) == 0:
+        raise _BadInput(f"{traj.path} holds no frames")
+    if time is None:
+        return len(t) - 1
+    eps = _eps(t)
+    if not math.isfinite(time) or time < t.min() - eps or time > t.max() + eps:
+        raise _BadInput(f"{option} {time:g}: outside the run ({run_span(traj)}); give a time "
+                        f"from {t.min():g} to {t.max():g}")
+    k = int(np.argmin(np.abs(t - time)))
+    if notes and abs(t[k] - time) > eps:
+        _note(f"{option} {time:g}: no frame at that time; the nearest frame, t = {t[k]:g} t0, "
+              f"is used ({run_span(traj)})")
+    return k
+
+
+def _check_window(traj, k: int, window: float | None) -> float:
+    """The window [t0] of frame ``k``: the default (None) as it is; a window the user gave that
+    reaches before the run's first frame is refused, naming the longest one possible."""
+    if window is None:
+        return DEFAULT_WINDOW
+    try:
+        check_window(window)
+    except ValueError as e:
+        raise _BadInput(f"--window: {e}") from None
+    t = traj.times
+    span = float(t[k] - t.min())
+    if window > span + _eps(t):
+        raise _BadInput(f"--window {window:g}: longer than the run before the frame at "
+                        f"t = {t[k]:g} t0 ({run_span(traj)}): it would reach before the first "
+                        f"frame; give a window from 0 to {span:g} t0")
+    return float(window)
 
 
 def _open(out: str):
@@ -75,7 +148,7 @@ def _clean(v, key: str | None = None):
 
 def analyze_run(out: str, time: float | None = None, *, require_leader: bool = True,
                 d_max: float | None = None, explain: bool = False,
-                window: float = DEFAULT_WINDOW) -> dict:
+                window: float | None = None, notes: bool = False) -> dict:
     """The metrics of every finger at ``time`` (default: the last frame) as a plain dict.
 
     Keys: ``time``, ``step``, ``fingers`` (list of :func:`claims.finger_metrics` dicts: ``length``,
@@ -87,8 +160,11 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     ``d_max`` defaults to the run's ``analysis.D_max``. With ``explain``, a frame without a
     finger adds ``no_finger`` (why, in words). Speeds and orientations are those of the cells'
     displacements over ``window`` t0 before the time, tractions the mean over the same frames
-    (:mod:`.window`; 0: the frame's instantaneous values). Raises ``_BadInput`` for a missing
-    run, a time outside the run or a negative window.
+    (:mod:`.window`; 0: the frame's instantaneous values; None: the default 10 t0, shorter
+    near the start of the run, where the window begins at the first frame). Raises
+    ``_BadInput`` for a missing run, a time outside the run's frames, or a window that is
+    negative or reaches before the first frame. ``notes``: say on stderr which frame a time
+    between two frames uses.
     """
     from . import claims
     from .front import analyze_front
@@ -97,15 +173,10 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     if d_max is None:
         d_max = run_d_max(traj.path)
     with traj:
-        try:
-            k = traj.index_at(time)
-        except ValueError as e:
-            raise _BadInput(str(e)) from None
+        k = frame_index(traj, time, notes=notes)
+        window = _check_window(traj, k, window)
         hist = claims.leader_history(traj, k)
-        try:
-            fr = windowed_frame(traj, k, window)
-        except ValueError as e:
-            raise _BadInput(f"--window: {e}") from None
+        fr = windowed_frame(traj, k, window)
         fa = analyze_front(fr, leader_ids=hist, require_leader=require_leader, d_max=d_max)
         why = (no_finger_reason(traj, k, fa, hist, require_leader)
                if explain and not fa.fingers else None)
@@ -137,9 +208,9 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
 def _cmd_analyze(args) -> int:
     try:
         res = analyze_run(args.out, args.time, require_leader=not args.any_bump,
-                          explain=not args.json, window=args.window)
+                          explain=not args.json, window=args.window, notes=True)
     except _BadInput as e:
-        return _fail(str(e))
+        return _fail(str(e), "analyze")
     if args.json:
         print(json.dumps(res))
         return 0
@@ -171,6 +242,24 @@ def _cmd_analyze(args) -> int:
     return 0
 
 
+def _output_folder(folder, kind: str, *, option: str, command: str,
+                   default: bool) -> Path:
+    """Check the folder a command writes its files into (:func:`epifinger.outdir.check_output`,
+    mode ``files``): new, empty, or one epifinger wrote.  A default folder (``RUN/figures``,
+    ``RUN/fields``) written before folders carried a marker, holding only files of its kind, is
+    taken as epifinger's and marked."""
+    from ..outdir import OutputRefused, check_output, folder_kind, mark_folder, unknown_entries
+
+    p = Path(folder)
+    if (default and p.is_dir() and folder_kind(p) is None and any(p.iterdir())
+            and not unknown_entries(p, kind)):
+        mark_folder(p, kind)
+    try:
+        return check_output(p, "files", kind=kind, option=option, command=command)
+    except OutputRefused as e:
+        raise _BadInput(str(e)) from None
+
+
 def _cmd_figures(args) -> int:
     from ..render.figures import render_figures
     from ..render.movie import time_label
@@ -178,9 +267,14 @@ def _cmd_figures(args) -> int:
     try:
         traj = _open(args.out)
         with traj:
-            traj.index_at(args.time)
-    except (_BadInput, ValueError) as e:
-        return _fail(str(e))
+            frame_index(traj, args.time)
+            if args.t_removal is not None:
+                frame_index(traj, args.t_removal, "--t-removal", notes=False)
+            folder = traj.path.parent / "figures"
+        _output_folder(folder, "figures", option="figures folder", default=True,
+                       command="")
+    except _BadInput as e:
+        return _fail(str(e), "figures")
     rep = render_figures(args.out, args.time, t_removal=args.t_removal)
     print(f"figures of {args.out} at {time_label(rep.time)} (PNG, PDF and CSV each):")
     for name, paths in rep.written.items():
@@ -194,35 +288,117 @@ def _cmd_figures(args) -> int:
     return 0
 
 
+def _movie_output(args, traj) -> Path | None:
+    """The movie file of ``-o FILE`` checked (None: the default ``RUN/movie_<color>.mp4``).
+
+    A FILE that is a folder is refused; an existing FILE is replaced only with ``--force``. The
+    default file of a run folder is epifinger's and is replaced; next to a bare GSD file (no
+    epifinger folder around it) it needs ``--force`` too.
+    """
+    from ..outdir import folder_kind
+
+    if args.output is None:
+        default = traj.path.parent / f"movie_{args.color}.mp4"
+        if default.exists() and not args.force and folder_kind(default.parent) is None:
+            raise _BadInput(f"{default} exists and is not in an epifinger folder; use --force "
+                            "to replace it, or -o FILE")
+        if default.is_dir():
+            raise _BadInput(f"{default} is a folder, not a file; give -o FILE")
+        return None
+    out = Path(args.output)
+    if out.is_dir():
+        raise _BadInput(f"-o {args.output}: is a folder, not a file; give the movie's file "
+                        "name (FILE.mp4 or FILE.gif)")
+    if out.exists() and not args.force:
+        raise _BadInput(f"-o {args.output}: the file exists; use --force to replace it")
+    return out
+
+
+def _movie_checks(args, traj) -> None:
+    """Options that could not take effect on this run: refused (or, for --cable, a warning)."""
+    n = len(traj)
+    if n > 1 and args.every >= n:
+        raise _BadInput(f"--every {args.every}: the run has {n} frames, so the movie would hold "
+                        f"only the first; give K from 1 to {n - 1}")
+    if args.resolution is not None and args.size is not None:
+        raise _BadInput("--resolution and --size both set the pixel size: give one (--size "
+                        "is used only without --resolution)")
+    first = traj[0]
+    side = min(first.Lx, first.Ly)
+    if args.resolution is not None and args.resolution > side / 16:
+        raise _BadInput(f"--resolution {args.resolution:g}: coarser than the box "
+                        f"({first.Lx:g} x {first.Ly:g} l0) can show (fewer than 16 pixels "
+                        f"across); give a pixel size from 0 to {side / 16:g} l0")
+    if args.cable and not _has_bonds(traj.path):
+        _warn(f"--cable: {traj.path} holds no cable links in any frame (cable.enabled = false, "
+              "or no boundary cells); nothing to draw")
+
+
+def _has_bonds(path) -> bool:
+    import gsd.fl
+
+    with gsd.fl.open(str(path), "r") as f:
+        for k in range(f.nframes):
+            if f.chunk_exists(frame=k, name="bonds/N") and \
+                    int(f.read_chunk(frame=k, name="bonds/N")[0]) > 0:
+                return True
+    return False
+
+
 def _cmd_movie(args) -> int:
     from ..render.movie import MOVIE_FORMATS, render_movie
 
     if args.fps < 1:
-        return _fail(f"--fps must be an integer >= 1, got {args.fps}")
+        return _fail(f"--fps must be an integer >= 1, got {args.fps}", "movie")
     if args.every < 1:
-        return _fail(f"--every must be an integer >= 1 (use every K-th frame), got {args.every}")
-    if args.size < 16:
-        return _fail(f"--size must be at least 16 pixels, got {args.size}")
-    if args.output is not None and Path(args.output).suffix.lower() not in MOVIE_FORMATS:
+        return _fail(f"--every must be an integer >= 1 (use every K-th frame), got "
+                     f"{args.every}", "movie")
+    if args.size is not None and args.size < 16:
+        return _fail(f"--size must be at least 16 pixels, got {args.size}", "movie")
+    if args.output is not None and Path(args.output).suffix.lower() not in MOVIE_FORMATS \
+            and not Path(args.output).is_dir():
         return _fail(f"-o {args.output}: the movie is written as MP4 or GIF; give a file name "
-                     f"ending in {' or '.join(MOVIE_FORMATS)}")
+                     f"ending in {' or '.join(MOVIE_FORMATS)}", "movie")
     try:
-        _open(args.out).close()
+        traj = _open(args.out)
+        with traj:
+            output = _movie_output(args, traj)
+            _movie_checks(args, traj)
     except _BadInput as e:
-        return _fail(str(e))
+        return _fail(str(e), "movie")
     try:
-        path = render_movie(args.out, args.output, color=args.color, fps=args.fps,
-                            cable=args.cable, resolution=args.resolution, size=args.size,
+        path = render_movie(args.out, output, color=args.color, fps=args.fps,
+                            cable=args.cable, resolution=args.resolution,
+                            size=1080 if args.size is None else args.size,
                             every=args.every, legend=not args.no_legend,
                             progress=None if not args.quiet else False)
     except ValueError as e:
-        return _fail(str(e))
+        return _fail(str(e), "movie")
     except (OSError, RuntimeError) as e:  # ffmpeg could not write the file
         lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
         return _fail(f"cannot write the movie {args.output or ''}: "
-                     f"{lines[-1] if lines else type(e).__name__}".replace("  ", " "))
+                     f"{lines[-1] if lines else type(e).__name__}".replace("  ", " "), "movie")
     print(path)
     return 0
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, compare_json, frame_count
+
+    try:
+        diff = compare(args.a, args.b)
+        n = frame_count(args.a)
+    except FileNotFoundError as e:
+        return _fail(str(e), "compare")
+    except Exception as e:  # unreadable or not a GSD file
+        return _fail(f"cannot read {args.a} or {args.b}: {e}", "compare")
+    if args.json:
+        print(compare_json(args.a, args.b, diff, n))
+    elif diff is None:
+        print(f"equal: {n} frames, every chunk the same bytes")
+    else:
+        print(f"differ: {diff.line()}")
+    return 0 if diff is None else 1
 
 
 def _nonnegative_float(s):
@@ -244,44 +420,65 @@ def _one_line_errors(p) -> None:
 
 
 def _window_option(p) -> None:
-    p.add_argument("--window", type=_nonnegative_float, default=DEFAULT_WINDOW, metavar="W",
+    p.add_argument("--window", type=_nonnegative_float, default=None, metavar="W",
                    help="velocities as cell displacements over the W t0 before the time, "
                    "tractions averaged over those frames (docs/ANALYSIS.md); 0: the frame's "
-                   f"instantaneous values (default {DEFAULT_WINDOW:g})")
+                   f"instantaneous values; at most the time since the first frame (default "
+                   f"{DEFAULT_WINDOW:g}, from the first frame when the run is shorter)")
 
 
-def fields_run(out: str, time: float | None = None, *, window: float = DEFAULT_WINDOW,
-               grid: float = 2.0, output: str | None = None) -> list[Path]:
+def fields_name(time: float, grid: float, window: float) -> str:
+    """The stem of the files of ``epifinger fields``: every option that changes them, e.g.
+    ``fields_t100_grid2_window10``."""
+    from ..render.figures import time_tag
+
+    return f"fields_{time_tag(time)}_grid{grid:g}_window{window:g}"
+
+
+def fields_run(out: str, time: float | None = None, *, window: float | None = None,
+               grid: float = 2.0, output: str | None = None, notes: bool = False) -> list[Path]:
     """Write the coarse fields of run ``out`` at ``time``: NetCDF, CSV and PNG; returns the paths.
 
-    See :func:`epifinger.analysis.fields.coarse_fields`. Raises ``_BadInput`` for a missing run,
-    a time outside it, a negative window or a grid <= 0, before anything is written.
+    The files are ``fields_tT_gridL_windowW.nc``, ``.csv`` and ``.png`` (:func:`fields_name`)
+    in ``output`` (default ``OUT/fields``), so fields of other times, grids or windows never
+    overwrite each other. See :func:`epifinger.analysis.fields.coarse_fields`. Raises
+    ``_BadInput`` before anything is written for a missing run, a time outside its frames, a
+    window that is negative or reaches before the first frame (None: the default 10 t0), a grid
+    <= 0 or larger than the box, or an output folder that holds files epifinger did not write.
     """
+    from ..outdir import folder_kind, mark_folder
     from .fields import coarse_fields
 
-    try:
-        check_window(window)
-        if not (float(grid) > 0 and math.isfinite(grid)):
-            raise ValueError(f"--grid {grid}: must be a box side in l0 > 0")
-    except ValueError as e:
-        raise _BadInput(str(e)) from None
+    if not (float(grid) > 0 and math.isfinite(grid)):
+        raise _BadInput(f"--grid {grid}: must be a box side in l0 > 0")
+    if window is not None:
+        try:
+            check_window(window)
+        except ValueError as e:
+            raise _BadInput(f"--window: {e}") from None
     traj = _open(out)
     with traj:
-        try:
-            k = traj.index_at(time)
-        except ValueError as e:
-            raise _BadInput(str(e)) from None
+        k = frame_index(traj, time, notes=notes)
+        window = _check_window(traj, k, window)
         fr = windowed_frame(traj, k, window)
         d_max = run_d_max(traj.path)
         folder = Path(output) if output else traj.path.parent / "fields"
+    side = min(fr.Lx, fr.Ly)
+    if grid > side:
+        raise _BadInput(f"--grid {grid:g}: larger than the box ({fr.Lx:g} x {fr.Ly:g} l0), "
+                        f"whose fields would be one box; give a box side from 0 to {side:g} l0")
+    _output_folder(folder, "fields", option="-o" if output else "fields folder",
+                   default=not output, command="")
     f = coarse_fields(fr, grid, window=window)
     from ..render.fields import plot_fields
-    from ..render.figures import time_tag
 
-    stem = folder / f"fields_{time_tag(fr.time)}"
+    folder.mkdir(parents=True, exist_ok=True)
+    if folder_kind(folder) is None:
+        mark_folder(folder, "fields")
+    stem = folder / fields_name(fr.time, grid, window)
     paths = f.write(stem)
     fig = plot_fields(fr, f, d_max=d_max)
-    png = stem.with_suffix(".png")
+    png = stem.with_name(stem.name + ".png")
     fig.savefig(png, dpi=150)
     import matplotlib.pyplot as plt
     plt.close(fig)
@@ -291,9 +488,9 @@ def fields_run(out: str, time: float | None = None, *, window: float = DEFAULT_W
 def _cmd_fields(args) -> int:
     try:
         paths = fields_run(args.out, args.time, window=args.window, grid=args.grid,
-                           output=args.output)
+                           output=args.output, notes=True)
     except _BadInput as e:
-        return _fail(str(e))
+        return _fail(str(e), "fields")
     for p in paths:
         print(p)
     return 0
@@ -317,7 +514,8 @@ def _int(s: str) -> int:
 
 
 def add_parsers(subparsers) -> None:
-    """Add ``analyze``, ``figures`` and ``movie`` to the subparsers of the top-level CLI."""
+    """Add ``analyze``, ``fields``, ``figures``, ``movie`` and ``compare`` to the subparsers of
+    the top-level CLI."""
     p = subparsers.add_parser(
         "analyze", help="metrics of every finger at a time",
         description="Metrics of every finger at time T (default: the last frame), as a table "
@@ -327,7 +525,8 @@ def add_parsers(subparsers) -> None:
         "held, a leader (docs/ANALYSIS.md); the table says why when there is none.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd) or a .gsd file")
     p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0]; the nearest frame is used (default: last)")
+                   help="time since release [t0], within the run's frames; between two frames the "
+                   "nearest is used and a note says which (default: the last frame)")
     p.add_argument("--json", action="store_true",
                    help="print JSON instead of a table (floats rounded: lengths to 0.001 l0, "
                    "the rest to 4 significant digits; null where undefined)")
@@ -342,17 +541,20 @@ def add_parsers(subparsers) -> None:
         description="The coarse-grained velocity (cell displacements over a window, as PIV "
         "measures it) and traction stress (the traction T = xi v - m of the elements per box "
         "area, averaged over the window's frames, as traction microscopy gives it) on square "
-        "boxes, at time T. Writes OUT/fields/fields_tT.nc (NetCDF: xarray.open_dataset), .csv "
-        "(one row per non-empty box) and .png (velocity arrows over the Voronoi picture, "
-        "traction as a colour map). Lengths in l0, speeds in l0/t0, stresses in F0/l0^2.")
+        "boxes, at time T. Writes OUT/fields/fields_tT_gridL_windowW.nc (NetCDF: "
+        "xarray.open_dataset), .csv (one row per non-empty box) and .png (velocity arrows "
+        "over the Voronoi picture, traction as a colour map), so other times, grids and "
+        "windows never overwrite them. Lengths in l0, speeds in l0/t0, stresses in F0/l0^2.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0]; the nearest frame is used (default: last)")
+                   help="time since release [t0], within the run's frames; between two frames the "
+                   "nearest is used and a note says which (default: the last frame)")
     _window_option(p)
     p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
-                   help="box side [l0], > 0 (default 2)")
+                   help="box side [l0], > 0 and at most the box's shorter side (default 2)")
     p.add_argument("-o", "--output", default=None, metavar="DIR",
-                   help="folder for the files (default: OUT/fields)")
+                   help="folder for the files: a new or empty one, or one epifinger wrote "
+                   "(default: OUT/fields)")
     _one_line_errors(p)
     p.set_defaults(func=_cmd_fields)
 
@@ -364,9 +566,11 @@ def add_parsers(subparsers) -> None:
         "which were skipped, and why.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0] (default: the last frame)")
+                   help="time since release [t0], within the run's frames; between two frames "
+                   "the nearest is used and a note says which (default: the last frame)")
     p.add_argument("--t-removal", type=float, default=None, metavar="TR",
-                   help="leader-removal time [t0] of an ablation run (default: detected)")
+                   help="leader-removal time [t0] of an ablation run, within the run's frames "
+                   "(default: detected)")
     p.set_defaults(func=_cmd_figures)
 
     p = subparsers.add_parser(
@@ -383,18 +587,38 @@ def add_parsers(subparsers) -> None:
                    help="frames per second, >= 1 (default 15)")
     p.add_argument("--cable", action="store_true", help="draw cable links (GSD bonds) if present")
     p.add_argument("-o", "--output", default=None, metavar="FILE",
-                   help="output file, .mp4 or .gif (default: OUT/movie_<color>.mp4)")
+                   help="output file, .mp4 or .gif; an existing file is replaced only with "
+                   "--force (default: OUT/movie_<color>.mp4, replaced)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the file of -o FILE if it exists")
     p.add_argument("--resolution", type=_positive_float, default=None, metavar="DX",
-                   help="pixel size [l0] (default: from --size)")
-    p.add_argument("--size", type=_int, default=1080, metavar="PX",
-                   help="pixels on the longer side of the picture when --resolution is not "
-                   "given, but never fewer than 8 per l0 (default 1080)")
+                   help="pixel size [l0], at most 1/16 of the box's shorter side (default: "
+                   "from --size; not with --size)")
+    p.add_argument("--size", type=_int, default=None, metavar="PX",
+                   help="pixels on the longer side of the picture, but never fewer than 8 per "
+                   "l0 (default 1080; not with --resolution)")
     p.add_argument("--every", type=_int, default=1, metavar="K",
-                   help="use every K-th frame, K >= 1 (default 1: all)")
+                   help="use every K-th frame, K >= 1 and below the number of frames "
+                   "(default 1: all)")
     p.add_argument("--no-legend", action="store_true",
                    help="no band with legend or colour bar (the time stamp goes top-left)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_movie)
+
+    p = subparsers.add_parser(
+        "compare", help="are two runs' trajectories the same, frame by frame, bit for bit?",
+        description="Compare two trajectories (run folders or .gsd files) frame by frame: "
+        "every frame's step and time, box, positions, velocities, types and type names, cable "
+        "links (bonds) and every other chunk the writer stores (cell tags, parents, traction, "
+        "g, divisions, ...), as bytes. A chunk a frame leaves out has frame 0's value (the "
+        "HOOMD rule). Exit 0 when equal, 1 when they differ (printing the first difference: "
+        "frame, time, field, how many rows differ, the largest difference), 2 on bad input.")
+    p.add_argument("a", metavar="A", help="run folder (holding trajectory.gsd) or a .gsd file")
+    p.add_argument("b", metavar="B", help="run folder (holding trajectory.gsd) or a .gsd file")
+    p.add_argument("--json", action="store_true",
+                   help='print one JSON line: {"a", "b", "equal", "frames", "difference"}')
+    _one_line_errors(p)
+    p.set_defaults(func=_cmd_compare)
 
 
 def build_parser() -> argparse.ArgumentParser:

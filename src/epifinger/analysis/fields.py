@@ -87,12 +87,13 @@ class Fields:
         return ds
 
     def write(self, stem: str | Path) -> list[Path]:
-        """``STEM.nc`` (NetCDF, xarray) and ``STEM.csv`` (one row per non-empty box)."""
+        """``STEM.nc`` (NetCDF, xarray) and ``STEM.csv`` (one row per non-empty box); the
+        suffixes are added to the whole name (``fields_t60.5`` gives ``fields_t60.5.nc``)."""
         stem = Path(stem)
         stem.parent.mkdir(parents=True, exist_ok=True)
-        nc = stem.with_suffix(".nc")
+        nc = stem.with_name(stem.name + ".nc")
         self.to_dataset().to_netcdf(nc)
-        out = stem.with_suffix(".csv")
+        out = stem.with_name(stem.name + ".csv")
         names = ["x", "y", *self.variables()]
         X, Y = np.meshgrid(self.x, self.y)
         cols = [X, Y, *self.variables().values()]

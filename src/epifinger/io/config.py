@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -11,7 +12,7 @@ from typing import Any
 from ..params import SECTIONS, Config, ConfigError, EventParams, _range_text, check_values
 
 __all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml", "toml_value",
-           "base_of", "base_note", "BASE_HELP"]
+           "base_of", "base_note", "BASE_HELP", "ineffective_key"]
 
 BASE_HELP = (
     "A TOML file may start from a preset with a top-level line preset = \"NAME\" (one of "
@@ -80,11 +81,15 @@ def _deep_update(base: dict, new: dict) -> dict:
     return base
 
 
-def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+def load(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *,
+         warn: bool = True) -> Config:
     """Resolve a preset name or TOML path plus ``section.key=value`` overrides into a Config.
 
     A TOML file may name a preset to start from with a top-level ``preset = "NAME"``; without
     it the file starts from the built-in defaults (:data:`BASE_HELP`, :func:`base_note`).
+    With ``warn``, an override that has no effect (a key of a mechanism switched off, or of the
+    other preparation protocol: :func:`ineffective_key`) is named on stderr, one line each
+    (``epifinger: warning: --set leader.m_max=5: it has no effect: leader.enabled = false``).
     """
     src = str(source)
     if src in presets():
@@ -100,13 +105,48 @@ def load(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Con
             d = _deep_update(preset_dict(base), d)
     # every value of the file is checked, also those that an override replaces below
     check_values(d)
+    keys = []
     for o in overrides:
         sec, name, value = parse_override(o)
         d.setdefault(sec, {})
         if not isinstance(d[sec], dict):
             raise ConfigError(f"[{sec}] must be a table")
         d[sec][name] = value
-    return Config.from_dict(d)
+        keys.append((o, sec, name))
+    cfg = Config.from_dict(d)
+    if warn:
+        for o, sec, name in keys:
+            why = ineffective_key(cfg, sec, name)
+            if why:
+                print(f"epifinger: warning: --set {o.strip()}: {why}", file=sys.stderr)
+    return cfg
+
+
+def ineffective_key(cfg: Config, section: str, name: str) -> str:
+    """Why key ``section.name`` has no effect on a run of ``cfg`` ('' if it may have one): a key
+    of a mechanism that is switched off, or of the other preparation protocol."""
+    if name == "enabled" and section != "graded":
+        return ""
+    if section == "leader" and not cfg.leader.enabled:
+        return "it has no effect: leader.enabled = false (no leaders are selected)"
+    if section == "graded":
+        if name != "enabled" and not cfg.graded.enabled:
+            return "it has no effect: graded.enabled = false"
+        if cfg.graded.enabled and not cfg.leader.enabled:
+            return ("it has no effect: graded followers act around leaders, and "
+                    "leader.enabled = false")
+    if section == "boundary" and not (cfg.boundary.enabled or cfg.cable.enabled):
+        return ("it has no effect: boundary.enabled = false and cable.enabled = false (no "
+                "boundary cells are detected)")
+    if section == "cable" and not cfg.cable.enabled:
+        return "it has no effect: cable.enabled = false"
+    if section == "prepare":
+        doc = {f.name: f.metadata["doc"] for f in dataclasses.fields(cfg.prepare)}.get(name, "")
+        for protocol in ("fill", "proliferate"):
+            if doc.startswith(protocol + ":") and cfg.prepare.protocol != protocol:
+                return (f"it has no effect: it belongs to the {protocol} protocol, and "
+                        f"prepare.protocol = {cfg.prepare.protocol!r}")
+    return ""
 
 
 def base_of(source: str | Path) -> str:

@@ -133,8 +133,13 @@ def frame_steps(path: str | Path) -> list[int]:
 def truncate_after(path: str | Path, step: int) -> int:
     """Drop the frames written after ``step`` (after a resume from an older checkpoint).
 
-    The kept frames are copied to a temporary file that replaces the original atomically.
-    Returns the number of frames kept.
+    The kept frames are copied to a temporary file that replaces the original atomically, one
+    frame and one flush at a time, as :class:`TrajectoryWriter` wrote them: gsd grows its index
+    block (doubling it, at the end of the file) at the same frames, so the copy holds the same
+    bytes as the original had after its frame ``keep - 1``, and a resumed run's file is
+    byte-identical to one written in one go (copying without the flushes grows the index less
+    often and leaves the file 8 KiB shorter, with the same frames).  Returns the number of
+    frames kept.
     """
     path = Path(path)
     steps = frame_steps(path)
@@ -145,6 +150,7 @@ def truncate_after(path: str | Path, step: int) -> int:
     with gsd.hoomd.open(str(path), "r") as src, gsd.hoomd.open(str(tmp), "w") as dst:
         for i in range(keep):
             dst.append(src[i])
+            dst.flush()  # as the writer does: the same index growth, so the same bytes
     os.replace(tmp, path)
     return keep
 
@@ -187,4 +193,5 @@ def set_times(path: str | Path, origin_step: int, dt: float) -> None:
             for fr, t in zip(src, want):
                 fr.log["time"] = np.array([t], np.float64)
                 dst.append(fr)
+                dst.flush()  # as the writer does (truncate_after)
     os.replace(tmp, path)

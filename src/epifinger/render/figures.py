@@ -48,6 +48,7 @@ from ..analysis.profiles import (  # noqa: E402
 )
 from ..analysis.runinfo import no_finger_reason, run_d_max  # noqa: E402
 from ..analysis.window import DEFAULT_WINDOW, windowed_frame  # noqa: E402
+from ..outdir import folder_kind, mark_folder  # noqa: E402
 from ..analysis.voronoi import (  # noqa: E402
     D_MAX_DEFAULT,
     RESOLUTION_DEFAULT,
@@ -873,6 +874,8 @@ def render_figures(
     with open_trajectory(run) as traj:
         folder = Path(out) if out is not None else traj.path.parent / "figures"
         folder.mkdir(parents=True, exist_ok=True)
+        if folder_kind(folder) is None:  # a folder of epifinger's (epifinger.outdir)
+            mark_folder(folder, "figures")
         k = traj.index_at(time)
         if d_max is None:
             d_max = run_d_max(traj.path)
