@@ -133,7 +133,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, run, capsys):
     for argv in cases:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith("epifinger: error:"), (argv, err)
+        assert len(err) == 1 and err[0].startswith(f"epifinger {argv[0]}: "), (argv, err)
     (tmp_path / "trajectory.gsd").write_text("not a gsd file")
     assert main(["analyze", str(tmp_path)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1

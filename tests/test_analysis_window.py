@@ -166,7 +166,7 @@ def test_fields_command_writes_netcdf_csv_png_and_refuses_bad_arguments(tmp_path
             raise SystemExit(code)
         assert e.value.code == 2, bad
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith("epifinger: error:"), (bad, err)
+        assert len(err) == 1 and err[0].startswith("epifinger fields: "), (bad, err)
     assert main(["fields", str(tmp_path / "missing")]) == 2
 
 

@@ -12,6 +12,7 @@ import pytest
 from epifinger.analysis import ANALYSIS_VERSION
 from epifinger.cli import main
 from epifinger.io.checkpoint import checkpoint_path, load_state
+from epifinger.io.config import load
 from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
 from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
@@ -110,7 +111,11 @@ def test_c12_fails_when_one_variant_loses_the_finger():
 def test_ablation_configs_move_the_events_to_the_scale():
     text = experiment_config("s5", SCALES["demo"])
     assert 'preset = "s5"' in text and text.count("[[events]]") == 3
-    assert "at = 300.0" in text and "until = 400.0" in text
+    # the demo scale runs to the demo preset's end (420), where its finger has grown
+    assert SCALES["demo"].t_main == SCALES["demo"].t_r == load("demo").run.until == 420.0
+    assert "at = 420.0" in text and "until = 520.0" in text
+    s1 = experiment_config("s1", SCALES["demo"])
+    assert "until = 420.0" in s1
     assert "forbid_radius = 10.0" in text
     paper = experiment_config("s4", SCALES["paper"])
     assert "at = 610.0" in paper and "until = 810.0" in paper
@@ -211,7 +216,10 @@ def test_tiny_verdicts_come_with_a_warning_and_paper_ones_without():
     tiny = verdict_lines(_fake_records(), "tiny")
     assert len(tiny) == 13 and tiny[0].startswith("note: --scale tiny is a plumbing check")
     assert "say nothing" in tiny[0] and "--scale demo or paper" in tiny[0]
-    assert [line.split()[:2] for line in tiny[1:]] == [[c, "fail"] for c in IDS]
+    # a plumbing check's verdicts are shown as meaningless, never as a bare pass or fail
+    assert [line.split()[:3] for line in tiny[1:]] == [[c, "meaningless", "(fail)"] for c in IDS]
+    passing = verdict_lines(_fake_records("pass"), "tiny")
+    assert all(" meaningless (pass) " in line for line in passing[1:])
     for scale in ("demo", "paper"):
         lines = verdict_lines(_fake_records("pass"), scale)
         assert len(lines) == 12 and not any("note:" in line for line in lines)
@@ -230,7 +238,8 @@ def test_claims_prints_the_warning_next_to_the_verdicts(tmp_path, capsys, monkey
     assert main(["claims", "--scale", "tiny", "--seeds", "1", "-o", str(tmp_path / "r")]) == 0
     out = capsys.readouterr().out.splitlines()
     assert seen["scale"] == "tiny"
-    assert out[0].startswith("note: --scale tiny") and out[1].startswith("C1   fail")
+    assert out[0].startswith("note: --scale tiny")
+    assert out[1].startswith("C1   meaningless (fail)")
 
 
 def test_claims_refuses_zero_workers_before_any_folder(tmp_path, capsys):
@@ -238,3 +247,17 @@ def test_claims_refuses_zero_workers_before_any_folder(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers 0" in err[0] and ">= 1" in err[0]
     assert not (tmp_path / "r").exists()
+
+
+def test_tiny_verdicts_are_grey_in_the_html_and_real_ones_green_or_red():
+    from epifinger.report.report import _html
+
+    records = [dict(r, criterion="c", values={"seed1": {"pass": True, "x": 1.0}})
+               for r in _fake_records("pass")]
+    meta = {"scale": "tiny", "scale_description": "d", "warning": SCALES["tiny"].warning,
+            "seeds": 1, "root_seed": 1, "version": "0", "runs": 1, "written": "now"}
+    grey = _html(records, {}, meta, meaningful=False)
+    assert "class='ok'" not in grey and 'class="ok"' not in grey
+    assert grey.count("meaningless (pass)") >= 2 * len(IDS) and "class='warning'" in grey
+    green = _html(records, {}, dict(meta, scale="demo", warning=""), meaningful=True)
+    assert "class='ok'" in green and "meaningless" not in green and "class='void'" not in green

@@ -97,7 +97,7 @@ def test_movie_write_failure_is_one_line(synth, tmp_path, capsys):
     blocker.write_text("")
     rc = analysis_main(["movie", str(synth), "--quiet", "--size", "64", "-o",
                         str(blocker / "m.mp4")])
-    _one_line_error(capsys, rc, "epifinger: error:")
+    _one_line_error(capsys, rc, "epifinger movie: ")
 
 
 # ------------------------------------------------------------------------ D_max

@@ -96,10 +96,17 @@ def test_existing_output_is_not_overwritten_without_force(tmp_path):
     r = cli("prepare", "demo", "-o", str(out), "--set", "prepare.relax_time=0.5", "--quiet")
     assert r.returncode == 2 and "--force" in r.stderr
     assert (out / "keep.txt").read_text() == "precious"
+    # --force replaces only what epifinger wrote: a user's file is never deleted
     r = cli("prepare", "demo", "-o", str(out), "--set", "prepare.relax_time=0.5", "--quiet",
             "--force")
-    assert r.returncode == 0, r.stderr
-    assert not (out / "keep.txt").exists() and (out / "strip.npz").exists()
+    assert r.returncode == 2 and "keep.txt" in r.stderr
+    assert (out / "keep.txt").read_text() == "precious"
+    out = tmp_path / "p"
+    for force in ((), ("--force",)):  # written, then replaced
+        r = cli("prepare", "demo", "-o", str(out), "--set", "prepare.relax_time=0.5", "--quiet",
+                *force)
+        assert r.returncode == 0, r.stderr
+    assert (out / "strip.npz").exists()
     s = json.loads((out / "summary.json").read_text())
     for key in ("seed", "version", "steps", "wall_time_s", "particle_steps_per_s", "cells_start",
                 "cells_end", "exit_reason"):

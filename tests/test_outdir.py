@@ -265,9 +265,9 @@ def test_run_from_a_strip_refuses_protocol_and_notes_prepare_keys(strip, tmp_pat
                str(tmp_path / "r")])
     _one_line_refusal(capsys, rc, "epifinger run: ", "--protocol fill", "--from")
     assert not (tmp_path / "r").exists()
-    run_sets = sum((["--set", s] for s in TINY if not s.startswith("prepare.")), [])
-    rc = main(["run", "demo", *run_sets, "--from", str(strip), "--set", "prepare.density=1.1",
+    rc = main(["run", "demo", *SETS, "--from", str(strip), "--set", "prepare.density=1.1",
                "-o", str(tmp_path / "r"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 0 and err == ["epifinger run: note: prepare.density take no effect with "
-                               "--from (the strip is prepared already)"]
+    assert rc == 0 and err == ["epifinger run: note: prepare.density = 1.1 (the strip's: "
+                               f"{load('demo').prepare.density!r}) take no effect with --from "
+                               "(the strip is prepared already)"]

@@ -24,6 +24,7 @@ import pytest
 from epifinger.analysis.frames import open_trajectory
 from epifinger.cli import main
 from epifinger.io.config import load
+from epifinger.outdir import KINDS
 from epifinger.render.movie import BACKGROUND, band_height, movie_resolution
 from epifinger.runner import run
 
@@ -107,7 +108,9 @@ def test_figures_of_a_leaderless_run(real_run, capsys):
     assert main(["figures", str(out)]) == 0
     folder = out / "figures"
     printed = capsys.readouterr().out
-    files = sorted(folder.iterdir())
+    marker = folder / KINDS["figures"].marker  # the folder says epifinger wrote it
+    assert marker.is_file()
+    files = sorted(p for p in folder.iterdir() if p != marker)
     assert f"wrote {len(files)} files to {folder}" in printed
     # every name ends in the frame's time (t = 6): NAME_t6.png
     assert all(p.stem.endswith("_t6") for p in files)

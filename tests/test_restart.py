@@ -156,6 +156,10 @@ def test_interrupted_run_resumes_to_the_same_result(tmp_path, how):
     assert r.returncode == 0, r.stderr
     assert_same_state(ref, out)
     assert_same_trajectory(ref / "trajectory.gsd", out / "trajectory.gsd")
+    # the file itself, byte for byte (docs/CLI.md), and what `epifinger compare` says of it
+    assert (ref / "trajectory.gsd").read_bytes() == (out / "trajectory.gsd").read_bytes()
+    r = _cli("compare", str(ref), str(out))
+    assert r.returncode == 0 and r.stdout.startswith("equal: "), (r.stdout, r.stderr)
 
 
 def test_spatial_sort_keeps_every_cell_and_restores_locality():

@@ -274,7 +274,8 @@ def test_an_event_after_until_is_refused(strip, tmp_path):
     cfg = tmp_path / "s4.toml"
     cfg.write_text('preset = "demo"\n[[events]]\nat = 8.0\naction = "remove_leaders"\n')
     d = spec_dict(strip, base=str(cfg))
-    with pytest.raises(ConfigError, match="remove_leaders at t = 8 is after run.until = 6"):
+    with pytest.raises(ConfigError,
+                       match=r"events\[0\]\.at = 8 \(remove_leaders\) is after run\.until = 6"):
         parse_spec(d).tasks(tmp_path / "sw")
 
 
@@ -371,7 +372,7 @@ def test_a_misspelt_slurm_key_is_one_line_naming_it(tmp_path, capsys):
     for argv in (["--slurm", "--dry-run"], ["--slurm", "-o", str(tmp_path / "sw")]):
         assert main(["sweep", str(spec), *argv]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith("epifinger: error: ")
+        assert len(err) == 1 and err[0].startswith("epifinger sweep: ")
         assert "'waltime'" in err[0] and "'walltime'" in err[0]
     assert not (tmp_path / "sw").exists()
 

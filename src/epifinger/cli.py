@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .cliparse import OneLineParser
 from .outdir import OutputRefused
 from .params import ConfigError
 
@@ -63,14 +64,9 @@ def _report(res, quiet: bool) -> int:
 
 def cmd_run(args) -> int:
     from .runner import run
-    if args.from_dir is not None:
-        if args.protocol:
-            raise ConfigError(f"--protocol {args.protocol}: the strip of --from is prepared "
-                              "already; --protocol applies to a strip prepared by this command")
-        unused = [s.split("=", 1)[0] for s in args.set or [] if s.startswith("prepare.")]
-        if unused:  # kept in config.toml (the config is whole), but it cannot act
-            print(f"epifinger run: note: {', '.join(unused)} take no effect with --from (the "
-                  "strip is prepared already)", file=sys.stderr)
+    if args.from_dir is not None and args.protocol:
+        raise ConfigError(f"--protocol {args.protocol}: the strip of --from is prepared "
+                          "already; --protocol applies to a strip prepared by this command")
     cfg = _config(args)
     return _report(run(cfg, args.output, from_dir=args.from_dir, force=args.force,
                        quiet=args.quiet, threads=args.threads), args.quiet)
@@ -188,18 +184,6 @@ DEMO_DESCRIPTION = ("The quick fingering demo: prepare the demo's small strip, r
 CONFIG_DESCRIPTION = ("Print the fully resolved configuration of a preset or a TOML file, "
                       "with every key's meaning, unit and allowed range as comments: a "
                       "starting point to edit (`epifinger config paper > my.toml`). ")
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """Bad arguments: one line in the form of every other refusal, exit 2 (no usage block).
-
-    ``epifinger run: argument --threads: invalid int value: 'x' (epifinger run --help)``; the
-    sub-commands' parsers are of this class too (``add_subparsers`` makes them so).
-    """
-
-    def error(self, message):
-        print(f"{self.prog}: {message} ({self.prog} --help)", file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -85,7 +85,7 @@ def _steps(t: float, dt: float) -> int:
 FOLDER_FILE = "folder.json"  # {"kind": "prepare" | "run"}: what `resume` should do
 
 
-def _claim(out: Path, force: bool) -> None:
+def claim_folder(out: Path, force: bool) -> None:
     """The output rule of :mod:`epifinger.outdir` (``replace``), as a ConfigError."""
     try:
         check_output(out, "replace", force=force, kind="run")
@@ -526,7 +526,7 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     """
     out = Path(out)
     check_threads(threads)  # before the folder: a refused --threads leaves nothing behind
-    _claim(out, force)
+    claim_folder(out, force)
     with Replacement(out, keep_on=(SimulationError,)) as work:
         res = _prepare_in(work, cfg, quiet, threads)
     res.path = out
@@ -598,7 +598,7 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
     """
     out = Path(out)
     check_threads(threads)
-    _claim(out, force)
+    claim_folder(out, force)
     if from_dir is not None:
         from_dir = Path(from_dir)
         if not (from_dir / STRIP_FILE).is_file() and (from_dir / "strip" / STRIP_FILE).is_file():
@@ -610,11 +610,28 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
         if not (from_dir / STRIP_FILE).is_file():
             raise ConfigError(f"--from {str(from_dir)!r}: no prepared strip there (expected "
                               f"{from_dir / STRIP_FILE}; make one with `epifinger prepare`)")
-        _check_strip(cfg, load_config(from_dir), from_dir)
+        strip_cfg = load_config(from_dir)
+        _check_strip(cfg, strip_cfg, from_dir)
+        _note_preparation_keys(cfg, strip_cfg)
     with Replacement(out, keep_on=(SimulationError,)) as work:
         res = _run_in(work, cfg, from_dir, quiet, threads)
     res.path = out
     return res
+
+
+def _note_preparation_keys(cfg: Config, strip_cfg: Config) -> None:
+    """Name on stderr the ``prepare.*`` values of ``cfg`` that differ from the strip's: they
+    are kept in the run's config.toml (the config is whole) but cannot act on a strip that is
+    prepared already."""
+    import dataclasses
+
+    differ = [f"prepare.{f.name} = {getattr(cfg.prepare, f.name)!r} (the strip's: "
+              f"{getattr(strip_cfg.prepare, f.name)!r})"
+              for f in dataclasses.fields(cfg.prepare)
+              if getattr(cfg.prepare, f.name) != getattr(strip_cfg.prepare, f.name)]
+    if differ:
+        print(f"epifinger run: note: {', '.join(differ)} take no effect with --from (the strip "
+              "is prepared already)", file=sys.stderr)
 
 
 def _run_in(out: Path, cfg: Config, from_dir: Path | None, quiet: bool,
@@ -759,7 +776,7 @@ def branch(src: str | Path, cfg: Config, out: str | Path, force: bool = False,
     """
     src, out = Path(src), Path(out)
     check_threads(threads)
-    _claim(out, force)
+    claim_folder(out, force)
     if not (src / "config.toml").is_file() or _folder_kind(src) != "run":
         raise ConfigError(f"{str(src)!r} is not a run folder")
     try:

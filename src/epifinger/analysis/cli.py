@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 # (both live in .runinfo, below render, which uses them too; run_d_max stays importable here)
+from ..cliparse import OneLineParser
 from .runinfo import no_finger_reason, run_d_max
 from .window import DEFAULT_WINDOW, check_window, windowed_frame
 
@@ -32,11 +33,10 @@ class _BadInput(Exception):
     pass
 
 
-def _fail(msg: str, command: str = "") -> int:
-    """One line on stderr, ``epifinger: error: COMMAND: MSG`` (as the commands' argument
-    errors, :func:`_one_line_errors`); exit code 2."""
-    who = f"{command}: " if command else ""
-    print(f"epifinger: error: {who}{msg}", file=sys.stderr)
+def _fail(msg: str, command: str) -> int:
+    """One line on stderr, ``epifinger COMMAND: MSG``, the form of every refusal (argparse's
+    included: ``epifinger.cliparse.OneLineParser``); exit code 2."""
+    print(f"epifinger {command}: {msg}", file=sys.stderr)
     return 2
 
 
@@ -411,13 +411,6 @@ def _nonnegative_float(s):
     return v
 
 
-def _one_line_errors(p) -> None:
-    """Bad arguments of this command: one line naming them (no usage block), exit 2."""
-    def error(message):
-        print(f"epifinger: error: {p.prog.split()[-1]}: {message}", file=sys.stderr)
-        raise SystemExit(2)
-    p.error = error
-
 
 def _window_option(p) -> None:
     p.add_argument("--window", type=_nonnegative_float, default=None, metavar="W",
@@ -555,7 +548,6 @@ def add_parsers(subparsers) -> None:
     p.add_argument("-o", "--output", default=None, metavar="DIR",
                    help="folder for the files: a new or empty one, or one epifinger wrote "
                    "(default: OUT/fields)")
-    _one_line_errors(p)
     p.set_defaults(func=_cmd_fields)
 
     p = subparsers.add_parser(
@@ -617,12 +609,11 @@ def add_parsers(subparsers) -> None:
     p.add_argument("b", metavar="B", help="run folder (holding trajectory.gsd) or a .gsd file")
     p.add_argument("--json", action="store_true",
                    help='print one JSON line: {"a", "b", "equal", "frames", "difference"}')
-    _one_line_errors(p)
     p.set_defaults(func=_cmd_compare)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="epifinger", description="epifinger analysis commands")
+    parser = OneLineParser(prog="epifinger", description="epifinger analysis commands")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parsers(sub)
     return parser

@@ -140,7 +140,7 @@ def ineffective_key(cfg: Config, section: str, name: str) -> str:
                 "boundary cells are detected)")
     if section == "cable" and not cfg.cable.enabled:
         return "it has no effect: cable.enabled = false"
-    if section == "prepare":
+    if section == "prepare" and name != "protocol":
         doc = {f.name: f.metadata["doc"] for f in dataclasses.fields(cfg.prepare)}.get(name, "")
         for protocol in ("fill", "proliferate"):
             if doc.startswith(protocol + ":") and cfg.prepare.protocol != protocol:

@@ -41,7 +41,8 @@ class Scale:
     ``t_main``: C1, C2, C3, C5-C8 (610 in the paper); ``t_c4``: C4 (550); ``t_r``: the leader
     removal of S4/S5 (610), measured at ``t_r + delays`` (50, 100, 200); ``tip_window``: the
     interval of C1's tip speed.  ``warning``: printed next to the verdicts of a scale whose
-    verdicts mean nothing (empty: none).
+    verdicts mean nothing (empty: none).  ``duration``: how long a report takes on 2 cores
+    (``epifinger claims --help``; docs/PERFORMANCE.md).
     """
 
     name: str
@@ -54,6 +55,7 @@ class Scale:
     tip_window: tuple
     forbid_radius: float
     warning: str = ""
+    duration: str = ""
 
     @property
     def t_ablation_end(self) -> float:
@@ -73,11 +75,30 @@ def _demo_sets() -> tuple:
     return tuple(sets)
 
 
+def _demo_until() -> float:
+    """``run.until`` of the demo preset: the time its finger has grown (`epifinger demo`)."""
+    d = tomllib.loads(resources.files("epifinger.presets").joinpath("demo.toml").read_text())
+    return float(d["run"]["until"])
+
+
+def _demo_scale() -> "Scale":
+    """The demo's strip to the demo preset's end (420 t0, where `make demo`'s finger has L/W
+    1.64; at 300 it had 1.06 and C1 failed in every seed): C4 at 0.9 of it, as 550 of 610 in
+    the paper, the tip speed over its second half, the removal at its end."""
+    u = _demo_until()
+    return Scale("demo", f"the demo's small strip (80 x 20 l0, one leader) to the demo's "
+                 f"t = {u:g}, times scaled", _demo_sets(), u, round(0.9 * u, 6), u,
+                 (25.0, 50.0, 100.0), (u / 2, u), 10.0, duration=DEMO_DURATION)
+
+
+DEMO_DURATION = "about 40 min with --seeds 2 and 1.5 h with 5"
+
+
 SCALES = {
     "paper": Scale("paper", "the paper's strip (120 x 30 l0, ~3300 cells), its times",
-                   (), 610.0, 550.0, 610.0, (50.0, 100.0, 200.0), (300.0, 610.0), 20.0),
-    "demo": Scale("demo", "the demo's small strip (80 x 20 l0, one leader), times scaled",
-                  _demo_sets(), 300.0, 270.0, 300.0, (25.0, 50.0, 100.0), (150.0, 300.0), 10.0),
+                   (), 610.0, 550.0, 610.0, (50.0, 100.0, 200.0), (300.0, 610.0), 20.0,
+                   duration="about 1.5-2.5 h with 5 seeds, plus 10 min for the strip"),
+    "demo": _demo_scale(),
     "tiny": Scale("tiny", "a plumbing check of the report (seconds per run; verdicts meaningless)",
                   _demo_sets() + ("box.width=24.0", "box.height=34.0", "box.strip_height=10.0",
                                   "prepare.relax_time=2.0", "output.interval=1.0",
@@ -85,6 +106,7 @@ SCALES = {
                                   "prepare.dt=0.0", "leader.side_margin=4.0",
                                   "leader.exclusion_radius=10.0"),
                   16.0, 12.0, 16.0, (2.0, 4.0, 8.0), (8.0, 16.0), 4.0,
+                  duration="about 2 min with --seeds 1, 3 with 2",
                   warning="--scale tiny is a plumbing check of the report (a 24 x 10 l0 strip "
                           "for 16 t0: too small and too short to grow a finger), so most claims "
                           "fail there whatever the model does; the verdicts below say nothing "

@@ -16,6 +16,7 @@ import os
 import time
 from pathlib import Path
 
+from ..holdpoint import hold
 from ..params import ConfigError
 from .evaluate import evaluate, run_quantities
 from .plan import ROOT_SEED, SCALES, measure_intervals, sweep_specs, write_configs
@@ -47,6 +48,7 @@ def _prepare_strip(report: Path, s1_config: Path, quiet: bool) -> Path:
     strip = report / "strip"
     if (strip / "strip.npz").is_file():
         return strip
+    hold("strip")
     cfg = load(s1_config)
     if checkpoint_path(strip).is_file():  # (before its first checkpoint: prepare it again)
         res = resume(strip, quiet=quiet)
@@ -143,22 +145,35 @@ def _figure_html(f) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
-def _html(records: list[dict], figs: dict, meta: dict) -> str:
+def verdict_word(verdict: str, meaningful: bool = True) -> str:
+    """The word a verdict is shown with: ``pass``, ``fail``, or, at a scale whose verdicts
+    mean nothing (``tiny``), ``meaningless (pass)``."""
+    return verdict if meaningful else f"meaningless ({verdict})"
+
+
+def _css_class(ok: bool, meaningful: bool) -> str:
+    """green for a pass, red for a fail; grey for either where verdicts mean nothing."""
+    return "void" if not meaningful else ("ok" if ok else "no")
+
+
+def _html(records: list[dict], figs: dict, meta: dict, meaningful: bool = True) -> str:
     rows = []
     for r in records:
         seeds = "".join(
-            f"<tr><td>{html.escape(s)}</td><td class='{'ok' if v.get('pass') else 'no'}'>"
-            f"{'pass' if v.get('pass') else 'fail'}</td><td>"
+            f"<tr><td>{html.escape(s)}</td><td class='{_css_class(v.get('pass'), meaningful)}'>"
+            f"{verdict_word('pass' if v.get('pass') else 'fail', meaningful)}</td><td>"
             f"{html.escape(_fmt({k: x for k, x in v.items() if k != 'pass'}))}</td></tr>"
             for s, v in r["values"].items())
         extra = {k: v for k, v in r.items() if k not in (
             "id", "claim", "criterion", "values", "pass_fraction", "verdict", "figures",
-            "missing_figures")}
+            "missing_figures", "meaningful")}
         imgs = "".join(_figure_html(f) for f in figs.get(r["id"], [])) or \
             "<p><i>no figure (no run or no finger to draw)</i></p>"
+        css = _css_class(r['verdict'] == 'pass', meaningful)
+        word = verdict_word(r['verdict'], meaningful)
         rows.append(f"""
 <section id="{r['id']}">
-<h2>{r['id']}: <span class="{'ok' if r['verdict'] == 'pass' else 'no'}">{r['verdict']}</span>
+<h2>{r['id']}: <span class="{css}">{word}</span>
  ({r['pass_fraction']:.0%} of seeds)</h2>
 <p class="claim">{html.escape(r['claim'])}</p>
 <p><b>Criterion:</b> {html.escape(r['criterion'])}</p>
@@ -166,13 +181,19 @@ def _html(records: list[dict], figs: dict, meta: dict) -> str:
 <table><tr><th>seed</th><th>verdict</th><th>values</th></tr>{seeds}</table>
 <div class="figs">{imgs}</div>
 </section>""")
-    summary = "".join(f"<li><a href='#{r['id']}'>{r['id']}</a>: {r['verdict']} "
+    summary = "".join(f"<li><a href='#{r['id']}'>{r['id']}</a>: <span class="
+                      f"'{_css_class(r['verdict'] == 'pass', meaningful)}'>"
+                      f"{verdict_word(r['verdict'], meaningful)}</span> "
                       f"({r['pass_fraction']:.0%})</li>" for r in records)
+    warning = (f"<p class='warning'><b>Note:</b> {html.escape(meta['warning'])}</p>"
+               if meta.get("warning") else "")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>epifinger claims report</title>
 <style>
 body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; line-height: 1.4; }}
 .ok {{ color: #1a7f37; font-weight: bold; }} .no {{ color: #b42318; font-weight: bold; }}
+.void {{ color: #777; font-weight: bold; }}
+.warning {{ background: #eee; border-left: 4px solid #777; padding: 0.5em; }}
 table {{ border-collapse: collapse; font-size: 0.85em; }}
 td, th {{ border: 1px solid #ccc; padding: 2px 6px; vertical-align: top; }}
 .figs {{ display: flex; flex-wrap: wrap; gap: 1em; }} img {{ max-width: 480px; }}
@@ -188,15 +209,16 @@ Criteria: docs/CLAIMS.md. A claim passes when at least 80 % of seeds pass.
 Each section shows first the paper's panel reproduced from the runs of all seeds, pooled
 (<code>figures/pooled_*.png</code>: median and interquartile range over the fingers of all
 seeds, velocities over 10 t0), then the panels of the first seed's run.</p>
+{warning}
 <ul>{summary}</ul>
 {''.join(rows)}
 </body></html>
 """
 
 
-def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", *,
+def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *,
                   workers: int | None = None, scheduler: str | None = None,
-                  quiet: bool = False) -> list[dict]:
+                  quiet: bool = False, processes: bool = True) -> list[dict]:
     """Run (or take up) every experiment of the claims at ``scale`` and write the report.
 
     Parameters
@@ -205,8 +227,16 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
         The report folder (``claims.json``, ``index.html``, the runs under ``sweeps/``).
     seeds : int
         Replicate seeds per experiment and per C12 variant.
-    scale : {"paper", "demo", "tiny"}
-        The paper's strip and times, the demo's small strip, or a seconds-long plumbing check.
+    scale : {"demo", "paper", "tiny"}
+        The demo's small strip to the demo's end (the default), the paper's strip and times,
+        or a plumbing check whose verdicts mean nothing.
+    processes : bool
+        False: the LocalCluster's workers are threads of this process (``--in-process``).
+
+    ``out`` must be new, empty or a claims report folder (:func:`epifinger.outdir.check_output`):
+    a folder of other files is refused before anything is written.  A KeyboardInterrupt
+    (Ctrl-C; SIGTERM under :class:`epifinger.sweep.interrupt.Guard`) at any stage stops the
+    workers at once; a rerun goes on where this one stopped.
 
     Returns
     -------
@@ -223,7 +253,13 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers {workers}: must be >= 1")
     sc = SCALES[scale]
-    report = Path(out)
+    from ..outdir import OutputRefused, check_output
+
+    try:
+        report = check_output(out, "take_up", kind="report", option="-o",
+                              command="epifinger claims")
+    except OutputRefused as e:
+        raise ConfigError(str(e)) from None
     report.mkdir(parents=True, exist_ok=True)
     marker = report / "report.json"
     if marker.is_file():
@@ -238,15 +274,17 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     from dask.distributed import Client
 
     from ..sweep.driver import cores, local_cluster
+    from ..sweep.interrupt import close_all
 
     own = []
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        own.append(local_cluster(workers or cores()))
-        client = Client(own[0])
-    own.insert(0, client)
+    interrupted = False
     try:
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            own.append(local_cluster(workers or cores(), processes))
+            client = Client(own[0])
+        own.insert(0, client)
         results = dict(zip(specs, run_sweeps(list(specs.values()), client=client,
                                              quiet=quiet)))
         # what each run contributes, measured on the workers (cached next to each run)
@@ -261,9 +299,11 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
                              [sc] * len(jobs), [intervals.get(n) for n, _ in jobs],
                              [n == "s1" for n, _ in jobs], pure=False)
         measured = client.gather(futures)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        for c in own:
-            c.close()
+        close_all(own, interrupted)
     seed_list = specs["s1"][0].seeds()
     q: dict = {name: {} for name in specs}
     first_runs: dict = {}
@@ -288,8 +328,10 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
         all_runs["s7"] = all_runs["s1"]
     records = evaluate(q, seed_list, sc)
     per_variant = next(r for r in records if r["id"] == "C12")["variants"]
+    hold("report")
     figs = _figures(report, sc, first_runs, per_variant, all_runs)
     for r in records:
+        r["meaningful"] = not sc.warning  # False: a plumbing check's verdict (--scale tiny)
         got = figs.get(r["id"], [])
         r["figures"] = [f for f in got if isinstance(f, str)]
         missing = [f for f in got if isinstance(f, dict)]
@@ -299,11 +341,14 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "paper", 
     tmp.write_text(json.dumps(_finite(records), indent=1, allow_nan=False,
                               default=_json_default) + "\n")
     os.replace(tmp, report / "claims.json")
-    meta = {"scale": scale, "scale_description": sc.description, "seeds": seeds,
+    meta = {"scale": scale, "scale_description": sc.description, "warning": sc.warning,
+            "seeds": seeds,
             "root_seed": ROOT_SEED, "version": __version__,
             "runs": sum(r.tasks for r in results.values()),
             "written": time.strftime("%Y-%m-%d %H:%M")}
-    (report / "index.html").write_text(_html(records, figs, meta))
+    tmp = report / "index.html.tmp"
+    tmp.write_text(_html(records, figs, meta, meaningful=not sc.warning))
+    os.replace(tmp, report / "index.html")
     return records
 
 
@@ -331,6 +376,7 @@ def _quantities(task, experiment: str, sc, interval: float | None = None,
                 divisions: bool | None = None) -> dict | None:
     from ..sweep.worker import read_rows
 
+    hold("measure")
     run = Path(task.folder) / "run"
     stored = read_rows(task.folder)
     if stored is None:

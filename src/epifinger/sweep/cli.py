@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -24,7 +25,7 @@ def _cmd_sweep(args) -> int:
             print(f"{name:<12} {line}")
         return EXIT_OK
     if args.spec is None:
-        raise ConfigError("sweep: give a spec file (SPEC.toml), or --metrics to list the metrics")
+        raise ConfigError("give a spec file (SPEC.toml), or --metrics to list the metrics")
     spec = load_spec(args.spec)
     if args.workers is not None:
         if args.workers < 1:
@@ -44,15 +45,19 @@ def _cmd_sweep(args) -> int:
               f"{spec.slurm.get('jobs', 1)} jobs; nothing was submitted")
         return EXIT_OK
     if args.output is None:
-        raise ConfigError("sweep: -o/--output SWEEP is required")
-    from .driver import run_sweep
-    try:
-        res = run_sweep(spec, args.output, scheduler=args.scheduler, slurm=args.slurm,
-                        quiet=args.quiet)
-    except KeyboardInterrupt:
-        print(f"epifinger: sweep interrupted; rerun the same command to go on from the last "
-              f"checkpoints in {args.output}/runs")
-        return EXIT_INTERRUPTED
+        raise ConfigError("-o/--output SWEEP is required")
+    from .driver import check_sweep_folder, run_sweep
+    from .interrupt import Guard
+
+    check_sweep_folder(args.output)  # before anything is written: not a folder of other files
+    with Guard(f"epifinger sweep: interrupted; finished runs are kept, the others go on from "
+               f"their last checkpoint: rerun `{rerun_command(args)}` to go on") as guard:
+        try:
+            res = run_sweep(spec, args.output, scheduler=args.scheduler, slurm=args.slurm,
+                            quiet=args.quiet, processes=not args.in_process)
+        except KeyboardInterrupt:
+            guard.say()
+            return EXIT_INTERRUPTED
     print(f"{res.path}: {res.tasks} runs ({res.ran} run now, {res.skipped} already done, "
           f"{res.failed} failed, {res.unfinished} unfinished); {len(res.table)} rows in "
           + ", ".join(str(p) for p in res.files))
@@ -63,12 +68,30 @@ def _cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+def rerun_command(args) -> str:
+    """The command line that goes on with this sweep (what was given, in the same order)."""
+    words = ["epifinger", "sweep", str(args.spec), "-o", str(args.output)]
+    if args.scheduler:
+        words += ["--scheduler", args.scheduler]
+    if args.slurm:
+        words.append("--slurm")
+    if args.workers is not None:
+        words += ["--workers", str(args.workers)]
+    if args.in_process:
+        words.append("--in-process")
+    if args.quiet:
+        words.append("--quiet")
+    return shlex.join(words)
+
+
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep", help="run a parameter and seed sweep on Dask (resumable; docs/SWEEPS.md)",
         description="Run every point x replicate of a sweep spec (a TOML file) on a Dask "
                     "cluster: a LocalCluster of single-thread workers by default. Finished runs "
-                    "are skipped on a rerun; interrupted ones go on from their last checkpoint.")
+                    "are skipped on a rerun; interrupted ones go on from their last checkpoint. "
+                    "Ctrl-C or SIGTERM stops it within seconds (exit status 130) and says how to "
+                    "go on.")
     p.add_argument("spec", nargs="?", type=Path, metavar="SPEC.toml",
                    help="the sweep spec (keys: `epifinger sweep --keys`)")
     p.add_argument("-o", "--output", type=Path, metavar="SWEEP",
@@ -81,6 +104,10 @@ def add_parser(subparsers) -> None:
                    help="with --slurm: print the job script that would be submitted, run nothing")
     p.add_argument("--workers", type=int, metavar="N",
                    help="LocalCluster worker processes (default: spec's workers, else cores)")
+    p.add_argument("--in-process", action="store_true",
+                   help="the LocalCluster's workers are threads of this process, not processes "
+                        "(the simulation holds the GIL: one run steps at a time; for "
+                        "debugging, or where processes cannot be started)")
     p.add_argument("--metrics", action="store_true", help="list the metric names and exit")
     p.add_argument("--keys", action="store_true", help="list the keys of a spec and exit")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

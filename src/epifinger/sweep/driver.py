@@ -16,6 +16,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..holdpoint import hold
 from ..params import ConfigError
 from .metrics import METRICS
 from .spec import SweepSpec, Task, spec_to_dict
@@ -60,13 +61,26 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def local_cluster(workers: int | None = None):
-    """A ``LocalCluster`` of single-thread worker processes, one numba thread each."""
+def local_cluster(workers: int | None = None, processes: bool = True):
+    """A ``LocalCluster`` of single-thread worker processes, one numba thread each.
+
+    The workers are started with SIGINT blocked (:mod:`.interrupt`): a Ctrl-C in the terminal
+    reaches the client only, which stops them.  ``processes=False``: the workers are threads
+    of this process (``--in-process``; the simulation holds the GIL, so only one of them steps
+    at a time).
+    """
     from dask.distributed import LocalCluster
 
-    return LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
-                        dashboard_address=":0", silence_logs=logging.ERROR,
-                        env=dict(_WORKER_ENV))
+    from .interrupt import workers_ignore_sigint
+
+    with workers_ignore_sigint():
+        if not processes:
+            return LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
+                                processes=False, dashboard_address=":0",
+                                silence_logs=logging.ERROR)
+        return LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
+                            dashboard_address=":0", silence_logs=logging.ERROR,
+                            env=dict(_WORKER_ENV))
 
 
 def _seconds(walltime: str) -> int:
@@ -244,6 +258,7 @@ def write_results(spec: SweepSpec, tasks: list[Task], out: Path,
                   unfinished: dict | None = None) -> tuple[object, list[Path]]:
     """Collect the rows of every finished task folder (and, for tasks that did not finish in
     this session, a row saying why) and write the three result files."""
+    hold("tables")
     rows_of = {}
     for t in tasks:
         stored = read_rows(t.folder)
@@ -275,7 +290,7 @@ def _progress(total: int, initial: int, quiet: bool):
 
 def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None,
               scheduler: str | None = None, slurm: bool = False,
-              quiet: bool = False) -> SweepResult:
+              quiet: bool = False, processes: bool = True) -> SweepResult:
     """Run every unfinished task of ``spec`` and write the results into folder ``out``.
 
     Parameters
@@ -289,6 +304,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None,
         ``[slurm] jobs`` jobs) or a LocalCluster of ``spec.workers`` single-thread processes.
     quiet : bool
         No progress bar.
+    processes : bool
+        False: the LocalCluster's workers are threads of this process.
 
     Returns
     -------
@@ -296,22 +313,34 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, client=None,
         The results table (a pandas DataFrame) and the counts of tasks run, skipped, failed.
 
     A rerun skips finished tasks and takes unfinished ones up from their last checkpoint.
+    ``out`` must be new, empty or a sweep folder (:func:`epifinger.outdir.check_output`).
     """
     return run_sweeps([(spec, out)], client=client, scheduler=scheduler, slurm=slurm,
-                      quiet=quiet)[0]
+                      quiet=quiet, processes=processes)[0]
+
+
+def check_sweep_folder(out, option: str = "-o", command: str = "epifinger sweep") -> Path:
+    """The output rule of a sweep folder (``take_up``: new, empty, or a sweep's), as a
+    ConfigError whose message is one line."""
+    from ..outdir import OutputRefused, check_output
+
+    try:
+        return check_output(out, "take_up", kind="sweep", option=option, command=command)
+    except OutputRefused as e:
+        raise ConfigError(str(e)) from None
 
 
 def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool = False,
-               quiet: bool = False) -> list[SweepResult]:
+               quiet: bool = False, processes: bool = True) -> list[SweepResult]:
     """Several sweeps ``[(spec, out), ...]`` on one cluster, their tasks sent together.
 
     The cluster is that of the first spec (``workers``, ``[slurm]``) unless ``client`` or
-    ``scheduler`` is given.  Every spec, every point and the cluster's options are checked
-    before anything is written.
+    ``scheduler`` is given.  Every spec, every point, every output folder and the cluster's
+    options are checked before anything is written.
     """
     prepared = []
     for spec, out in jobs:
-        out = Path(out)
+        out = check_sweep_folder(out)
         prepared.append((spec, out, spec.tasks(out)))
     if slurm and client is None and scheduler is None:
         slurm_options(prepared[0][0])  # a bad [slurm] table fails here, before any folder
@@ -323,7 +352,8 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
     total = sum(len(t) for _, _, t in prepared)
     unfinished: dict = {}
     if todo:
-        unfinished = _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet)
+        unfinished = _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet,
+                              processes)
     results = []
     todo_keys = {t.key for t in todo}
     for spec, out, tasks in prepared:
@@ -338,10 +368,17 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
     return results
 
 
-def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> dict:
-    """Send the tasks to the cluster; returns key -> why, for the tasks that did not finish."""
+def _compute(spec, todo, total, client, scheduler, slurm, quiet, processes=True) -> dict:
+    """Send the tasks to the cluster; returns key -> why, for the tasks that did not finish.
+
+    A KeyboardInterrupt (Ctrl-C, or SIGTERM under :class:`.interrupt.Guard`) goes through:
+    the clusters started here lose their workers at once and get a few seconds to close
+    (:func:`.interrupt.close_all`); what the runs wrote is on disk, and a rerun goes on.
+    """
     import dask
     from dask.distributed import Client, as_completed
+
+    from .interrupt import close_all
 
     own = []
     if client is None:
@@ -355,12 +392,13 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> dict:
             own.append(cluster)
             client = Client(cluster)
         else:
-            cluster = local_cluster(min(spec.workers or cores(), len(todo)))
+            cluster = local_cluster(min(spec.workers or cores(), len(todo)), processes)
             own.append(cluster)
             client = Client(cluster)
         own.insert(0, client)
     bar = _progress(total, total - len(todo), quiet)
     unfinished: dict = {}
+    interrupted = False
     try:
         futures = {}
         by_key = {}
@@ -382,9 +420,11 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet) -> dict:
                 unfinished[t.key] = f"{type(exc).__name__}: {exc}"
             if bar is not None:
                 bar.update(1)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         if bar is not None:
             bar.close()
-        for c in own:
-            c.close()
+        close_all(own, interrupted)
     return unfinished

@@ -25,6 +25,7 @@ import time
 import traceback
 from pathlib import Path
 
+from ..holdpoint import hold
 from .spec import Task, resolved_config
 
 __all__ = ["run_task", "ROWS_FILE", "read_rows", "rows_cover"]
@@ -94,6 +95,7 @@ def _advance(task: Task, run: Path) -> dict:
     from ..runner import branch, resume
     from ..runner import run as start
 
+    hold("run")
     s = _summary(run)
     if s.get("exit_reason") == "blowup" or (
             s.get("exit_reason") == "completed" and (run / "trajectory.gsd").is_file()):
@@ -184,6 +186,7 @@ def run_task(task: Task, *after) -> list[dict]:
                 rows = _error_rows(task, f"blow-up: {s.get('message', '')}")
             else:
                 from .metrics import measure
+                hold("measure")
                 try:
                     rows = [dict(r, error="") for r in measure(run, task.metrics, task.times)]
                 except (ValueError, KeyError, IndexError, ArithmeticError) as e:
