@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from . import __version__
+from .cliparse import OneLineParser
+from .outdir import OutputRefused
 from .params import ConfigError
 
 DESCRIPTION = """\
@@ -61,6 +64,9 @@ def _report(res, quiet: bool) -> int:
 
 def cmd_run(args) -> int:
     from .runner import run
+    if args.from_dir is not None and args.protocol:
+        raise ConfigError(f"--protocol {args.protocol}: the strip of --from is prepared "
+                          "already; --protocol applies to a strip prepared by this command")
     cfg = _config(args)
     return _report(run(cfg, args.output, from_dir=args.from_dir, force=args.force,
                        quiet=args.quiet, threads=args.threads), args.quiet)
@@ -106,6 +112,8 @@ def cmd_bench(args) -> int:
     for n in args.n:
         if n < 100:
             raise ConfigError(f"--n {n}: must be >= 100 particles")
+    if not (args.seconds > 0 and math.isfinite(args.seconds)):
+        raise ConfigError(f"--seconds {args.seconds:g}: must be a finite number of seconds > 0")
     results = [bench(n, threads=args.threads, seconds=args.seconds) for n in args.n]
     for r in results:
         if args.json:
@@ -132,10 +140,21 @@ def _common_run_args(p, config=True):
     p.add_argument("--protocol", choices=("fill", "proliferate"),
                    help="how the strip is prepared (overrides prepare.protocol)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
 
 
+def _folder(s: str) -> Path:
+    """An output folder's name: never empty (Path('') would be the working directory)."""
+    if not s.strip():
+        raise argparse.ArgumentTypeError("'': give the name of a folder")
+    return Path(s)
+
+
+OUTPUT_HELP = ("output folder: a new or empty one, or with --force one epifinger wrote "
+               "(docs/CLI.md)")
+FORCE_HELP = ("replace an existing output folder, if epifinger wrote it (or it is empty); "
+              "any other folder is refused (docs/CLI.md)")
 THREADS_HELP = "threads (default: NUMBA_NUM_THREADS); results do not depend on it"
 
 #: the one-line description of each command, shown under its usage by `COMMAND --help`
@@ -168,8 +187,8 @@ CONFIG_DESCRIPTION = ("Print the fully resolved configuration of a preset or a T
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="epifinger", description=DESCRIPTION, epilog=EPILOG,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = OneLineParser(prog="epifinger", description=DESCRIPTION, epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--version", action="version", version=f"epifinger {__version__}",
                     help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -177,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)",
                        description=RUN_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.add_argument("--from", dest="from_dir", type=Path,
                    help="start from the strip prepared in this folder (`epifinger prepare`)")
@@ -186,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from",
                        description=PREPARE_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.set_defaults(func=cmd_prepare, until=None)
 
     p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint",
@@ -202,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=BRANCH_DESCRIPTION)
     p.add_argument("source", type=Path, metavar="RUN", help="a completed run folder")
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.set_defaults(func=cmd_branch)
 
@@ -232,9 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures",
                        description=DEMO_DESCRIPTION)
-    p.add_argument("-o", "--output", type=Path, default=Path("demo_out"),
+    p.add_argument("-o", "--output", type=_folder, default=Path("demo_out"),
                    help="output folder (default: demo_out)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_demo)
@@ -256,14 +275,18 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ConfigError as e:
-        print(f"epifinger: error: {e}", file=sys.stderr)
+    except (ConfigError, OutputRefused) as e:
+        print(f"epifinger {args.command}: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as e:  # its text says what happened ("blow-up at step ...")
         print(f"epifinger: {e}", file=sys.stderr)
         return EXIT_BLOWUP
-    except KeyboardInterrupt:
-        print("epifinger: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # (a run's driver checkpoints and returns instead)
+        out = getattr(args, "output", None)
+        hint = (f"; `epifinger resume {out}` goes on from its last checkpoint, if it has one"
+                if out is not None and args.command in ("run", "prepare", "branch", "demo")
+                else "")
+        print(f"epifinger {args.command}: interrupted{hint}", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 
