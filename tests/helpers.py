@@ -85,6 +85,8 @@ def reference_forces(cfg: Config, sim: Simulation):
         u = dp / l
         le = min(l, c.contraction_cap * c.R_contr)
         fin = -c.f_contr * le / (c.R_contr - le) + c.f_exp / le
+        if c.core == "linear" and l < c.l_core:  # the hard core (rules/core.py)
+            fin += c.k_core * (c.l_core - l)
         F[i] -= fin * u
         R[i] += u
         dx = x[i] - x

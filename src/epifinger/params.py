@@ -234,11 +234,25 @@ class CellParams(_Section):
                                    lo_open=True, hi=0.5)
     division_min_radius: float = param(0.02, "inner radius of that annulus (a daughter born with "
                                        "l ~ 0 would be thrown apart by f_exp / l)", "l0", lo=0.0)
+    core: str = param("none", "hard core of a cell's two elements: none (the SI's intracellular "
+                      "force alone, whose f_exp / l lets crowded cells collapse to ~0.01 l0), or "
+                      "linear, k_core (l_core - l) added below l_core (rules/core.py)",
+                      choices=("none", "linear"))
+    l_core: float = param(0.3, "length below which the linear core pushes the two elements "
+                          "apart", "l0", lo=0.0, lo_open=True)
+    k_core: float = param(100.0, "stiffness of the linear core (300 blew up the demo at run.dt = "
+                          "0.0025)", "F0/l0", lo=0.0, lo_open=True)
 
     def _check(self):
         if self.division_min_radius >= self.division_radius:
             raise ConfigError(f"cell.division_min_radius = {self.division_min_radius} must be < "
                               f"cell.division_radius = {self.division_radius}")
+        if self.core == "linear" and self.division_min_radius < self.l_core:
+            raise ConfigError(
+                f"cell.division_min_radius = {self.division_min_radius} must be >= cell.l_core = "
+                f"{self.l_core} with cell.core = 'linear': a daughter born inside the core is "
+                f"thrown apart in one step (e.g. set cell.division_min_radius = {self.l_core} "
+                f"and cell.division_radius = {min(0.5, self.l_core + 0.1):g})")
 
 
 @section("adhesion")

@@ -5,6 +5,7 @@ its force terms (summed into F and m by the force pass), its late terms (after t
 stages) and its stages (passes the step's order calls by name):
 
 - :mod:`.intracellular`: the intracellular force and the partner's contact inhibition;
+- :mod:`.core`: the hard core of a cell (``cell.core``; off by default);
 - :mod:`.adhesion`: adhesion/repulsion between cells and the contacts' contact inhibition;
 - :mod:`.walls`: the walls;
 - :mod:`.propulsion`: contact-inhibited propulsion;
@@ -19,9 +20,9 @@ registered after them the same way (docs/ARCHITECTURE.md, "How to add a rule").
 """
 
 from ..step.terms import register
-from . import adhesion, boundary, cable, intracellular, leaders, propulsion, walls
+from . import adhesion, boundary, cable, core, intracellular, leaders, propulsion, walls
 
-for _rule in (intracellular.RULE, adhesion.RULE, walls.RULE, propulsion.RULE, leaders.RULE,
-              boundary.RULE, cable.RULE):
+for _rule in (intracellular.RULE, core.RULE, adhesion.RULE, walls.RULE, propulsion.RULE,
+              leaders.RULE, boundary.RULE, cable.RULE):
     register(_rule)
 del _rule

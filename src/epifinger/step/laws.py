@@ -81,6 +81,18 @@ def intracellular_energy(l, f_contr, r_contr, f_exp):
 
 
 @njit(cache=True, inline="always")
+def core_force(l, l_core, k_core):
+    """The hard core's push apart (> 0) on a cell of length l: k_core (l_core - l) below l_core."""
+    return k_core * (l_core - l) if l < l_core else 0.0
+
+
+@njit(cache=True, inline="always")
+def core_energy(l, l_core, k_core):
+    """U(l) = k_core (l_core - l)^2 / 2 below l_core, 0 beyond: core_force = -dU/dl."""
+    return 0.5 * k_core * (l_core - l) ** 2 if l < l_core else 0.0
+
+
+@njit(cache=True, inline="always")
 def wall_force(d, k, rng):
     """Soft wall: F = k (range - d) at distance d < range from a wall, pointing away from it."""
     return k * (rng - d) if d < rng else 0.0

@@ -1,0 +1,64 @@
+"""The hard core of a cell: its two elements kept at least about ``cell.l_core`` apart.
+
+The SI says the intracellular force is "only repulsive at extremely short distances" and calls
+that a hard core, but at Table S1's values its push apart, f_exp / l, is balanced by the
+neighbours' repulsion at l = 0.006-0.02 l0 (docs/MODEL.md, "The hard core"): crowded cells
+collapse.  This rule
+is the core made explicit, an option (``cell.core``):
+
+- ``"none"`` (default, the SI's model): no term acts; the step is bitwise that without the rule;
+- ``"linear"``: a cell shorter than ``cell.l_core`` adds a linear spring to its intracellular
+  force, potential U(l) = k_core (l_core - l)^2 / 2 for l < l_core (0 beyond), so the force on
+  element i is -k_core (l_core - l) u, with u the unit vector from i to its partner.
+
+Force term (after the intracellular one): l is the cell pass's (or the division's)
+|x_p - x_i| (``st.clen``), u as in the intracellular term.  Parameters: :class:`CoreParams`.
+A linear core needs daughters born outside it (``cell.division_min_radius`` >= ``l_core``,
+checked by the Config): one born inside would be thrown apart in one step.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..step.laws import core_force
+from ..step.terms import Rule
+
+
+class CoreParams(NamedTuple):
+    on: float      # 1.0 with cell.core = "linear", else 0.0
+    l_core: float  # cell.l_core [l0]
+    k_core: float  # cell.k_core [F0 / l0]
+
+
+def parameters(cfg) -> CoreParams:
+    c = cfg.cell
+    return CoreParams(on=1.0 if c.core == "linear" else 0.0, l_core=c.l_core, k_core=c.k_core)
+
+
+@njit(cache=True, inline="always")
+def core_term(i, P, tab, st, own, sc, acc):
+    if own.on < 0.5:
+        return acc
+    c = i >> 1
+    l = st.clen[c]
+    if l >= own.l_core:
+        return acc
+    fx, fy, mx, my, rx, ry, n, ncap = acc
+    x = st.x
+    p = i ^ 1
+    dx = x[p, 0] - x[i, 0]
+    if P.periodic_x > 0.5:
+        lx = P.width
+        dx -= lx * np.rint(dx / lx)
+    dy = x[p, 1] - x[i, 1]
+    inv_l = 1.0 / max(l, 1e-12)
+    f = core_force(l, own.l_core, own.k_core)  # > 0: apart
+    return (fx + (-f) * (dx * inv_l), fy + (-f) * (dy * inv_l), mx, my, rx, ry, n, ncap)
+
+
+#: the hard-core rule
+RULE = Rule("core", parameters, force_terms=(core_term,), params=CoreParams)

@@ -1,0 +1,119 @@
+"""The hard core (rules/core.py): its law against its energy, the step against an independent
+reference, an isolated cell's steady length against theory, off by default bit for bit, and
+the Config's guard on daughters born inside it."""
+
+import copy
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from epifinger.engine import Simulation
+from epifinger.params import ConfigError
+from epifinger.step import laws, terms
+
+from helpers import config, isolated_cells, make_sim, reference_forces, tissue
+
+CORE = {"core": "linear", "l_core": 0.3, "k_core": 300.0, "division_min_radius": 0.3,
+        "division_radius": 0.4}
+
+
+@pytest.mark.parametrize("l", [0.01, 0.1, 0.2, 0.29, 0.31, 0.8])
+def test_core_force_is_minus_the_derivative_of_its_energy(l):
+    h = 1e-6
+    fd = -(laws.core_energy(l + h, 0.3, 300.0) - laws.core_energy(l - h, 0.3, 300.0)) / (2 * h)
+    assert laws.core_force(l, 0.3, 300.0) == pytest.approx(fd, rel=1e-6, abs=1e-9)
+    assert (laws.core_force(l, 0.3, 300.0) > 0) == (l < 0.3)
+
+
+def _squeezed(cfg):
+    """A tissue whose every third cell is squeezed to 0.05-0.25 l0 (inside the core)."""
+    sim = tissue(cfg, 0.0, 0.0, 12.0, 8.0, seed=4)
+    s = sim.state
+    rng = np.random.default_rng(2)
+    for c in range(0, s.n_cells, 3):
+        mid = 0.5 * (s.x[2 * c] + s.x[2 * c + 1])
+        u = s.x[2 * c + 1] - s.x[2 * c]
+        u /= np.hypot(*u)
+        half = 0.5 * rng.uniform(0.05, 0.25)
+        s.x[2 * c], s.x[2 * c + 1] = mid - half * u, mid + half * u
+    sim.refresh()
+    sim.update_phenotypes(boundary=False, cable=False)  # the neighbour list
+    return sim
+
+
+def _forces(sim):
+    n = sim.state.n_elements
+    sim._serial.force_pass(sim.P, sim.tables, sim.R, sim.state.arrays(), sim.scratch(), n)
+    s = sim.state
+    return s.T[:n].copy(), s.m[:n].copy(), s.v[:n].copy()
+
+
+def test_the_step_with_the_core_matches_the_reference_forces():
+    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0}, cell=CORE)
+    sim = _squeezed(cfg)
+    short = sim.state.clen[: sim.state.n_cells] < 0.3
+    assert short.sum() >= 10
+    F, m, v = _forces(sim)
+    Fr, mr, vr = reference_forces(cfg, sim)
+    np.testing.assert_allclose(F, Fr, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(v, vr, rtol=1e-9, atol=1e-9)
+    # the core acts: without it the same tissue has other forces on the squeezed cells
+    off = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0})
+    sim_off = _squeezed(off)
+    F0, _, _ = _forces(sim_off)
+    el = np.repeat(short, 2)
+    assert np.hypot(*(F - F0)[el].T).min() > 10.0  # k_core (l_core - l) >= 15 F0 on each
+    np.testing.assert_array_equal(F[~el], F0[~el])
+    # Newton's third law within each squeezed cell: the core's two forces cancel
+    dF = (F - F0).reshape(-1, 2, 2)[short]
+    np.testing.assert_allclose(dF[:, 0], -dF[:, 1], rtol=1e-12, atol=1e-12)
+
+
+def test_the_core_is_off_by_default_and_changes_no_bit():
+    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0})
+    assert cfg.cell.core == "none"
+    a = _squeezed(cfg)
+    assert "core" in [r.name for r in a.rules]
+    without = tuple(r for r in terms.registered() if r.name != "core")
+    b = Simulation(cfg, copy.deepcopy(a.state), copy.deepcopy(a.rng), threads=1, rules=without)
+    b.update_phenotypes(boundary=False, cable=False)
+    Ta, _, va = _forces(a)
+    Tb, _, vb = _forces(b)
+    np.testing.assert_array_equal(Ta, Tb)
+    np.testing.assert_array_equal(va, vb)
+    a.advance(200)
+    b.advance(200)
+    n = a.state.n_elements
+    np.testing.assert_array_equal(a.state.x[:n], b.state.x[:n])
+
+
+def test_an_isolated_contracted_cell_rests_at_the_core_length_theory_gives():
+    """A non-motile cell with a strong contraction: without the core it settles at 0.07 l0,
+    with it where F(l) + k_core (l_core - l) + m_rear = 0."""
+    box, f, r = isolated_cells(1, 0.6)
+    cell = {"k_plus": 0.0, "k_div": 0.0, "f_contr": 60.0}
+    c = config(box=box, cell=cell).cell
+
+    def F(l):
+        return -c.f_contr * l / (c.R_contr - l) + c.f_exp / l
+
+    free = brentq(lambda l: F(l) + c.m_rear, 1e-4, c.R_contr - 1e-9)
+    assert free < 0.1
+    cfg = config(box=box, cell={**cell, **CORE})
+    cored = brentq(lambda l: F(l) + laws.core_force(l, 0.3, 300.0) + c.m_rear, 1e-4, 0.3)
+    sim = make_sim(cfg, f, r)
+    sim.advance(int(50 / cfg.run.dt))
+    assert sim.state.clen[0] == pytest.approx(cored, rel=1e-6)
+    assert 0.2 < cored < 0.3
+    sim_free = make_sim(config(box=box, cell=cell), f, r)
+    sim_free.advance(int(50 / cfg.run.dt))
+    assert sim_free.state.clen[0] == pytest.approx(free, rel=1e-6)
+
+
+def test_a_core_with_daughters_born_inside_it_is_refused():
+    with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
+        config(cell={"core": "linear"})
+    with pytest.raises(ConfigError, match="cell.core"):
+        config(cell={"core": "hard"})
+    assert config(cell=CORE).cell.core == "linear"
