@@ -335,7 +335,7 @@ def test_blow_up_is_said_once(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(runner, "run", blows_up)
     assert main(["run", "demo", "-o", str(tmp_path / "o"), "--quiet"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["epifinger: blow-up at step 7 (t = 0.035 t0 since the release): cell 3 ..."]
+    assert err == ["epifinger run: blow-up at step 7 (t = 0.035 t0 since the release): cell 3 ..."]
 
 
 def test_commands_have_a_description_and_demo_takes_threads(capsys):

@@ -203,7 +203,8 @@ def test_bad_paths_and_files_give_one_line_and_exit_2(tmp_path):
     r = cli("prepare", "demo", "-o", str(strip), "--quiet", "--set", "prepare.relax_time=0.5")
     assert r.returncode == 0, r.stderr
     r = cli("run", "demo", "-o", str(strip), "--from", str(strip), "--force")
-    assert r.returncode == 2 and "would be overwritten" in r.stderr
+    # (a preparation folder is replaced only by prepare: the strip a run starts from is kept)
+    assert r.returncode == 2 and "is a preparation folder" in r.stderr
     assert (strip / "strip.npz").exists()
     (strip / "checkpoint" / "state.npz").write_bytes(b"not a zip")
     r = cli("resume", str(strip))

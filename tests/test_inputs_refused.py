@@ -81,7 +81,7 @@ def test_a_time_between_frames_says_which_frame_is_used(run, capsys):
     cap = capsys.readouterr()
     assert json.loads(cap.out)["time"] == 6.0
     note = cap.err.strip().splitlines()
-    assert len(note) == 1 and note[0].startswith("epifinger: note: --time 6.8")
+    assert len(note) == 1 and note[0].startswith("epifinger analyze: note: --time 6.8")
     assert "the nearest frame, t = 6 t0, is used" in note[0]
     # a time on a frame: no note
     assert main(["analyze", str(run), "--time", "6", "--json", "--window", "0"]) == 0
@@ -146,7 +146,7 @@ def test_movie_cable_on_a_run_without_links_warns(run, capsys, tmp_path):
                  "-o", str(out)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert out.is_file()
-    assert len(err) == 1 and err[0].startswith("epifinger: warning: --cable:")
+    assert len(err) == 1 and err[0].startswith("epifinger movie: warning: --cable:")
     assert "no cable links" in err[0]
 
 

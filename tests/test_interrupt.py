@@ -63,11 +63,13 @@ def _gone(pgid: int) -> bool:
     return False
 
 
-def _interrupt(argv, stage, tmp_path, signals=("SIGINT",), command="sweep"):
+def _interrupt(argv, stage, tmp_path, signals=("SIGINT",), command="sweep", **env_extra):
     """Run ``epifinger ARGV``, hold it at ``stage``, send ``signals`` (0.5 s apart); returns
-    (status, seconds from the first signal to the exit, stderr lines)."""
+    (status, seconds from the first signal to the exit, stderr lines).  ``env_extra``: more
+    of the environment (``EPIFINGER_HOLD_S``, ``EPIFINGER_HOLD_IN``)."""
     marker = tmp_path / f"reached-{stage}"
-    env = dict(os.environ, EPIFINGER_HOLD_AT=f"{stage}:{marker}", PYTHONUNBUFFERED="1")
+    env = dict(os.environ, EPIFINGER_HOLD_AT=f"{stage}:{marker}", PYTHONUNBUFFERED="1",
+               **env_extra)
     p = subprocess.Popen([sys.executable, "-m", "epifinger.cli", *argv], env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
@@ -158,3 +160,99 @@ def test_claims_stops_during_the_analysis_and_the_report(stage, signals, in_proc
     rc, elapsed, lines = _interrupt(argv, stage, tmp_path, signals, "claims")
     _check(rc, elapsed, lines, "claims", ["go on"])
     assert (finished_report / "claims.json").read_bytes() == before  # nothing half-written
+
+
+# ------------------------------------------------------------------ issue 33, second round
+@pytest.mark.parametrize("command", ["sweep", "claims"])
+def test_ctrl_c_while_the_workers_start(command, strip, tmp_path):
+    """A Ctrl-C in the first seconds (the LocalCluster's workers starting) printed dozens of
+    KeyboardInterrupt tracebacks from the workers (multiprocessing's resource tracker opened
+    SIGINT again in the thread that starts them), and the cluster, not yet the command's, was
+    left to the watchdog (7 s, a leaked-semaphore warning).  Now the workers never see it, and
+    the signal is held back until the cluster is up (here: the hold at the start's end lasts
+    1.5 s more), then stops it as anywhere else."""
+    if command == "sweep":
+        spec = _sweep_spec(strip, tmp_path)
+        out = tmp_path / "sw"
+        argv = ["sweep", str(spec), "-o", str(out), "--quiet"]
+        words = [f"epifinger sweep {spec} -o {out}", "to go on"]
+    else:
+        out = tmp_path / "rep"
+        argv = ["claims", "--scale", "tiny", "--seeds", "1", "-o", str(out), "--quiet",
+                "--workers", "2"]
+        words = [f"epifinger claims -o {out} --scale tiny", "go on"]
+    rc, elapsed, lines = _interrupt(argv, "cluster", tmp_path, ("SIGINT",), command,
+                                    EPIFINGER_HOLD_S="2")
+    _check(rc, elapsed, lines, command, words)
+    assert elapsed > 1.0  # held back to the start's end, not raised inside Dask's start-up
+
+
+def test_claims_stops_in_the_figures_when_a_finalizer_swallows_the_signal(finished_report,
+                                                                          tmp_path):
+    """A Ctrl-C during the per-experiment panels once let `claims` finish, exit 0 and write
+    the whole report: its KeyboardInterrupt was raised inside a finalizer (matplotlib's),
+    where the interpreter swallows it.  The hold here waits inside a finalizer, so the
+    signal's KeyboardInterrupt is swallowed the same way; the command must still stop."""
+    argv = ["claims", "--scale", "tiny", "--seeds", "1", "-o", str(finished_report),
+            "--quiet"]
+    before = (finished_report / "claims.json").read_bytes()
+    rc, elapsed, lines = _interrupt(argv, "figures", tmp_path, ("SIGINT",), "claims",
+                                    EPIFINGER_HOLD_S="2", EPIFINGER_HOLD_IN="finalizer")
+    _check(rc, elapsed, lines, "claims", ["go on"])
+    # stopped by the command once the hold ended (1.5 s after the signal), not by the
+    # watchdog (interrupt.DEADLINE, 7 s), and before it wrote the report
+    assert elapsed < 5, elapsed
+    assert (finished_report / "claims.json").read_bytes() == before
+
+
+@pytest.mark.parametrize("command", ["sweep", "claims"])
+def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(command, strip, tmp_path,
+                                                                capsys):
+    """`--scheduler tcp://127.0.0.1:1` ended after 30 s with an OSError traceback and a
+    half-written folder; `--workers` with it was ignored."""
+    out = tmp_path / "out"
+    if command == "sweep":
+        argv = ["sweep", str(_sweep_spec(strip, tmp_path)), "-o", str(out), "--quiet"]
+    else:
+        argv = ["claims", "--scale", "tiny", "--seeds", "1", "-o", str(out), "--quiet"]
+    t0 = time.monotonic()
+    rc = main([*argv, "--scheduler", "tcp://127.0.0.1:1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith(f"epifinger {command}: --scheduler tcp://127.0.0.1:1: the "
+                             "scheduler could not be reached"), err
+    assert time.monotonic() - t0 < 10 and not out.exists()
+    for extra in (["--workers", "2"], ["--in-process"]):
+        rc = main([*argv, "--scheduler", "tcp://127.0.0.1:1", *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and extra[0] in err[0] and "--scheduler" in err[0]
+        assert not out.exists()
+
+
+def test_a_swallowed_signal_interrupts_at_the_next_check():
+    """The guard keeps the signal it caught: check() raises it again when the KeyboardInterrupt
+    was lost in a finalizer (a subprocess: the guard's watchdog ends its process)."""
+    code = """if 1:
+        import os, signal, sys, time
+        from epifinger.sweep.interrupt import Guard, check
+
+        class Finalized:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.3)  # the handler runs here; its KeyboardInterrupt is swallowed
+
+        with Guard("epifinger test: interrupted") as g:
+            try:
+                Finalized()
+                print("went on", g.caught, flush=True)
+                check()
+                print("not stopped", flush=True)
+            except KeyboardInterrupt:
+                g.say()
+                sys.exit(130)
+    """
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 130, (r.stdout, r.stderr)
+    assert r.stdout.splitlines() == ["went on SIGINT"]
+    assert r.stderr.strip().splitlines() == ["epifinger test: interrupted"]

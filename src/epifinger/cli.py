@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
 import sys
 from pathlib import Path
 
 from . import __version__
-from .cliparse import OneLineParser
+from .cliparse import OneLineParser, folder_name, note_line, set_command
 from .outdir import OutputRefused
 from .params import ConfigError
 
@@ -44,11 +45,15 @@ def _config(args):
         sets.append(f'prepare.protocol="{args.protocol}"')
     if getattr(args, "until", None) is not None:
         sets.append(f"run.until={args.until!r}")
-    cfg = load(args.config, sets)
+    # a run from a strip prepared already (run --from, branch): its prepare.* keys cannot act,
+    # so they are not checked together (the run notes those that differ from the strip's)
+    prepared = (getattr(args, "from_dir", None) is not None
+                or getattr(args, "command", None) == "branch")
+    cfg = load(args.config, sets, prepared=prepared)
     if args.config not in presets():  # a file: say which base it started from
         note = base_note(args.config)
         if note:
-            print(f"epifinger: note: {note}", file=sys.stderr)
+            note_line(note)
     return cfg
 
 
@@ -56,7 +61,9 @@ def _report(res, quiet: bool) -> int:
     if not quiet:
         print(f"{res.path}: {res.exit_reason} after {res.steps} steps, {res.cells_start} -> "
               f"{res.cells_end} cells, {res.wall_time_s:.1f} s stepping"
-              + (f" ({res.message})" if res.message else ""))
+              + (f" ({res.message})" if res.message else "")
+              + (f"; `epifinger resume {shlex.quote(str(res.path))}` goes on"
+                 if res.exit_reason == "interrupted" else ""))
     if res.exit_reason == "interrupted":
         return EXIT_INTERRUPTED
     return EXIT_OK
@@ -144,13 +151,6 @@ def _common_run_args(p, config=True):
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
 
 
-def _folder(s: str) -> Path:
-    """An output folder's name: never empty (Path('') would be the working directory)."""
-    if not s.strip():
-        raise argparse.ArgumentTypeError("'': give the name of a folder")
-    return Path(s)
-
-
 OUTPUT_HELP = ("output folder: a new or empty one, or with --force one epifinger wrote "
                "(docs/CLI.md)")
 FORCE_HELP = ("replace an existing output folder, if epifinger wrote it (or it is empty); "
@@ -196,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="release a strip and run it (preparing it first unless --from)",
                        description=RUN_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
+    p.add_argument("-o", "--output", required=True, type=folder_name, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.add_argument("--from", dest="from_dir", type=Path,
                    help="start from the strip prepared in this folder (`epifinger prepare`)")
@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prepare", help="prepare a walled strip once, to start runs from",
                        description=PREPARE_DESCRIPTION)
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
+    p.add_argument("-o", "--output", required=True, type=folder_name, help=OUTPUT_HELP)
     p.set_defaults(func=cmd_prepare, until=None)
 
     p = sub.add_parser("resume", help="continue a run or preparation from its last checkpoint",
@@ -221,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=BRANCH_DESCRIPTION)
     p.add_argument("source", type=Path, metavar="RUN", help="a completed run folder")
     _common_run_args(p)
-    p.add_argument("-o", "--output", required=True, type=_folder, help=OUTPUT_HELP)
+    p.add_argument("-o", "--output", required=True, type=folder_name, help=OUTPUT_HELP)
     p.add_argument("--until", type=float, help="end time, t0 since release (run.until)")
     p.set_defaults(func=cmd_branch)
 
@@ -251,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures",
                        description=DEMO_DESCRIPTION)
-    p.add_argument("-o", "--output", type=_folder, default=Path("demo_out"),
+    p.add_argument("-o", "--output", type=folder_name, default=Path("demo_out"),
                    help="output folder (default: demo_out)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -270,24 +270,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .engine import SimulationError
-    ap = build_parser()
-    args = ap.parse_args(argv)
+    try:
+        from .engine import SimulationError
+        ap = build_parser()
+        args = ap.parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl-C while the command line is read: nothing started
+        print("epifinger: interrupted before the command started", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    set_command(args.command)  # notes and warnings carry its name: `epifinger run: note: ...`
     try:
         return int(args.func(args) or 0)
     except (ConfigError, OutputRefused) as e:
         print(f"epifinger {args.command}: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as e:  # its text says what happened ("blow-up at step ...")
-        print(f"epifinger: {e}", file=sys.stderr)
+        print(f"epifinger {args.command}: {e}", file=sys.stderr)
         return EXIT_BLOWUP
     except KeyboardInterrupt:  # (a run's driver checkpoints and returns instead)
         out = getattr(args, "output", None)
-        hint = (f"; `epifinger resume {out}` goes on from its last checkpoint, if it has one"
+        hint = (f"; `epifinger resume {shlex.quote(str(out))}` goes on from its last "
+                "checkpoint, if it has one"
                 if out is not None and args.command in ("run", "prepare", "branch", "demo")
                 else "")
         print(f"epifinger {args.command}: interrupted{hint}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        set_command(None)  # (a notebook or a test calling main again, or the API, after it)
 
 
 if __name__ == "__main__":

@@ -54,6 +54,11 @@ def demo(out: str | Path = "demo_out", force: bool = False, quiet: bool = False,
     out = Path(out)
     res = run(load("demo"), out, force=force, quiet=quiet, threads=threads)
     if res.exit_reason != "completed":
+        import shlex
+        import sys
+        print(f"{out}: {res.exit_reason} after {res.steps} steps; `epifinger resume "
+              f"{shlex.quote(str(out))}` goes on (then `epifinger figures` and `epifinger "
+              "movie` draw it)", file=sys.stderr)
         return 130
     from .render import write_demo_outputs
     written = [out / "trajectory.gsd", snapshot(out), *write_demo_outputs(out)]

@@ -1,20 +1,24 @@
 """Output folders: the one rule every command follows before it writes (docs/CLI.md).
 
-Three ways a command uses its output:
+Three ways a command uses its output, each only with a folder of the command's own kind
+(:data:`KINDS`: a run folder for run, demo and branch, a preparation folder for prepare, a sweep,
+a claims report, a figures or a fields folder):
 
 ``replace``  (run, prepare, demo, branch) the folder is the command's own.  A new path is
              created; an existing one is refused unless ``force``, and ``force`` replaces only an
-             empty folder or a folder epifinger wrote (it holds a marker file, and nothing
-             epifinger does not know).  The new folder is written beside the old one and swapped
-             in when the command ends (:class:`Replacement`), so a failure halfway leaves the
-             old folder as it was.
+             empty folder or a folder of the command's kind that epifinger wrote (it holds the
+             marker file, and nothing epifinger does not know, in any of its subfolders).  The
+             new folder is written beside the old one and swapped in when the command ends
+             (:class:`Replacement`), so a failure halfway leaves the old folder as it was.
 ``take_up``  (sweep, claims) a rerun goes on where the last one stopped: a new or empty folder,
              or one of the command's own kind, is used; any other folder is refused.
-``files``    (figures, fields, movie) named files are written into a folder: a new or empty one,
-             or one epifinger wrote (a run folder, a figures or fields folder).
+``files``    (figures, fields) named files are written into a folder: a new or empty one, or
+             one of the command's kind (``RUN/figures``, ``RUN/fields``); another epifinger
+             folder (a run folder itself) is refused, so that it holds only what it knows.
 
 Whatever the mode, a path that is empty, the working directory or a folder above it, the home
-folder or the file system's root is refused: no epifinger command writes there.  Refusals raise
+folder or the file system's root is refused: no epifinger command writes there.  The one file
+that ``movie -o FILE`` writes is checked by :func:`check_output_file`.  Refusals raise
 :class:`OutputRefused` with one line naming the option, the path and what to do.
 
 This module imports nothing of the package: the engine's runner and the analysis layer's
@@ -29,8 +33,8 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["OutputRefused", "KINDS", "folder_kind", "check_output", "Replacement",
-           "mark_folder"]
+__all__ = ["OutputRefused", "KINDS", "folder_kind", "check_output", "check_output_file",
+           "unknown_entries", "known_file", "Replacement", "mark_folder"]
 
 
 class OutputRefused(ValueError):
@@ -38,30 +42,50 @@ class OutputRefused(ValueError):
 
 
 @dataclass(frozen=True)
+class Tree:
+    """What a folder epifinger writes may hold: the files (globs) and the subfolders (globs,
+    each with the :class:`Tree` of what it holds; None: anything, not looked into)."""
+
+    files: tuple[str, ...]
+    folders: tuple[tuple[str, "Tree | None"], ...] = ()
+
+
+@dataclass(frozen=True)
 class Kind:
-    """A kind of folder epifinger writes: the marker file that says so, and every top-level
-    entry (a glob) that such a folder may hold."""
+    """A kind of folder epifinger writes: the marker file that says so, what such a folder may
+    hold (:class:`Tree`), and its name in messages."""
 
     marker: str
-    entries: tuple[str, ...]
+    tree: Tree
     what: str
 
 
-_RUN_ENTRIES = ("folder.json", "config.toml", "summary.json", "trajectory.gsd", "prepare.gsd",
-                "checkpoint", "strip", "strip.npz", "figures", "fields", "snapshot*.png",
-                "movie*.mp4", "movie*.gif", "*.tmp", ".lock", "*.partial.*")
+_TMP = ("*.tmp", ".lock")
+_CHECKPOINT = Tree(("state.npz", *_TMP))
+#: a preparation folder (``epifinger prepare``, and the ``strip/`` of a run folder)
+_PREPARE = Tree(("folder.json", "config.toml", "summary.json", "prepare.gsd", "strip.npz",
+                 *_TMP), (("checkpoint", _CHECKPOINT),))
+_FIGURES = Tree(("figures.json", "*.png", "*.pdf", "*.csv", *_TMP))
+_FIELDS = Tree(("fields.json", "fields_*", *_TMP))
+#: a run folder (``run``, ``demo``, ``branch``), with what the analysis commands write into it
+_RUN = Tree(("folder.json", "config.toml", "summary.json", "trajectory.gsd", "snapshot*.png",
+             "movie*.mp4", "movie*.gif", *_TMP),
+            (("checkpoint", _CHECKPOINT), ("strip", _PREPARE), ("figures", _FIGURES),
+             ("fields", _FIELDS)))
 
-#: every kind of folder epifinger writes, by the name its marker file says
+#: every kind of folder epifinger writes, by the name its marker file says (a run and a
+#: preparation folder share the marker ``folder.json``, whose ``kind`` tells them apart)
 KINDS: dict[str, Kind] = {
-    "run": Kind("folder.json", _RUN_ENTRIES, "a run or preparation folder"),
-    "sweep": Kind("spec.json", ("spec.json", "runs", "results.*", "*.tmp", ".lock",
-                                "sweep.log"), "a sweep folder"),
-    "report": Kind("report.json", ("report.json", "configs", "strip", "sweeps", "figures",
-                                   "claims.json", "index.html", "timing.json", "*.tmp",
-                                   ".lock"), "a claims report folder"),
-    "figures": Kind("figures.json", ("figures.json", "*.png", "*.pdf", "*.csv", "*.tmp"),
-                    "a figures folder"),
-    "fields": Kind("fields.json", ("fields.json", "fields_*", "*.tmp"), "a fields folder"),
+    "run": Kind("folder.json", _RUN, "a run folder"),
+    "prepare": Kind("folder.json", _PREPARE, "a preparation folder"),
+    "sweep": Kind("spec.json", Tree(("spec.json", "results.*", "sweep.log", *_TMP),
+                                    (("runs", None),)), "a sweep folder"),
+    "report": Kind("report.json", Tree(("report.json", "claims.json", "index.html",
+                                        "timing.json", *_TMP),
+                                       (("configs", None), ("strip", None), ("sweeps", None),
+                                        ("figures", None))), "a claims report folder"),
+    "figures": Kind("figures.json", _FIGURES, "a figures folder"),
+    "fields": Kind("fields.json", _FIELDS, "a fields folder"),
 }
 
 #: the marker a replaced folder is built in, beside the folder it replaces
@@ -70,18 +94,54 @@ _NEW, _OLD = ".epifinger-new", ".epifinger-old"
 
 def folder_kind(path: str | os.PathLike) -> str | None:
     """The kind of epifinger folder ``path`` is (a key of :data:`KINDS`), or None."""
+    import json
+
     p = Path(path)
+    if (p / "folder.json").is_file():  # a run or a preparation folder: its kind says which
+        try:
+            kind = json.loads((p / "folder.json").read_text()).get("kind")
+        except (OSError, ValueError, AttributeError):
+            kind = None
+        if kind not in ("run", "prepare"):  # (as `epifinger resume` reads it)
+            kind = "run" if (p / "strip").is_dir() else "prepare"
+        return kind
     for name, kind in KINDS.items():
         if (p / kind.marker).is_file():
             return name
     return None
 
 
+def _unknown(path: Path, tree: Tree, prefix: str = "") -> list[str]:
+    out = []
+    for e in sorted(path.iterdir(), key=lambda e: e.name):
+        rel = prefix + e.name
+        if e.is_symlink():  # epifinger writes no links: whatever it points to is not its own
+            out.append(rel)
+        elif e.is_dir():
+            sub = [t for pat, t in tree.folders if fnmatch.fnmatchcase(e.name, pat)]
+            if not sub:
+                out.append(rel + "/")
+            elif sub[0] is not None:
+                out += _unknown(e, sub[0], rel + "/")
+        elif not any(fnmatch.fnmatchcase(e.name, pat) for pat in tree.files):
+            out.append(rel)
+    return out
+
+
 def unknown_entries(path: Path, kind: str) -> list[str]:
-    """The top-level entries of folder ``path`` that a folder of ``kind`` never holds."""
-    pats = KINDS[kind].entries
-    return sorted(e.name for e in path.iterdir()
-                  if not any(fnmatch.fnmatchcase(e.name, p) for p in pats))
+    """Every path under folder ``path`` (relative to it, a folder with a trailing ``/``) that a
+    folder of ``kind`` never holds: its whole tree is looked through (a run folder's
+    ``figures/``, ``fields/``, ``strip/`` and ``checkpoint/`` too), but for the subfolders a
+    kind does not describe (a sweep's ``runs/``)."""
+    return _unknown(Path(path), KINDS[kind].tree)
+
+
+def known_file(folder: str | os.PathLike, name: str) -> bool:
+    """Whether a file ``name`` written directly into ``folder`` is one a folder of its kind
+    holds (True for a folder that is no epifinger folder)."""
+    kind = folder_kind(folder)
+    return kind is None or any(fnmatch.fnmatchcase(name, pat)
+                               for pat in KINDS[kind].tree.files)
 
 
 def _protected(path: Path) -> str:
@@ -111,70 +171,110 @@ def check_output(path, mode: str, *, force: bool = False, kind: str = "run",
     Parameters
     ----------
     path : str or path
-        The output the user gave (a folder; for ``movie``, the folder of its file).
+        The output the user gave (a folder).
     mode : {"replace", "take_up", "files"}
         How the command uses it (module docstring).
     force : bool
         ``replace`` only: the user asked to replace an existing folder.
     kind : str
-        The kind of folder the command writes (a key of :data:`KINDS`).
+        The kind of folder the command writes (a key of :data:`KINDS`): ``replace`` replaces,
+        ``take_up`` takes up and ``files`` writes into only a folder of this kind (or a new or
+        empty one).
     option : str
         The option that gave the path, for the message.
     command : str
-        The command's name, for the message (``epifinger run``).
+        The command's name, for the message's advice (``epifinger sweep``); the message does not
+        begin with it (the command line prints ``epifinger CMD:`` before every refusal).
 
     Raises
     ------
     OutputRefused
         The path may not be used (the message says why and what to do).
     """
-    who = f"{command}: " if command else ""
+    if mode not in ("replace", "take_up", "files"):
+        raise ValueError(f"mode {mode!r}: one of replace, take_up, files")
     raw = os.fspath(path)
     if raw.strip() == "":
-        raise OutputRefused(f"{who}{option} '': give the name of a folder")
+        raise OutputRefused(f"{option} '': the name is empty; give the name of a folder")
     p = Path(raw)
     why = _protected(p)
     if why:
-        raise OutputRefused(f"{who}{option} {raw!r} is {why}; epifinger writes only into a "
+        raise OutputRefused(f"{option} {raw!r} is {why}; epifinger writes only into a "
                             "folder of its own: give a new folder's name")
     if not p.exists():
         return p
     if not p.is_dir():
-        raise OutputRefused(f"{who}{option} {raw!r} is a file, not a folder; give a folder's "
+        raise OutputRefused(f"{option} {raw!r} is a file, not a folder; give a folder's "
                             "name")
-    empty = not any(p.iterdir())
-    if empty:
+    if not any(p.iterdir()):
         return p
     have = folder_kind(p)
-    if mode == "replace":
-        if not force:
-            raise OutputRefused(f"{who}output folder {raw!r} exists; use --force to replace it "
-                                "(only a folder epifinger wrote is replaced)")
-        if have is None:
-            raise OutputRefused(
-                f"{who}{option} {raw!r} holds files epifinger did not write "
-                f"({_listing(sorted(e.name for e in p.iterdir()))}); --force replaces only a "
-                "folder epifinger wrote: give a new folder's name")
-    elif mode == "take_up":
-        if have != kind:
-            what = f"{KINDS[have].what}, not {KINDS[kind].what}" if have else \
-                "files epifinger did not write (" + _listing(
-                    sorted(e.name for e in p.iterdir())) + ")"
-            raise OutputRefused(f"{who}{option} {raw!r} holds {what}; give a new folder, or "
-                                f"the folder of an earlier {command or kind} to go on with it")
-    elif mode == "files":
-        if have is None:
-            raise OutputRefused(
-                f"{who}{option} {raw!r} holds files epifinger did not write "
-                f"({_listing(sorted(e.name for e in p.iterdir()))}); give a new or empty folder")
+    want = KINDS[kind].what
+    if have is None:
+        advice = {"replace": "--force replaces only a folder epifinger wrote: give a new "
+                             "folder's name",
+                  "take_up": f"give a new folder, or the folder of an earlier "
+                             f"{command or kind} to go on with it",
+                  "files": "give a new or empty folder"}[mode]
+        raise OutputRefused(f"{option} {raw!r} holds files epifinger did not write "
+                            f"({_listing(sorted(e.name for e in p.iterdir()))}); {advice}")
+    if have != kind:
+        who = f"{command} " if command else ""
+        advice = {"replace": f"{who}--force replaces only {want}: give a new folder's name",
+                  "take_up": f"give a new folder, or the folder of an earlier "
+                             f"{command or kind} to go on with it",
+                  "files": f"{who}writes only into a new or empty folder or {want}"}[mode]
+        if mode == "take_up":
+            raise OutputRefused(f"{option} {raw!r} holds {KINDS[have].what}, not {want}; "
+                                f"{advice}")
+        raise OutputRefused(f"{option} {raw!r} is {KINDS[have].what}; {advice}")
+    if mode == "files":  # files are added beside those of its kind: nothing is deleted
         return p
-    else:
-        raise ValueError(f"mode {mode!r}: one of replace, take_up, files")
+    if mode == "replace" and not force:
+        raise OutputRefused(f"output folder {raw!r} exists; use --force to replace it "
+                            f"(only {want} epifinger wrote is replaced)")
     odd = unknown_entries(p, have)
     if odd:
-        raise OutputRefused(f"{who}{option} {raw!r} is {KINDS[have].what} but also holds files "
+        raise OutputRefused(f"{option} {raw!r} is {KINDS[have].what} but also holds files "
                             f"epifinger does not know ({_listing(odd)}); move them out or give "
                             "another folder")
+    return p
+
+
+def check_output_file(path, *, force: bool = False, option: str = "-o",
+                      formats: tuple[str, ...] = ()) -> Path:
+    """Check the one file a command writes where the user names it (``movie -o FILE``).
+
+    The file may be written into any folder (the working directory too) but for the home
+    folder and the root of the file system themselves; into a folder epifinger wrote only
+    under a name such a folder holds (a run folder's ``movie*.mp4``), so that the folder stays
+    one epifinger knows.  An existing file is replaced only with ``force``; a folder of that
+    name is refused.  ``formats``: the suffixes allowed (``.mp4``, ``.gif``), for the message.
+    """
+    raw = os.fspath(path)
+    files = " or ".join(f"FILE{f}" for f in formats) or "FILE"
+    if raw.strip() == "":
+        raise OutputRefused(f"{option} '': the name is empty; give the file's name ({files})")
+    p = Path(raw)
+    if p.is_dir():
+        raise OutputRefused(f"{option} {raw!r} is a folder, not a file; give the file's name "
+                            f"({files})")
+    parent = p.parent
+    where = parent.resolve()
+    if where == Path(where.anchor) or where == Path.home().resolve():
+        what = "the root of the file system" if where == Path(where.anchor) else \
+            "the home folder"
+        raise OutputRefused(f"{option} {raw!r} would be written directly into {what}, where "
+                            "epifinger writes nothing: give a file in a folder (e.g. "
+                            f"{os.path.join(str(parent), 'movies', p.name)})")
+    if parent.is_dir() and not known_file(parent, p.name):
+        kind = KINDS[folder_kind(parent)]
+        names = ", ".join(f for f in kind.tree.files if p.suffix and f.endswith(p.suffix))
+        hint = f" (it holds files named {names})" if names else ""
+        raise OutputRefused(f"{option} {raw!r}: {str(parent)!r} is {kind.what}, which holds no "
+                            f"file of that name{hint}; give another name or folder")
+    if p.exists() and not force:
+        raise OutputRefused(f"{option} {raw!r}: the file exists; use --force to replace it")
     return p
 
 

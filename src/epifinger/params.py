@@ -20,6 +20,7 @@ from typing import Any
 __all__ = [
     "ConfigError",
     "Config",
+    "check_preparation",
     "RunParams",
     "BoxParams",
     "WallParams",
@@ -638,10 +639,8 @@ class Config:
         if b.periodic_x and b.width < 3 * lc:
             raise ConfigError(f"box.width = {b.width} must be >= 3 (R_cc_max + skin) = {3 * lc} "
                               "with periodic sides")
-        p = self.prepare
-        if p.protocol == "fill" and p.start_density > p.density:
-            raise ConfigError(f"prepare.start_density = {p.start_density} must be <= "
-                              f"prepare.density = {p.density}")
+        # (the prepare.* keys are checked together where a strip is prepared:
+        # check_preparation; a run from a prepared strip keeps them, though they cannot act)
         until = self.run.until
         for k, e in enumerate(self.events):
             # an event at run.until acts after the last frame: the trajectory does not show
@@ -687,3 +686,16 @@ class Config:
                 raise ConfigError(f"unknown section [{s}]; allowed: " + ", ".join(SECTIONS))
             d[s].update(kv)
         return Config.from_dict(d)
+
+
+def check_preparation(cfg: Config) -> None:
+    """The ``prepare.*`` keys checked together, before a strip is prepared with them.
+
+    Not part of :class:`Config` itself: a run from a strip prepared already (``run --from``,
+    ``branch``) keeps the keys of its config in its config.toml, but they cannot act there, so
+    they are not refused there (the run notes them instead).
+    """
+    p = cfg.prepare
+    if p.protocol == "fill" and p.start_density > p.density:
+        raise ConfigError(f"prepare.start_density = {p.start_density} must be <= "
+                          f"prepare.density = {p.density}")

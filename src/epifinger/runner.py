@@ -33,7 +33,7 @@ from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
 from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
 from .outdir import OutputRefused, Replacement, check_output
-from .params import Config, ConfigError
+from .params import Config, ConfigError, check_preparation
 from .protocols import initial_state, remove_overlaps
 from .step import layout as lay
 from .state import (BOUNDARY, I_CAB_BROKEN, I_DEFERRED, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED,
@@ -85,10 +85,12 @@ def _steps(t: float, dt: float) -> int:
 FOLDER_FILE = "folder.json"  # {"kind": "prepare" | "run"}: what `resume` should do
 
 
-def claim_folder(out: Path, force: bool) -> None:
-    """The output rule of :mod:`epifinger.outdir` (``replace``), as a ConfigError."""
+def claim_folder(out: Path, force: bool, kind: str = "run") -> None:
+    """The output rule of :mod:`epifinger.outdir` (``replace``), as a ConfigError: ``force``
+    replaces only a folder of ``kind`` (a run folder: ``run``, ``demo``, ``branch``; a
+    preparation folder: ``prepare``), never a folder of another kind."""
     try:
-        check_output(out, "replace", force=force, kind="run")
+        check_output(out, "replace", force=force, kind=kind)
     except OutputRefused as e:
         raise OutputExists(str(e)) from None
 
@@ -526,7 +528,8 @@ def prepare(cfg: Config, out: str | Path, force: bool = False, quiet: bool = Fal
     """
     out = Path(out)
     check_threads(threads)  # before the folder: a refused --threads leaves nothing behind
-    claim_folder(out, force)
+    check_preparation(cfg)
+    claim_folder(out, force, kind="prepare")
     with Replacement(out, keep_on=(SimulationError,)) as work:
         res = _prepare_in(work, cfg, quiet, threads)
     res.path = out
@@ -598,6 +601,8 @@ def run(cfg: Config, out: str | Path, from_dir: str | Path | None = None, force:
     """
     out = Path(out)
     check_threads(threads)
+    if from_dir is None:  # the strip is prepared here: its keys must hold together
+        check_preparation(cfg)
     claim_folder(out, force)
     if from_dir is not None:
         from_dir = Path(from_dir)
@@ -630,8 +635,9 @@ def _note_preparation_keys(cfg: Config, strip_cfg: Config) -> None:
               for f in dataclasses.fields(cfg.prepare)
               if getattr(cfg.prepare, f.name) != getattr(strip_cfg.prepare, f.name)]
     if differ:
-        print(f"epifinger run: note: {', '.join(differ)} take no effect with --from (the strip "
-              "is prepared already)", file=sys.stderr)
+        from .cliparse import note_line
+        note_line(f"{', '.join(differ)} take no effect with --from (the strip is prepared "
+                  "already)")
 
 
 def _run_in(out: Path, cfg: Config, from_dir: Path | None, quiet: bool,

@@ -41,11 +41,13 @@ def _fail(msg: str, command: str) -> int:
 
 
 def _note(msg: str) -> None:
-    print(f"epifinger: note: {msg}", file=sys.stderr)
+    from ..cliparse import note_line
+    note_line(msg)  # `epifinger CMD: note: MSG`
 
 
 def _warn(msg: str) -> None:
-    print(f"epifinger: warning: {msg}", file=sys.stderr)
+    from ..cliparse import warn_line
+    warn_line(msg)
 
 
 def _eps(t) -> float:
@@ -245,7 +247,8 @@ def _cmd_analyze(args) -> int:
 def _output_folder(folder, kind: str, *, option: str, command: str,
                    default: bool) -> Path:
     """Check the folder a command writes its files into (:func:`epifinger.outdir.check_output`,
-    mode ``files``): new, empty, or one epifinger wrote.  A default folder (``RUN/figures``,
+    mode ``files``): new, empty, or one of ``kind`` (not a run folder itself, whose files
+    would then be ones a run folder does not hold).  A default folder (``RUN/figures``,
     ``RUN/fields``) written before folders carried a marker, holding only files of its kind, is
     taken as epifinger's and marked."""
     from ..outdir import OutputRefused, check_output, folder_kind, mark_folder, unknown_entries
@@ -255,7 +258,8 @@ def _output_folder(folder, kind: str, *, option: str, command: str,
             and not unknown_entries(p, kind)):
         mark_folder(p, kind)
     try:
-        return check_output(p, "files", kind=kind, option=option, command=command)
+        # the name as given: '' is refused as empty (Path('') would be the working directory)
+        return check_output(folder, "files", kind=kind, option=option, command=command)
     except OutputRefused as e:
         raise _BadInput(str(e)) from None
 
@@ -272,7 +276,7 @@ def _cmd_figures(args) -> int:
                 frame_index(traj, args.t_removal, "--t-removal", notes=False)
             folder = traj.path.parent / "figures"
         _output_folder(folder, "figures", option="figures folder", default=True,
-                       command="")
+                       command="epifinger figures")
     except _BadInput as e:
         return _fail(str(e), "figures")
     rep = render_figures(args.out, args.time, t_removal=args.t_removal)
@@ -291,27 +295,32 @@ def _cmd_figures(args) -> int:
 def _movie_output(args, traj) -> Path | None:
     """The movie file of ``-o FILE`` checked (None: the default ``RUN/movie_<color>.mp4``).
 
-    A FILE that is a folder is refused; an existing FILE is replaced only with ``--force``. The
-    default file of a run folder is epifinger's and is replaced; next to a bare GSD file (no
-    epifinger folder around it) it needs ``--force`` too.
+    ``-o FILE`` (:func:`epifinger.outdir.check_output_file`): an empty name, a folder, a file
+    directly in the home folder or the root, or a name that the epifinger folder it would go
+    into never holds, is refused; an existing FILE is replaced only with ``--force``.  The
+    default file of a run folder is epifinger's and is replaced (``--force`` has no effect
+    there: a warning says so); next to a bare GSD file (no epifinger folder around it) it needs
+    ``--force`` too.
     """
-    from ..outdir import folder_kind
+    from ..outdir import OutputRefused, check_output_file, folder_kind
+    from ..render.movie import MOVIE_FORMATS
 
     if args.output is None:
         default = traj.path.parent / f"movie_{args.color}.mp4"
-        if default.exists() and not args.force and folder_kind(default.parent) is None:
-            raise _BadInput(f"{default} exists and is not in an epifinger folder; use --force "
-                            "to replace it, or -o FILE")
         if default.is_dir():
             raise _BadInput(f"{default} is a folder, not a file; give -o FILE")
+        if folder_kind(default.parent) is not None:
+            if args.force:
+                _warn(f"--force has no effect without -o: the movie of the run folder "
+                      f"({default}) is epifinger's and is replaced anyway")
+        elif default.exists() and not args.force:
+            raise _BadInput(f"{default} exists and is not in an epifinger folder; use --force "
+                            "to replace it, or -o FILE")
         return None
-    out = Path(args.output)
-    if out.is_dir():
-        raise _BadInput(f"-o {args.output}: is a folder, not a file; give the movie's file "
-                        "name (FILE.mp4 or FILE.gif)")
-    if out.exists() and not args.force:
-        raise _BadInput(f"-o {args.output}: the file exists; use --force to replace it")
-    return out
+    try:
+        return check_output_file(args.output, force=args.force, formats=MOVIE_FORMATS)
+    except OutputRefused as e:
+        raise _BadInput(str(e)) from None
 
 
 def _movie_checks(args, traj) -> None:
@@ -355,7 +364,7 @@ def _cmd_movie(args) -> int:
                      f"{args.every}", "movie")
     if args.size is not None and args.size < 16:
         return _fail(f"--size must be at least 16 pixels, got {args.size}", "movie")
-    if args.output is not None and Path(args.output).suffix.lower() not in MOVIE_FORMATS \
+    if args.output and Path(args.output).suffix.lower() not in MOVIE_FORMATS \
             and not Path(args.output).is_dir():
         return _fail(f"-o {args.output}: the movie is written as MP4 or GIF; give a file name "
                      f"ending in {' or '.join(MOVIE_FORMATS)}", "movie")
@@ -455,13 +464,17 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
         window = _check_window(traj, k, window)
         fr = windowed_frame(traj, k, window)
         d_max = run_d_max(traj.path)
-        folder = Path(output) if output else traj.path.parent / "fields"
+        folder = Path(output) if output is not None else traj.path.parent / "fields"
     side = min(fr.Lx, fr.Ly)
     if grid > side:
         raise _BadInput(f"--grid {grid:g}: larger than the box ({fr.Lx:g} x {fr.Ly:g} l0), "
                         f"whose fields would be one box; give a box side from 0 to {side:g} l0")
-    _output_folder(folder, "fields", option="-o" if output else "fields folder",
-                   default=not output, command="")
+    if output is not None:
+        folder = _output_folder(output, "fields", option="-o", default=False,
+                                command="epifinger fields")
+    else:
+        _output_folder(folder, "fields", option="fields folder", default=True,
+                       command="epifinger fields")
     f = coarse_fields(fr, grid, window=window)
     from ..render.fields import plot_fields
 
@@ -546,8 +559,8 @@ def add_parsers(subparsers) -> None:
     p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
                    help="box side [l0], > 0 and at most the box's shorter side (default 2)")
     p.add_argument("-o", "--output", default=None, metavar="DIR",
-                   help="folder for the files: a new or empty one, or one epifinger wrote "
-                   "(default: OUT/fields)")
+                   help="folder for the files: a new or empty one, or a fields folder "
+                   "epifinger wrote (default: OUT/fields; not a run folder itself)")
     p.set_defaults(func=_cmd_fields)
 
     p = subparsers.add_parser(
@@ -621,8 +634,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Standalone entry point with the analysis subcommands only."""
+    from ..cliparse import set_command
+
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    set_command(args.command)
+    try:
+        return int(args.func(args))
+    finally:
+        set_command(None)
 
 
 def write_demo_outputs(out_dir) -> list[Path]:

@@ -148,10 +148,19 @@ def cmd_most_unstable(args) -> int:
 
 @_guard
 def cmd_figures(args) -> int:
+    from ..outdir import OutputRefused, check_output, folder_kind, mark_folder
     from .figures import write_all
 
     p = _params(args)
-    paths = write_all(args.output, p, AlertParams())
+    try:  # the output-folder rule (docs/CLI.md): a new or empty folder, or a figures folder
+        out = check_output(args.output, "files", kind="figures", option="-o",
+                           command="epifinger stability figures")
+    except OutputRefused as e:
+        print(f"epifinger stability figures: {e}", file=sys.stderr)
+        return 2
+    paths = write_all(out, p, AlertParams())
+    if folder_kind(out) is None:
+        mark_folder(out, "figures")
     if args.json:
         print(json.dumps({"files": [str(x) for x in paths]}))
     else:
@@ -222,7 +231,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
     fg = sub.add_parser("figures", help="Fig. 7 and the SI figures (PNG + PDF + CSV)",
                         epilog=DEFAULTS_EPILOG)
-    fg.add_argument("-o", "--output", required=True, help="output directory")
+    fg.add_argument("-o", "--output", required=True,
+                    help="output folder: a new or empty one, or a figures folder epifinger wrote")
     fg.add_argument("--set", action="append", metavar="name=value", help=_SET_HELP)
     fg.add_argument("--json", action="store_true", help="print the written paths as JSON")
     fg.set_defaults(func=cmd_figures)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..params import SECTIONS, Config, ConfigError, EventParams, _range_text, check_values
+from ..cliparse import warn_line
+from ..params import (SECTIONS, Config, ConfigError, EventParams, _range_text,
+                      check_preparation, check_values)
 
 __all__ = ["load", "load_toml", "parse_override", "presets", "preset_dict", "to_toml", "toml_value",
            "base_of", "base_note", "BASE_HELP", "ineffective_key"]
@@ -82,14 +83,17 @@ def _deep_update(base: dict, new: dict) -> dict:
 
 
 def load(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *,
-         warn: bool = True) -> Config:
+         warn: bool = True, prepared: bool = False) -> Config:
     """Resolve a preset name or TOML path plus ``section.key=value`` overrides into a Config.
 
     A TOML file may name a preset to start from with a top-level ``preset = "NAME"``; without
     it the file starts from the built-in defaults (:data:`BASE_HELP`, :func:`base_note`).
     With ``warn``, an override that has no effect (a key of a mechanism switched off, or of the
     other preparation protocol: :func:`ineffective_key`) is named on stderr, one line each
-    (``epifinger: warning: --set leader.m_max=5: it has no effect: leader.enabled = false``).
+    (``epifinger run: warning: --set leader.m_max=5: it has no effect: leader.enabled =
+    false``).  ``prepared``: the config is that of a run from a strip prepared already
+    (``run --from``, ``branch``), whose ``prepare.*`` keys cannot act, so they are not checked
+    together (:func:`epifinger.params.check_preparation`).
     """
     src = str(source)
     if src in presets():
@@ -114,11 +118,13 @@ def load(source: str | Path, overrides: list[str] | tuple[str, ...] = (), *,
         d[sec][name] = value
         keys.append((o, sec, name))
     cfg = Config.from_dict(d)
+    if not prepared:
+        check_preparation(cfg)
     if warn:
         for o, sec, name in keys:
             why = ineffective_key(cfg, sec, name)
             if why:
-                print(f"epifinger: warning: --set {o.strip()}: {why}", file=sys.stderr)
+                warn_line(f"--set {o.strip()}: {why}")
     return cfg
 
 

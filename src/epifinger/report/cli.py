@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import shlex
-from pathlib import Path
+
+from ..cliparse import folder_name
 
 EXIT_INTERRUPTED = 130
 
@@ -61,6 +62,7 @@ def _cmd_claims(args) -> int:
             records = claims_report(args.output, seeds=args.seeds, scale=args.scale,
                                     workers=args.workers, scheduler=args.scheduler,
                                     quiet=args.quiet, processes=not args.in_process)
+            guard.check()  # a signal whose KeyboardInterrupt a library swallowed
         except KeyboardInterrupt:
             guard.say()
             return EXIT_INTERRUPTED
@@ -82,7 +84,7 @@ def add_parser(subparsers) -> None:
                     "and write REPORT/claims.json and REPORT/index.html. Ctrl-C or SIGTERM "
                     "stops it within seconds at any stage (exit status 130) and says how to "
                     "go on. Times are on 2 cores (docs/PERFORMANCE.md).")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="REPORT",
+    p.add_argument("-o", "--output", type=folder_name, required=True, metavar="REPORT",
                    help="report folder: new, empty, or an earlier report to go on with")
     p.add_argument("--seeds", type=int, default=5,
                    help="replicate seeds per experiment and per C12 variant (default 5)")

@@ -75,6 +75,8 @@ def _figures(report: Path, scale, runs: dict, per_variant: dict,
     from ..render import figures as F
     from .panels import claim_panels
 
+    from ..sweep.interrupt import check
+
     make = getattr(F, "render_figures", None) or F.make_figures
     folder = report / "figures"
     done: dict = {}
@@ -96,6 +98,10 @@ def _figures(report: Path, scale, runs: dict, per_variant: dict,
             except Exception as e:  # a missing panel is shown as missing, not a lost report
                 (sub / "error.txt").write_text(f"{type(e).__name__}: {e}\n")
             done[(exp, when)] = sub
+            hold("figures")
+            # a Ctrl-C whose KeyboardInterrupt matplotlib swallowed (raised inside one of its
+            # finalizers or callbacks) stops the figures here
+            check()
         files = list(pooled.get(cid, []))
         for p in panels:
             files += sorted(str(f.relative_to(report)) for f in sub.glob(f"{p}*.png"))
@@ -252,6 +258,11 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
         raise ConfigError(f"--seeds {seeds}: must be >= 1")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers {workers}: must be >= 1")
+    from ..sweep.driver import cluster_options_refused
+
+    why = cluster_options_refused(workers, not processes, scheduler)
+    if why:
+        raise ConfigError(why)
     sc = SCALES[scale]
     from ..outdir import OutputRefused, check_output
 
@@ -260,31 +271,34 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
                               command="epifinger claims")
     except OutputRefused as e:
         raise ConfigError(str(e)) from None
-    report.mkdir(parents=True, exist_ok=True)
-    marker = report / "report.json"
-    if marker.is_file():
-        old = json.loads(marker.read_text())
-        if old.get("scale") != scale:
-            raise ConfigError(f"{report} holds a report at scale {old.get('scale')!r}; give "
-                              "another folder for scale " + repr(scale))
-    marker.write_text(json.dumps({"scale": scale, "seeds": seeds}) + "\n")
-    configs = write_configs(report / "configs", sc)
-    _prepare_strip(report, configs["s1"], quiet)
-    specs = sweep_specs(report, sc, seeds, configs, workers)
     from dask.distributed import Client
 
-    from ..sweep.driver import cores, local_cluster
-    from ..sweep.interrupt import close_all
+    from ..sweep.driver import connect, cores, local_cluster
+    from ..sweep.interrupt import check, close_all
 
     own = []
     interrupted = False
+    # a scheduler that cannot be reached is refused before anything is written
+    client = connect(scheduler) if scheduler else None
+    if client is not None:
+        own.append(client)
     try:
-        if scheduler:
-            client = Client(scheduler)
-        else:
-            own.append(local_cluster(workers or cores(), processes))
-            client = Client(own[0])
-        own.insert(0, client)
+        report.mkdir(parents=True, exist_ok=True)
+        marker = report / "report.json"
+        if marker.is_file():
+            old = json.loads(marker.read_text())
+            if old.get("scale") != scale:
+                raise ConfigError(f"{report} holds a report at scale {old.get('scale')!r}; "
+                                  "give another folder for scale " + repr(scale))
+        marker.write_text(json.dumps({"scale": scale, "seeds": seeds}) + "\n")
+        configs = write_configs(report / "configs", sc)
+        _prepare_strip(report, configs["s1"], quiet)
+        specs = sweep_specs(report, sc, seeds, configs, workers)
+        if client is None:
+            # in `own` before a signal held back during the workers' start is raised
+            local_cluster(workers or cores(), processes, own)
+            client = Client(own[-1])
+            own.insert(0, client)
         results = dict(zip(specs, run_sweeps(list(specs.values()), client=client,
                                              quiet=quiet)))
         # what each run contributes, measured on the workers (cached next to each run)
@@ -337,6 +351,7 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
         missing = [f for f in got if isinstance(f, dict)]
         if missing:
             r["missing_figures"] = missing
+    check()  # a signal whose KeyboardInterrupt was swallowed (in a finalizer): no report
     tmp = report / "claims.json.tmp"
     tmp.write_text(json.dumps(_finite(records), indent=1, allow_nan=False,
                               default=_json_default) + "\n")

@@ -7,6 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from ..cliparse import folder_name
 from ..params import ConfigError
 
 EXIT_OK, EXIT_UNFINISHED, EXIT_INTERRUPTED = 0, 1, 130
@@ -27,9 +28,8 @@ def _cmd_sweep(args) -> int:
     if args.spec is None:
         raise ConfigError("give a spec file (SPEC.toml), or --metrics to list the metrics")
     spec = load_spec(args.spec)
+    _check_cluster_options(args)
     if args.workers is not None:
-        if args.workers < 1:
-            raise ConfigError(f"--workers {args.workers}: must be >= 1")
         spec.workers = args.workers
     if args.dry_run:
         if not args.slurm:
@@ -53,8 +53,10 @@ def _cmd_sweep(args) -> int:
     with Guard(f"epifinger sweep: interrupted; finished runs are kept, the others go on from "
                f"their last checkpoint: rerun `{rerun_command(args)}` to go on") as guard:
         try:
+            # (a --scheduler that cannot be reached is refused before anything is written)
             res = run_sweep(spec, args.output, scheduler=args.scheduler, slurm=args.slurm,
                             quiet=args.quiet, processes=not args.in_process)
+            guard.check()  # a signal whose KeyboardInterrupt a library swallowed
         except KeyboardInterrupt:
             guard.say()
             return EXIT_INTERRUPTED
@@ -62,10 +64,22 @@ def _cmd_sweep(args) -> int:
           f"{res.failed} failed, {res.unfinished} unfinished); {len(res.table)} rows in "
           + ", ".join(str(p) for p in res.files))
     if res.unfinished:
-        print(f"epifinger: {res.unfinished} runs did not finish (their rows say why); rerun the "
-              "same command to try them again", file=sys.stderr)
+        print(f"epifinger sweep: {res.unfinished} runs did not finish (their rows say why); "
+              "rerun the same command to try them again", file=sys.stderr)
         return EXIT_UNFINISHED
     return EXIT_OK
+
+
+def _check_cluster_options(args) -> None:
+    """The options of the LocalCluster (--workers, --in-process) act only on the cluster this
+    command starts: with --scheduler or --slurm they would be ignored, so they are refused."""
+    from .driver import cluster_options_refused
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be >= 1")
+    why = cluster_options_refused(args.workers, args.in_process, args.scheduler, args.slurm)
+    if why:
+        raise ConfigError(why)
 
 
 def rerun_command(args) -> str:
@@ -94,7 +108,7 @@ def add_parser(subparsers) -> None:
                     "go on.")
     p.add_argument("spec", nargs="?", type=Path, metavar="SPEC.toml",
                    help="the sweep spec (keys: `epifinger sweep --keys`)")
-    p.add_argument("-o", "--output", type=Path, metavar="SWEEP",
+    p.add_argument("-o", "--output", type=folder_name, metavar="SWEEP",
                    help="sweep folder: runs/KEY/ per run, results.csv, .parquet, .nc")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="use a running Dask scheduler (e.g. tcp://host:8786)")

@@ -23,7 +23,8 @@ from .spec import SweepSpec, Task, spec_to_dict
 from .worker import _error_rows, read_rows, rows_cover, run_task, select_rows
 
 __all__ = ["run_sweep", "run_sweeps", "SweepResult", "results_frame", "write_results",
-           "local_cluster", "slurm_cluster", "slurm_options", "cores", "RESULT_FILES"]
+           "local_cluster", "connect", "cluster_options_refused", "slurm_cluster", "slurm_options",
+           "cores", "RESULT_FILES"]
 
 RESULT_FILES = ("results.csv", "results.parquet", "results.nc")
 # the fill value of a count (an integer metric) in results.nc where no run gave it
@@ -61,26 +62,78 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def local_cluster(workers: int | None = None, processes: bool = True):
+def local_cluster(workers: int | None = None, processes: bool = True, own: list | None = None):
     """A ``LocalCluster`` of single-thread worker processes, one numba thread each.
 
-    The workers are started with SIGINT blocked (:mod:`.interrupt`): a Ctrl-C in the terminal
-    reaches the client only, which stops them.  ``processes=False``: the workers are threads
+    The workers are started with SIGINT blocked (:func:`.interrupt.starting_workers`): a
+    Ctrl-C in the terminal reaches the client only, which stops them.  A signal while they
+    start is held back until the cluster is in ``own`` (the list the caller gives
+    :func:`.interrupt.close_all`), then raised.  ``processes=False``: the workers are threads
     of this process (``--in-process``; the simulation holds the GIL, so only one of them steps
     at a time).
     """
     from dask.distributed import LocalCluster
 
-    from .interrupt import workers_ignore_sigint
+    from .interrupt import starting_workers
 
-    with workers_ignore_sigint():
+    own = [] if own is None else own
+    with starting_workers(processes):
         if not processes:
-            return LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
-                                processes=False, dashboard_address=":0",
-                                silence_logs=logging.ERROR)
-        return LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
-                            dashboard_address=":0", silence_logs=logging.ERROR,
-                            env=dict(_WORKER_ENV))
+            cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
+                                   processes=False, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
+        else:
+            cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
+                                   processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR, env=dict(_WORKER_ENV))
+        own.append(cluster)
+        hold("cluster")
+    return cluster
+
+
+def connect(address: str, timeout: float = 10.0):
+    """A client of the running Dask scheduler at ``address``; ConfigError (one line) when it
+    cannot be reached within ``timeout`` seconds.  Called before the command writes anything,
+    so that a wrong address leaves nothing behind."""
+    import socket
+
+    from dask.distributed import Client
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    def first_line(e) -> str:
+        return (str(e).strip().splitlines() or [type(e).__name__])[0]
+
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc) if scheme in ("tcp", "tls") else (None, None)
+    except ValueError as e:
+        raise ConfigError(f"--scheduler {address}: not a scheduler's address ({first_line(e)}); "
+                          "give it as tcp://HOST:PORT") from None
+    try:
+        if host is not None:  # a quick look first: Dask would retry for 30 s
+            socket.create_connection((host, port), timeout=timeout).close()
+        return Client(address, timeout=timeout)
+    except (OSError, ValueError, TimeoutError) as e:
+        raise ConfigError(f"--scheduler {address}: the scheduler could not be reached "
+                          f"({first_line(e)}); start it (`dask scheduler`) or give the address "
+                          "it prints") from None
+
+
+def cluster_options_refused(workers, in_process: bool, scheduler, slurm: bool = False) -> str:
+    """Why options of the LocalCluster (``--workers``, ``--in-process``) cannot act: with
+    ``--scheduler`` or ``--slurm`` the command starts no LocalCluster ('' when they can)."""
+    if scheduler and slurm:
+        return ("--scheduler and --slurm: give one (the workers are those of the running "
+                "scheduler, or SLURM jobs)")
+    other = "--scheduler" if scheduler else "--slurm" if slurm else None
+    given = [o for o, v in ((f"--workers {workers}", workers is not None),
+                            ("--in-process", in_process)) if v]
+    if not other or not given:
+        return ""
+    whose = "the scheduler's" if scheduler else "the spec's [slurm] jobs"
+    return (f"{' and '.join(given)}: with {other} no LocalCluster is started (the workers are "
+            f"{whose}); give {' and '.join(o.split()[0] for o in given)} or {other}, not both")
 
 
 def _seconds(walltime: str) -> int:
@@ -344,6 +397,9 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
         prepared.append((spec, out, spec.tasks(out)))
     if slurm and client is None and scheduler is None:
         slurm_options(prepared[0][0])  # a bad [slurm] table fails here, before any folder
+    owned = False
+    if client is None and scheduler:  # an address that cannot be reached: before any folder
+        client, owned = connect(scheduler), True
     todo = []
     for spec, out, tasks in prepared:
         out.mkdir(parents=True, exist_ok=True)
@@ -351,9 +407,9 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
         todo += [t for t in tasks if not rows_cover(read_rows(t.folder), t)]
     total = sum(len(t) for _, _, t in prepared)
     unfinished: dict = {}
-    if todo:
-        unfinished = _compute(prepared[0][0], todo, total, client, scheduler, slurm, quiet,
-                              processes)
+    if todo or owned:
+        unfinished = _compute(prepared[0][0], todo, total, client, slurm, quiet, processes,
+                              owned)
     results = []
     todo_keys = {t.key for t in todo}
     for spec, out, tasks in prepared:
@@ -368,11 +424,13 @@ def run_sweeps(jobs, *, client=None, scheduler: str | None = None, slurm: bool =
     return results
 
 
-def _compute(spec, todo, total, client, scheduler, slurm, quiet, processes=True) -> dict:
+def _compute(spec, todo, total, client, slurm, quiet, processes=True, owned=False) -> dict:
     """Send the tasks to the cluster; returns key -> why, for the tasks that did not finish.
 
-    A KeyboardInterrupt (Ctrl-C, or SIGTERM under :class:`.interrupt.Guard`) goes through:
-    the clusters started here lose their workers at once and get a few seconds to close
+    ``client``: None starts a cluster here (``slurm``: SLURM jobs, else a LocalCluster);
+    ``owned``: the client was made for this sweep and is closed at its end.  A
+    KeyboardInterrupt (Ctrl-C, or SIGTERM under :class:`.interrupt.Guard`) goes through: the
+    clusters started here lose their workers at once and get a few seconds to close
     (:func:`.interrupt.close_all`); what the runs wrote is on disk, and a rerun goes on.
     """
     import dask
@@ -380,26 +438,25 @@ def _compute(spec, todo, total, client, scheduler, slurm, quiet, processes=True)
 
     from .interrupt import close_all
 
-    own = []
-    if client is None:
-        if scheduler:
-            client = Client(scheduler)
-        elif slurm:
-            with dask.config.set({"distributed.scheduler.allowed-failures": 10}):
-                cluster = slurm_cluster(spec)
-            jobs = int(spec.slurm.get("jobs", 1))
-            cluster.adapt(minimum_jobs=jobs, maximum_jobs=jobs)  # jobs that end are replaced
-            own.append(cluster)
-            client = Client(cluster)
-        else:
-            cluster = local_cluster(min(spec.workers or cores(), len(todo)), processes)
-            own.append(cluster)
-            client = Client(cluster)
-        own.insert(0, client)
-    bar = _progress(total, total - len(todo), quiet)
+    own = [client] if owned else []
+    bar = None
     unfinished: dict = {}
     interrupted = False
     try:
+        if client is None:
+            if slurm:
+                with dask.config.set({"distributed.scheduler.allowed-failures": 10}):
+                    cluster = slurm_cluster(spec)
+                jobs = int(spec.slurm.get("jobs", 1))
+                cluster.adapt(minimum_jobs=jobs, maximum_jobs=jobs)  # jobs that end: replaced
+                own.append(cluster)
+            else:
+                # in `own` before a signal held back during its start is raised
+                cluster = local_cluster(min(spec.workers or cores(), len(todo)), processes,
+                                        own)
+            client = Client(cluster)
+            own.insert(0, client)
+        bar = _progress(total, total - len(todo), quiet)
         futures = {}
         by_key = {}
         for i, t in enumerate(sorted(todo, key=lambda t: t.after is not None)):

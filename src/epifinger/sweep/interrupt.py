@@ -9,14 +9,21 @@ landed inside Dask's shutdown (a RuntimeError).  SIGTERM killed the client with 
 
 What happens now:
 
-* the worker processes are started with SIGINT blocked (:func:`workers_ignore_sigint`: the
-  mask is inherited through fork and exec, by the restarted ones too), so only the client sees
-  a Ctrl-C;
+* the worker processes are started with SIGINT blocked (:func:`starting_workers`: the mask is
+  inherited through fork and exec, by the restarted ones too), so only the client sees a
+  Ctrl-C.  The resource tracker of multiprocessing is started first: starting it unblocks
+  SIGINT in the thread that starts it, which then used to start the workers with SIGINT open
+  (they printed KeyboardInterrupt tracebacks from their imports);
+* a signal while the cluster starts is held back until the cluster is whole and known to the
+  command (it then interrupts as anywhere else, and the cluster is stopped); the watchdog is
+  armed at once, so a start that hangs still ends within :data:`DEADLINE`;
 * the command runs under :class:`Guard`: the first SIGINT or SIGTERM raises KeyboardInterrupt
   in the client (wherever it waits: the strip's preparation, ``as_completed``, ``gather``, the
   figures), silences the logging, and arms a watchdog that ends the process with status 130
   a few seconds later (:data:`DEADLINE`) whatever the shutdown waits for; any later signal is
-  ignored;
+  ignored.  A KeyboardInterrupt that never reaches the command (raised inside a library's
+  finalizer, which the interpreter swallows) still stops it: :func:`check` raises it again
+  between the stages (the report's figures), and the command checks once more at its end;
 * on the way out, :func:`close_all` kills the worker processes (they hold no state that is not
   on disk: a run goes on from its last checkpoint, bitwise) and closes the client and the
   cluster with a short timeout;
@@ -33,8 +40,8 @@ import sys
 import threading
 import warnings
 
-__all__ = ["Guard", "close_all", "workers_ignore_sigint", "quiet_shutdown", "EXIT_INTERRUPTED",
-           "DEADLINE"]
+__all__ = ["Guard", "close_all", "starting_workers", "workers_ignore_sigint", "check",
+           "quiet_shutdown", "EXIT_INTERRUPTED", "DEADLINE"]
 
 EXIT_INTERRUPTED = 130
 #: seconds from the first signal to the exit at the latest (the watchdog's)
@@ -47,21 +54,73 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-@contextlib.contextmanager
-def workers_ignore_sigint():
-    """Block SIGINT while processes and threads are started in this block (a cluster's
-    workers): they inherit the mask, so a Ctrl-C in the terminal reaches only this process.
+def _start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker now, in this thread, if it is not running:
+    its start unblocks SIGINT in the thread that starts it (CPython's resource_tracker), which
+    must not be a thread that then starts the workers."""
+    try:
+        from multiprocessing import resource_tracker
+        resource_tracker.ensure_running()
+    except Exception:  # no tracker on this platform: nothing to unblock either
+        pass
 
-    A SIGINT that arrives meanwhile waits until the block ends, then acts as usual.
+
+@contextlib.contextmanager
+def starting_workers(processes: bool = True):
+    """Start a cluster's workers in this block: they ignore the terminal's Ctrl-C for good, and
+    a signal that reaches this process meanwhile is held back to the block's end.
+
+    SIGINT is blocked while the block starts processes and threads: they inherit the mask
+    through fork and exec (Dask's nannies start each worker from a thread created here, the
+    restarted ones too), so a Ctrl-C in the terminal, which signals the whole process group,
+    reaches only this process.  A SIGINT or SIGTERM meanwhile (to this process) is noted, arms
+    the :class:`Guard`'s watchdog and is raised as KeyboardInterrupt when the block ends, once
+    the cluster is whole and the command holds it (append it to the list that
+    :func:`close_all` is given inside the block), not halfway through Dask's start-up.
+    ``processes``: False for a cluster of threads (no process to start).
     """
     if not _main_thread() or not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    if processes:
+        _start_resource_tracker()
+    caught: list[int] = []
+    guard = Guard.active
+
+    def hold_back(signum, frame):
+        if not caught:
+            caught.append(signum)
+            if guard is not None:
+                guard.note(signum)
+
+    held = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if callable(signal.getsignal(sig)):  # a Python handler (not SIG_DFL or SIG_IGN)
+            held[sig] = signal.signal(sig, hold_back)
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        # a SIGINT held back by the mask arrives now (to hold_back, still installed)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+        for sig, h in held.items():
+            if signal.getsignal(sig) is hold_back:  # (the guard ignores them once caught)
+                signal.signal(sig, h)
+    if caught:
+        raise KeyboardInterrupt(signal.Signals(caught[0]).name)
+
+
+#: the name this module had (it only blocked SIGINT)
+workers_ignore_sigint = starting_workers
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if the active :class:`Guard` caught a signal that did not stop
+    the command (its KeyboardInterrupt was raised inside a finalizer or a callback, where the
+    interpreter swallows it): call it between the stages of a long command."""
+    g = Guard.active
+    if g is not None:
+        g.check()
 
 
 def quiet_shutdown() -> None:
@@ -93,6 +152,22 @@ def _kill_workers(cluster) -> None:
                 pass
 
 
+def _kill_children() -> None:
+    """SIGKILL every process this one started through multiprocessing (a cluster's workers,
+    whether or not the command got hold of the cluster)."""
+    try:
+        import multiprocessing
+        children = multiprocessing.active_children()
+    except Exception:
+        return
+    for p in children:
+        try:
+            if p.pid and p.pid != os.getpid():
+                os.kill(p.pid, signal.SIGKILL)
+        except (OSError, ValueError):
+            pass
+
+
 def close_all(own, interrupted: bool) -> None:
     """Close the clients and clusters in ``own`` (a client first, then its cluster).
 
@@ -107,6 +182,7 @@ def close_all(own, interrupted: bool) -> None:
     quiet_shutdown()
     for c in own:
         _kill_workers(c)
+    _kill_children()  # (workers of a cluster the command did not get hold of, too)
 
     def close():
         for c in own:
@@ -129,9 +205,13 @@ class Guard:
     thread (no signal handlers there) it only prints.
     """
 
+    #: the guard of the command running (None outside one)
+    active: "Guard | None" = None
+
     def __init__(self, line: str):
         self.line = line
         self.caught: str | None = None
+        self._outer: Guard | None = None
         self._said = threading.Lock()
         self._old: dict = {}
         self._timer: threading.Timer | None = None
@@ -140,14 +220,28 @@ class Guard:
         if _main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handle)
+        self._outer, Guard.active = Guard.active, self
         return self
 
     def _handle(self, signum, frame):
         if self.caught is not None:
             return  # a second Ctrl-C while shutting down: the first one is being handled
-        self.caught = signal.Signals(signum).name
-        self._interrupted()
+        self.note(signum)
         raise KeyboardInterrupt(self.caught)
+
+    def note(self, signum: int) -> None:
+        """A signal, the first: remembered, the watchdog armed, later signals ignored (the
+        KeyboardInterrupt is raised by the caller: :meth:`_handle`, or
+        :func:`starting_workers` at its end)."""
+        if self.caught is None:
+            self.caught = signal.Signals(signum).name
+            self._interrupted()
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal was caught (its own KeyboardInterrupt may have
+        been swallowed where it was raised: inside a finalizer, a callback)."""
+        if self.caught is not None:
+            raise KeyboardInterrupt(self.caught)
 
     def _seen(self) -> None:
         """A KeyboardInterrupt that this guard's handler did not raise: the runner's own
@@ -171,6 +265,7 @@ class Guard:
                 signal.signal(sig, signal.SIG_IGN)
 
     def _exit_now(self) -> None:  # the watchdog: whatever the shutdown is waiting for
+        _kill_children()
         if self._said.acquire(blocking=False):  # straight to the file: no lock to wait on
             os.write(2, (self.line + "\n").encode())
         os._exit(EXIT_INTERRUPTED)
@@ -182,6 +277,7 @@ class Guard:
             print(self.line, file=sys.stderr, flush=True)
 
     def __exit__(self, exc_type, exc, tb):
+        Guard.active = self._outer
         if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
             self._seen()
             return False  # the handlers stay: a signal during the exit is ignored too
