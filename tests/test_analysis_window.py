@@ -140,7 +140,8 @@ def test_fields_files_open_with_xarray_and_carry_units(traj, tmp_path):
         assert ds["count"].dtype.kind == "i"
     lines = csv.read_text().splitlines()
     assert lines[0].startswith("x [l0],y [l0],vx [l0/t0]")
-    assert len(lines) - 1 == int((f.count > 0).sum())
+    # one row per box holding an element with a velocity or a cell's centre
+    assert len(lines) - 1 == int(((f.count > 0) | (f.cells > 0)).sum())
 
 
 def test_fields_command_writes_netcdf_csv_png_and_refuses_bad_arguments(tmp_path, capsys):

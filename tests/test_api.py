@@ -176,7 +176,8 @@ def test_frame_to_dataframe_per_cell():
     fr = _frame(0.0, 0)
     df = fr.to_dataframe("cell")
     assert list(df.columns) == ["time", "step", "cell", "tag", "parent", "type", "typeid", "x",
-                                "y", "vx", "vy", "Tx", "Ty", "g", "motile", "length"]
+                                "y", "vx", "vy", "Tx", "Ty", "g", "motile", "length",
+                                "orientation", "nematic_angle"]
     assert df.tag.tolist() == [10, 11, 12]
     assert df.type.tolist() == ["regular", "boundary", "leader"]
     np.testing.assert_allclose(df[["x", "y"]].to_numpy(), 0.5 * (fr.pos[0::2] + fr.pos[1::2]))

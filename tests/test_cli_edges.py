@@ -196,8 +196,8 @@ def test_figures_name_files_by_time_and_say_what_was_skipped(leaderless, tmp_pat
         assert "skipped orientation_ablation: not an ablation run" in out
     names = sorted(p.name for p in (leaderless / "figures").iterdir() if p.name != "figures.json")
     # both times are there: --time 10 did not overwrite the panels of t = 0
-    assert names == sorted(f"{n}_t{t}.{e}" for n in ("front", "divisions") for t in ("0", "10")
-                           for e in ("png", "pdf", "csv"))
+    assert names == sorted(f"{n}_t{t}.{e}" for n in ("front", "divisions", "cell_shapes")
+                           for t in ("0", "10") for e in ("png", "pdf", "csv"))
 
 
 # ------------------------------------------------------------------------ runner

@@ -44,7 +44,8 @@ OVERRIDES = [
 FINGER_PANELS = {"voronoi_finger", "velocity_field", "speed_profile", "orientation",
                  "traction_pattern", "traction_longitudinal", "traction_transverse"}
 CONTRACT = {"time", "step", "fingers", "front_std", "baseline", "n_cells", "sheet_cells",
-            "detached", "protrusions", "protrusions_per_100", "leaders"}
+            "detached", "protrusions", "protrusions_per_100", "leaders",
+            "velocity_correlation_length"}
 
 
 @pytest.fixture(scope="module")

@@ -146,7 +146,7 @@ def test_figures_for_a_short_run(run, tmp_path):
     names = {p.stem for p in paths}
     expected = {"front", "voronoi_finger", "velocity_field", "speed_profile", "orientation",
                 "traction_pattern", "traction_longitudinal", "traction_transverse", "divisions",
-                "orientation_ablation"}
+                "cell_shapes", "orientation_ablation"}
     assert names == {f"{n}_t400" for n in expected}  # the frame's time in every name
     for n in expected:
         for ext in ("png", "pdf", "csv"):

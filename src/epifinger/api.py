@@ -280,7 +280,9 @@ def analyze(out: str | os.PathLike, time: float | None = None) -> dict:
         profiles' summaries, ...; docs/ANALYSIS.md), ``front_std`` (std(h) outside fingers
         [l0]), ``baseline`` (y_b [l0]), ``n_cells``, ``sheet_cells``, ``detached`` (``small``,
         ``clusters``, ``cells``, ``clusters_with_leader``), ``protrusions``,
-        ``protrusions_per_100``, ``leaders``. Numbers that are not finite are ``None``.
+        ``protrusions_per_100``, ``leaders``, ``velocity_correlation_length`` (xi_v [l0],
+        where the correlation of the cells' velocity fluctuations falls below 1/e). Numbers
+        that are not finite are ``None``.
 
     Raises
     ------

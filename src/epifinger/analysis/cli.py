@@ -154,7 +154,10 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     Keys: ``time``, ``step``, ``fingers`` (list of :func:`claims.finger_metrics` dicts: ``length``,
     ``width``, ``f30``, ...), ``front_std``, ``baseline``, ``n_cells``, ``sheet_cells``,
     ``detached`` (``small``, ``clusters``, ``cells``, ``clusters_with_leader``),
-    ``protrusions``, ``protrusions_per_100``, ``leaders``. Non-finite numbers become ``None``;
+    ``protrusions``, ``protrusions_per_100``, ``leaders``, ``velocity_correlation_length``
+    (xi_v [l0]: where the correlation of the cells' velocity fluctuations falls below 1/e,
+    :func:`.velcorr.velocity_correlation`; None when it stays above up to 20 l0). Non-finite
+    numbers become ``None``;
     lengths and positions are rounded to 0.001 l0, other floats to 4 significant digits.
     ``require_leader=False`` counts bumps without a leader as fingers (``--any-bump``);
     ``d_max`` defaults to the run's ``analysis.D_max``. With ``explain``, a frame without a
@@ -168,6 +171,7 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     """
     from . import claims
     from .front import analyze_front
+    from .velcorr import velocity_correlation
 
     traj = _open(out)
     if d_max is None:
@@ -199,6 +203,7 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
         "protrusions": len(fa.protrusions),
         "protrusions_per_100": fa.protrusions_per_100(),
         "leaders": int(fr.leader_cells.size),
+        "velocity_correlation_length": velocity_correlation(fr).xi,
     }
     if why is not None:
         res["no_finger"] = why

@@ -8,6 +8,12 @@ unit area, ``sum(T) / grid^2`` [F0/l0^2] (a traction stress, as traction force m
 it; T = xi v - m is the force the cell exerts on the substrate's friction, docs/MODEL.md), time
 averaged over the same window.  Boxes without elements are ``nan`` (and ``count`` 0).
 
+The **cell shape** on the same boxes (:func:`epifinger.analysis.shape.shape_grid`): each cell
+counts in the box holding its centre; ``length`` is the mean cell length [l0], ``S`` the nematic
+order parameter ``|<exp(2 i theta)>|`` of the cells' orientations theta (dimensionless) and
+``director`` their mean axis ``arg(<exp(2 i theta)>) / 2`` in (-pi/2, pi/2] [rad]; ``cells``
+counts them (boxes without a cell: ``nan``, ``cells`` 0).
+
 :func:`coarse_fields` computes them; :meth:`Fields.to_dataset` gives an ``xarray.Dataset`` with
 units on every variable, :meth:`Fields.write` a NetCDF and a CSV file
 (``epifinger fields RUN``).
@@ -22,12 +28,14 @@ from pathlib import Path
 import numpy as np
 
 from .frames import Frame
+from .shape import shape_grid
 
 __all__ = ["Fields", "coarse_fields", "UNITS"]
 
 UNITS = {
     "x": "l0", "y": "l0", "vx": "l0/t0", "vy": "l0/t0", "speed": "l0/t0",
     "Tx": "F0/l0^2", "Ty": "F0/l0^2", "traction": "F0/l0^2", "count": "1",
+    "length": "l0", "S": "1", "director": "rad", "cells": "1",
 }
 _LONG = {
     "x": "box centre, x", "y": "box centre, y",
@@ -38,7 +46,12 @@ _LONG = {
     "Ty": "traction stress, y (sum of T = xi v - m per box area)",
     "traction": "|traction stress|",
     "count": "elements in the box (with a velocity)",
+    "length": "mean cell length (distance of its two elements) of the cells centred in the box",
+    "S": "nematic order parameter |<exp(2i theta)>| of the cells centred in the box",
+    "director": "mean cell axis arg(<exp(2i theta)>)/2 in (-pi/2, pi/2], from +x",
+    "cells": "cells whose centre is in the box",
 }
+_INTEGER = ("count", "cells")
 
 
 @dataclass
@@ -55,6 +68,10 @@ class Fields:
     Tx: np.ndarray
     Ty: np.ndarray
     count: np.ndarray
+    length: np.ndarray | None = None
+    S: np.ndarray | None = None
+    director: np.ndarray | None = None
+    cells: np.ndarray | None = None
 
     @property
     def speed(self) -> np.ndarray:
@@ -65,8 +82,12 @@ class Fields:
         return np.hypot(self.Tx, self.Ty)
 
     def variables(self) -> dict[str, np.ndarray]:
-        return {"vx": self.vx, "vy": self.vy, "speed": self.speed, "Tx": self.Tx, "Ty": self.Ty,
-                "traction": self.traction, "count": self.count}
+        out = {"vx": self.vx, "vy": self.vy, "speed": self.speed, "Tx": self.Tx, "Ty": self.Ty,
+               "traction": self.traction, "count": self.count}
+        for k in ("length", "S", "director", "cells"):  # the cell shape (None: not measured)
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
+        return out
 
     def to_dataset(self):
         """An ``xarray.Dataset`` with dimensions (y, x), units and descriptions as attributes."""
@@ -74,7 +95,7 @@ class Fields:
 
         data = {}
         for k, v in self.variables().items():
-            arr = v.astype(np.int32) if k == "count" else v  # NetCDF3 (scipy) has no int64
+            arr = v.astype(np.int32) if k in _INTEGER else v  # NetCDF3 (scipy) has no int64
             data[k] = (("y", "x"), arr, {"units": UNITS[k], "long_name": _LONG[k]})
         ds = xr.Dataset(
             data,
@@ -87,8 +108,9 @@ class Fields:
         return ds
 
     def write(self, stem: str | Path) -> list[Path]:
-        """``STEM.nc`` (NetCDF, xarray) and ``STEM.csv`` (one row per non-empty box); the
-        suffixes are added to the whole name (``fields_t60.5`` gives ``fields_t60.5.nc``)."""
+        """``STEM.nc`` (NetCDF, xarray) and ``STEM.csv`` (one row per non-empty box: holding
+        an element with a velocity or a cell's centre); the suffixes are added to the whole
+        name (``fields_t60.5`` gives ``fields_t60.5.nc``)."""
         stem = Path(stem)
         stem.parent.mkdir(parents=True, exist_ok=True)
         nc = stem.with_name(stem.name + ".nc")
@@ -98,23 +120,26 @@ class Fields:
         X, Y = np.meshgrid(self.x, self.y)
         cols = [X, Y, *self.variables().values()]
         keep = self.count > 0
+        if self.cells is not None:
+            keep = keep | (self.cells > 0)
         with open(out, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow([f"{n} [{UNITS[n]}]" for n in names])
             for row in zip(*(c[keep] for c in cols)):
-                w.writerow([int(v) if n == "count" else f"{v:.6g}" for n, v in zip(names, row)])
+                w.writerow([int(v) if n in _INTEGER else f"{v:.6g}" for n, v in zip(names, row)])
         return [nc, out]
 
 
 def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
                   extent: tuple[float, float, float, float] | None = None) -> Fields:
-    """The velocity and traction fields of ``frame`` on boxes of side ``grid`` [l0].
+    """The velocity, traction and cell-shape fields of ``frame`` on boxes of side ``grid`` [l0].
 
     Parameters
     ----------
     frame : Frame
         Usually a :func:`~epifinger.analysis.window.windowed_frame`; elements whose velocity is
-        not finite (cells born inside the window) are left out of both fields.
+        not finite (cells born inside the window) are left out of the velocity and traction
+        (not of the cell shape, which reads positions only).
     grid : float
         Box side [l0], > 0.
     window : float
@@ -145,6 +170,7 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         vy = total(v[:, 1]) / cnt
         Tx = total(T[:, 0]) / grid**2 * empty
         Ty = total(T[:, 1]) / grid**2 * empty
+    shape = shape_grid(frame, x0, y0, grid, nx, ny)
     return Fields(time=float(frame.time), grid=grid, window=float(window),
                   x=x0 + (np.arange(nx) + 0.5) * grid, y=y0 + (np.arange(ny) + 0.5) * grid,
-                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt)
+                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, **shape)

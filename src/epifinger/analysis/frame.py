@@ -3,7 +3,8 @@
 The floor of the analysis layer: every analysis (Voronoi picture, front, profiles, series) takes
 a :class:`Frame`; :mod:`.frames` reads them from a trajectory (:class:`~.frames.Trajectory`).
 This module reads and writes one GSD frame of the engine's schema (docs/OUTPUT.md) and imports
-nothing else of the package.
+nothing else of the package (the cells' orientation of the per-cell table is computed here, by
+the functions that :mod:`.shape` offers and documents).
 
 Positions in the file follow the HOOMD convention (box centred at the origin); here they are
 shifted to simulation coordinates ``x_sim = x + Lx/2``, ``y_sim = y + Ly/2``: the bottom wall is
@@ -186,7 +187,7 @@ class Frame:
         per : {"element", "cell"}
             One row per element (the default: ``tag, parent, type, x, y, vx, vy, Tx, Ty, g,
             front_element, motile``, ...) or per cell (centre, mean velocity, summed traction,
-            mean g, length).
+            mean g, length, orientation, nematic angle).
 
         Returns
         -------
@@ -228,8 +229,9 @@ def frame_dataframe(frame: Frame, per: str = "element"):
     pandas.DataFrame
         Per element: ``time, step, element, cell, tag, parent, type, typeid, x, y, vx, vy, Tx,
         Ty, g, front_element, motile``. Per cell: ``time, step, cell, tag, parent, type,
-        typeid, x, y, vx, vy, Tx, Ty, g, motile, length`` (the meaning and units are in the
-        docstring of :mod:`epifinger.analysis.series`).
+        typeid, x, y, vx, vy, Tx, Ty, g, motile, length, orientation, nematic_angle`` (the
+        meaning and units are in the docstring of :mod:`epifinger.analysis.series`; the
+        shape's in :mod:`epifinger.analysis.shape`).
 
     Raises
     ------
@@ -267,6 +269,7 @@ def frame_dataframe(frame: Frame, per: str = "element"):
     trac = frame.traction[0::2] + frame.traction[1::2]
     d = frame.p1 - frame.p2
     ct = frame.cell_type
+    theta = _orientation(_front_minus_rear(frame))
     data = {
         "time": np.full(c, frame.time),
         "step": np.full(c, frame.step, np.int64),
@@ -284,8 +287,42 @@ def frame_dataframe(frame: Frame, per: str = "element"):
         "g": frame.cell_g,
         "motile": (frame.motile[0::2] | frame.motile[1::2]).astype(bool),
         "length": np.hypot(d[:, 0], d[:, 1]),
+        "orientation": theta,
+        "nematic_angle": _nematic(theta),
     }
     return pd.DataFrame(data)
+
+
+# ------------------------------------------------------------------------------ shape
+# (the definitions of analysis/shape.py, which offers them; here for the per-cell table)
+
+def _front_minus_rear(frame: Frame) -> np.ndarray:
+    """(C, 2) front minus rear element of each cell [l0], the minimum image when periodic in
+    x; the front is the flagged element (``front_element``), without a flag the first."""
+    pos = np.asarray(frame.pos, np.float64)
+    d = pos[0::2] - pos[1::2]
+    if frame.periodic_x:
+        d[:, 0] -= frame.Lx * np.round(d[:, 0] / frame.Lx)
+    fe = np.asarray(frame.front_element, bool)
+    d[fe[1::2] & ~fe[0::2]] *= -1.0
+    return d
+
+
+def _wrap(theta) -> np.ndarray:
+    """Angles [rad] into (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(theta, np.float64), 2 * np.pi)
+
+
+def _nematic(theta) -> np.ndarray:
+    """Angles [rad] modulo pi, into (-pi/2, pi/2]."""
+    return 0.5 * np.pi - np.mod(0.5 * np.pi - np.asarray(theta, np.float64), np.pi)
+
+
+def _orientation(d: np.ndarray) -> np.ndarray:
+    """The angle of each vector of ``d`` (C, 2) from +x, in (-pi, pi]; nan for (0, 0)."""
+    th = _wrap(np.arctan2(d[:, 1], d[:, 0]))
+    th[(d[:, 0] == 0) & (d[:, 1] == 0)] = np.nan
+    return th
 
 
 # ------------------------------------------------------------------------------ reading

@@ -4,7 +4,9 @@
 never imports the engine. Each frame is a :class:`~epifinger.analysis.frame.Frame` in simulation
 coordinates (the bottom wall at ``y = 0``; :mod:`.frame`, which this module re-exports). Its
 methods ``to_dataframe``, ``series``, ``follow`` and ``lineage`` are those of
-:mod:`.series`: this module sits above the analyses it offers.
+:mod:`.series` and ``msd`` that of :mod:`.msd`: this module sits above the analyses it offers
+(the velocity correlations of a run, which need :mod:`.window` above this module, are
+:func:`epifinger.analysis.velcorr.velocity_correlation_at`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from .frame import (
     frame_from_arrays,
     write_trajectory,
 )
-from .series import follow_cell, front_series, lineage_table, trajectory_dataframe
+from .series import _frame_indices, follow_cell, front_series, lineage_table, trajectory_dataframe
 
 __all__ = [
     "Frame",
@@ -217,6 +219,38 @@ class Trajectory:
             ``daughters`` (:func:`epifinger.analysis.series.lineage_table`).
         """
         return lineage_table(self)
+
+    def msd(self, cells=None, *, subtract_drift: bool | str = False,
+            max_lag: float | None = None, every: int = 1, frames=None):
+        """Mean squared displacement of the cell centres against the lag, over all origins.
+
+        Parameters
+        ----------
+        cells : iterable of int, or callable, optional
+            The cells measured: their tags, or a function of a frame giving a bool mask of its
+            cells, evaluated at each origin (default: every cell).
+        subtract_drift : bool or "selected"
+            Subtract the sheet's mean displacement over each pair of frames (True: of every
+            cell in both; ``"selected"``: of the selected cells). Default: no.
+        max_lag : float, optional
+            The longest lag [t0].
+        every : int
+            Use every ``every``-th frame (ignored when ``frames`` is given).
+        frames : iterable of int, optional
+            Frame indices to use, in time order.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``lag`` [t0], ``msd`` [l0^2], ``alpha`` (d log MSD / d log lag), ``n_pairs``
+            (cell, origin pairs), ``n_origins``
+            (:func:`epifinger.analysis.msd.mean_squared_displacement`).
+        """
+        from .msd import mean_squared_displacement
+
+        idx = _frame_indices(self, every, frames)
+        return mean_squared_displacement((self[k] for k in idx), cells,
+                                         subtract_drift=subtract_drift, max_lag=max_lag)
 
     def close(self) -> None:
         self._f.close()

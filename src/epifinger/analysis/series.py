@@ -28,7 +28,13 @@ Columns, in simulation units (l0, t0, F0) and simulation coordinates (the bottom
 - ``front_element``: (per element) the front element of a motile cell (``log/particles/front``;
   not the front h(x) of the sheet, which is ``FrontAnalysis.front``); ``motile``: the cell is
   motile.
-- ``length``: (per cell) l, the distance between the two elements [l0].
+- ``length``: (per cell) l, the distance between the two elements (the minimum image across a
+  periodic seam) [l0]; below 0.1 l0 the cell has collapsed.
+- ``orientation``: (per cell) the angle of front minus rear element from +x, in (-pi, pi]
+  [rad] (the front is the flagged element of a motile cell; a cell without the flag takes its
+  first element, so its polarity is not recorded); ``nan`` for a cell of length 0.
+- ``nematic_angle``: (per cell) the cell's axis, ``orientation`` modulo pi, in (-pi/2, pi/2]
+  [rad] (:mod:`epifinger.analysis.shape`).
 
 :func:`follow_cell` adds, per row:
 

@@ -55,6 +55,7 @@ from ..analysis.voronoi import (  # noqa: E402
     VoronoiImage,
     voronoi_arrays,
 )
+from .shapes import draw_cell_shapes, shape_cells, shape_region, shape_table  # noqa: E402
 from .movie import (  # noqa: E402
     _CMAPS,
     BOUNDARY_RGB,
@@ -848,10 +849,12 @@ def make_figures(
     (Voronoi picture, h(x), y_b, fingers), ``voronoi_finger`` (Fig 2A), ``velocity_field`` (2C),
     ``speed_profile`` (2D), ``orientation`` (2F), ``traction_pattern`` (3A),
     ``traction_longitudinal`` (3B / 5A), ``traction_transverse`` (3C / 5B), ``divisions``
-    (Movie S7), and for ablation runs (leader removed at ``t_removal``, detected from the
-    trajectory when None) ``orientation_ablation`` at t_r + 50 and t_r + 100 (Fig 4). Finger
-    panels are skipped when the frame has no finger (:func:`render_figures` says why).
-    Returns the paths written.
+    (Movie S7), ``cell_shapes`` (each cell of the longest finger's region, or of the sheet's
+    edge, as a segment coloured by its length, collapsed cells ringed:
+    :func:`epifinger.render.shapes.draw_cell_shapes`), and for ablation runs (leader removed
+    at ``t_removal``, detected from the trajectory when None) ``orientation_ablation`` at
+    t_r + 50 and t_r + 100 (Fig 4). Finger panels are skipped when the frame has no finger
+    (:func:`render_figures` says why). Returns the paths written.
     """
     return render_figures(run, time, out=out, t_removal=t_removal, n_bins=n_bins,
                           d_max=d_max).paths
@@ -974,6 +977,10 @@ def render_figures(
         depth = division_depths(np.c_[dh["x"], dh["y"]], fa.front.col_x, fa.front.col_top)
         save(ax, "divisions", {"t": dh["t"], "x": dh["x"], "y": dh["y"],
                                "depth_below_last_front": depth})
+
+        region, what = shape_region(fa)
+        ax = draw_cell_shapes(None, fr, extent=region, title=what)
+        save(ax, "cell_shapes", shape_table(fr, shape_cells(fr, extent=region)))
 
         if not fingers:
             why = no_finger_reason(traj, k, fa, hist)
