@@ -105,19 +105,19 @@ def test_drift_subtraction_removes_a_uniform_motion_exactly():
     raw = mean_squared_displacement(pure)
     want = [np.mean([np.sum((U(t + k) - U(t)) ** 2) for t in times[:-k]]) for k in range(1, 6)]
     np.testing.assert_allclose(raw.msd, want)
-    np.testing.assert_allclose(mean_squared_displacement(pure, subtract_drift=True).msd, 0.0,
+    np.testing.assert_allclose(mean_squared_displacement(pure, subtract_mean=True).msd, 0.0,
                                atol=1e-20)
     noisy = [_frame(t, base + U(t) + walk[i], [0, 1, 2]) for i, t in enumerate(times)]
-    got = mean_squared_displacement(noisy, subtract_drift=True).msd.to_numpy()
+    got = mean_squared_displacement(noisy, subtract_mean=True).msd.to_numpy()
     for k in range(1, 6):
         d = walk[k:] - walk[:-k]  # (origins, cells, 2): the drift U cancels by itself
         d = d - d.mean(axis=1, keepdims=True)
         assert got[k - 1] == pytest.approx(np.mean(np.sum(d ** 2, axis=-1)), rel=1e-9)
     # "selected": the drift of the selection only; one cell alone then has no motion left
-    one = mean_squared_displacement(noisy, cells=[1], subtract_drift="selected")
+    one = mean_squared_displacement(noisy, cells=[1], subtract_mean="selected")
     np.testing.assert_allclose(one.msd, 0.0, atol=1e-20)
-    with pytest.raises(ValueError, match="subtract_drift"):
-        mean_squared_displacement(noisy, subtract_drift="sheet")
+    with pytest.raises(ValueError, match="subtract_mean"):
+        mean_squared_displacement(noisy, subtract_mean="sheet")
 
 
 def test_periodic_tracks_are_unwrapped_across_the_seam():

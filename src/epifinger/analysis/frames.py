@@ -220,7 +220,7 @@ class Trajectory:
         """
         return lineage_table(self)
 
-    def msd(self, cells=None, *, subtract_drift: bool | str = False,
+    def msd(self, cells=None, *, subtract_mean: bool | str = False,
             max_lag: float | None = None, every: int = 1, frames=None):
         """Mean squared displacement of the cell centres against the lag, over all origins.
 
@@ -229,7 +229,7 @@ class Trajectory:
         cells : iterable of int, or callable, optional
             The cells measured: their tags, or a function of a frame giving a bool mask of its
             cells, evaluated at each origin (default: every cell).
-        subtract_drift : bool or "selected"
+        subtract_mean : bool or "selected"
             Subtract the sheet's mean displacement over each pair of frames (True: of every
             cell in both; ``"selected"``: of the selected cells). Default: no.
         max_lag : float, optional
@@ -250,7 +250,7 @@ class Trajectory:
 
         idx = _frame_indices(self, every, frames)
         return mean_squared_displacement((self[k] for k in idx), cells,
-                                         subtract_drift=subtract_drift, max_lag=max_lag)
+                                         subtract_mean=subtract_mean, max_lag=max_lag)
 
     def close(self) -> None:
         self._f.close()

@@ -13,7 +13,7 @@ is an origin. The mean squared displacement is the mean over every (cell, origin
 - across a periodic seam each track is unwrapped frame to frame by the minimum image, so a cell
   crossing the seam, or the box, keeps its distance travelled (the frames must be close enough
   that no cell moves Lx/2 between two of them);
-- no drift is subtracted by default. ``subtract_drift=True`` subtracts the sheet's mean motion:
+- no mean motion is subtracted by default. ``subtract_mean=True`` subtracts the sheet's:
   from each displacement, the mean displacement over the same two frames of every cell present
   in both (``"selected"``: of the selected cells present in both);
 - the local exponent ``alpha = d log MSD / d log tau`` (2 ballistic, 1 diffusive, 0 caged) is
@@ -117,7 +117,7 @@ def local_exponent(lag, msd) -> np.ndarray:
 
 
 def mean_squared_displacement(frames: Iterable, cells: Iterable[int] | Callable | None = None,
-                              *, subtract_drift: bool | str = False,
+                              *, subtract_mean: bool | str = False,
                               max_lag: float | None = None):
     """The mean squared displacement of the cell centres against the lag (module docstring).
 
@@ -130,7 +130,7 @@ def mean_squared_displacement(frames: Iterable, cells: Iterable[int] | Callable 
         finger), or a function of a frame giving a bool mask (or the rows) of its selected cells,
         evaluated at each origin (e.g. ``lambda fr: fr.cell_centre[:, 1] < 20``: the cells in the
         bulk at the origin). Default: every cell.
-    subtract_drift : bool or "selected"
+    subtract_mean : bool or "selected"
         False (default): the displacements as they are. True: minus the mean displacement of
         every cell in both frames (the sheet's motion); ``"selected"``: of the selected ones.
     max_lag : float, optional
@@ -146,8 +146,8 @@ def mean_squared_displacement(frames: Iterable, cells: Iterable[int] | Callable 
     """
     import pandas as pd
 
-    if subtract_drift not in (False, True, "selected"):
-        raise ValueError(f"subtract_drift={subtract_drift!r}: expected False, True or "
+    if subtract_mean not in (False, True, "selected"):
+        raise ValueError(f"subtract_mean={subtract_mean!r}: expected False, True or "
                          "'selected'")
     if max_lag is not None and not (float(max_lag) > 0):
         raise ValueError(f"max_lag = {max_lag}: must be a lag in t0 > 0")
@@ -164,12 +164,12 @@ def mean_squared_displacement(frames: Iterable, cells: Iterable[int] | Callable 
         d = X[k:][use] - X[:-k][use]  # (origins, T, 2)
         both = np.isfinite(d[..., 0])
         sel = both & S[:-k][use]
-        if subtract_drift:
-            ref = sel if subtract_drift == "selected" else both
+        if subtract_mean:
+            ref = sel if subtract_mean == "selected" else both
             nref = ref.sum(axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                drift = np.where(ref[..., None], d, 0.0).sum(axis=1) / nref[:, None]
-            d = d - drift[:, None, :]
+                mean = np.where(ref[..., None], d, 0.0).sum(axis=1) / nref[:, None]
+            d = d - mean[:, None, :]
         sq = np.where(sel, (d ** 2).sum(axis=-1), 0.0).sum(axis=1)
         n = sel.sum(axis=1)
         for lag, s_, n_ in zip(np.round(lags[use], _LAG_DIGITS), sq, n):
