@@ -144,6 +144,7 @@ FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields_
           if (s, f.name) not in {("box", "strip_height"), ("box", "height"), ("box", "width"),
                                  ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max"),
                                  ("cell", "division_radius"), ("cell", "division_min_radius"),
+                                 ("cell", "core"),  # needs the daughters outside the core
                                  ("prepare", "density"), ("prepare", "start_density"),
                                  ("cable", "link_max"), ("cable", "break_length"),
                                  ("cable", "R")}]
