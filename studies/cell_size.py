@@ -4,10 +4,11 @@ folders, frame by frame (issue 31's readings).
     python studies/cell_size.py RUN [RUN ...] [--times 100 300 610] [--tip] [--json]
 
 For each run and time (default: the last frame): the fraction of cells shorter than 0.1 l0 and
-0.3 l0; the median length of the bulk (regular cells with g < 0.05), of the graded followers
-(g > 0.5, leaders excluded) and their ratio; the leaders' lengths (min, median); and the number
+0.3 l0; the median length of the bulk (cells with mean g < 0.05), of the graded followers (mean
+g > 0.5, leaders excluded) and their ratio; the leaders' lengths (min, median); and the number
 of divisions of a leader from the release to that time (a division whose mother was a leader in
-the frame before).  It reads trajectory.gsd only (positions are float32 there).  ``--tip``
+the frame before): ``analysis.shape.cell_sizes`` and ``analysis.claims.leader_divisions``, the
+claims report's invariant I1 (positions are float32 in trajectory.gsd).  ``--tip``
 adds the longest finger's length and width and C7's numbers (the T_l profile of docs/CLAIMS.md
 over the 10 t0 window: tip bin, tip over the rest, mid-finger mean, d_min, pass), measured as
 the claims report measures them.
@@ -19,69 +20,25 @@ import argparse
 import json
 from pathlib import Path
 
-import gsd.hoomd
-import numpy as np
-
 from epifinger.analysis import claims as C
 from epifinger.analysis.frames import Trajectory
 from epifinger.analysis.front import analyze_front
+from epifinger.analysis.shape import cell_sizes
 from epifinger.analysis.window import DEFAULT_WINDOW, windowed_frame
-
-LEADER = "leader"
-
-
-def _lengths(fr) -> np.ndarray:
-    p = fr.particles.position[:, :2].astype(np.float64)
-    d = p[0::2] - p[1::2]
-    if int(fr.log.get("periodic_x", [0])[0]):
-        lx = fr.configuration.box[0]
-        d[:, 0] -= lx * np.rint(d[:, 0] / lx)
-    return np.hypot(d[:, 0], d[:, 1])
 
 
 def readings(run: str | Path, times=None) -> list[dict]:
-    """One dict of readings per requested time (nearest frame) of ``run``."""
+    """One dict of readings per requested time (nearest frame) of ``run``: those of
+    ``analysis.shape.cell_sizes`` (the claims report's invariant I1) and the leader divisions
+    from the first frame to that time."""
     path = Path(run)
-    path = path / "trajectory.gsd" if path.is_dir() else path
     rows = []
-    with gsd.hoomd.open(path, "r") as traj:
-        t_all = np.array([float(f.log["time"][0]) for f in traj])
-        want = [len(traj) - 1] if not times else [int(np.argmin(abs(t_all - t))) for t in times]
-        leader_divisions = 0
-        prev_leaders: set[int] = set()
-        upto = max(want)
-        wanted = set(want)
-        for k in range(upto + 1):
+    with Trajectory(path / "trajectory.gsd" if path.is_dir() else path) as traj:
+        want = [len(traj) - 1] if not times else [traj.index_at(t) for t in times]
+        for k in want:
             fr = traj[k]
-            types = list(fr.particles.types)
-            tid = fr.particles.typeid[0::2]
-            tags = fr.log["particles/cell"][0::2]
-            is_leader = tid == types.index(LEADER) if LEADER in types else np.zeros_like(tid, bool)
-            mothers = fr.log.get("divisions/mother", np.zeros(0, np.int32))
-            leader_divisions += int(sum(int(m) in prev_leaders for m in mothers))
-            prev_leaders = set(int(t) for t in tags[is_leader])
-            if k not in wanted:
-                continue
-            l = _lengths(fr)
-            g = fr.log["particles/g"].astype(np.float64)
-            gc = 0.5 * (g[0::2] + g[1::2])
-            bulk = l[(gc < 0.05) & ~is_leader]
-            graded = l[(gc > 0.5) & ~is_leader]
-            lead = l[is_leader]
-            med = lambda a: float(np.median(a)) if a.size else float("nan")  # noqa: E731
-            rows.append({
-                "run": str(run), "time": float(t_all[k]), "cells": int(l.size),
-                "frac_below_0.1": float(np.mean(l < 0.1)),
-                "frac_below_0.3": float(np.mean(l < 0.3)),
-                "bulk_median": med(bulk), "graded_median": med(graded),
-                "graded_cells": int(graded.size),
-                "graded_over_bulk": med(graded) / med(bulk) if bulk.size and graded.size
-                else float("nan"),
-                "leaders": int(lead.size),
-                "leader_min": float(lead.min()) if lead.size else float("nan"),
-                "leader_median": med(lead),
-                "leader_divisions": leader_divisions,
-            })
+            rows.append({"run": str(run), "time": float(fr.time), **cell_sizes(fr),
+                         "leader_divisions": C.leader_divisions(traj, k)})
     return rows
 
 

@@ -122,3 +122,50 @@ def test_the_panel_draws_one_segment_per_cell_and_saves(tmp_path):
     np.testing.assert_allclose(rings.get_offsets(), [[1.025, 1.0]])
     assert ax.get_xlim() == (0.0, 5.0)
     plt.close(ax.figure)
+
+
+def test_cell_size_readings_by_hand():
+    from epifinger.analysis.frame import TYPE_LEADER
+    from epifinger.analysis.shape import cell_size_parts, cell_sizes
+
+    # lengths 0.05 (collapsed, bulk), 0.7 and 0.8 (bulk), 0.2 and 0.4 (graded), 1.2 (a leader)
+    lengths = np.array([0.05, 0.7, 0.8, 0.2, 0.4, 1.2])
+    p1 = np.column_stack([np.arange(6) * 3.0 + 1.0, np.full(6, 5.0)])
+    p2 = p1 + np.column_stack([lengths, np.zeros(6)])
+    gc = np.array([0.0, 0.01, 0.04, 0.8, 0.6, 1.0])
+    types = np.array([0, 0, 1, 0, 0, TYPE_LEADER])
+    fr = frame_from_arrays(p1, p2, 20.0, 10.0, cell_type=types, g=np.repeat(gc, 2))
+    r = cell_sizes(fr)
+    assert r["cells"] == 6 and r["leaders"] == 1
+    assert r["frac_below_0.1"] == pytest.approx(1 / 6)
+    assert r["frac_below_0.3"] == pytest.approx(2 / 6)
+    assert r["bulk_median"] == pytest.approx(0.7) and r["graded_median"] == pytest.approx(0.3)
+    assert r["graded_over_bulk"] == pytest.approx(0.3 / 0.7)
+    assert r["leader_min"] == pytest.approx(1.2) and r["leader_median"] == pytest.approx(1.2)
+    assert cell_size_parts(r) == {"collapsed": False, "leader_min": True, "leader_median": True,
+                                  "graded": False}
+
+
+def test_leader_divisions_count_a_leader_mothers_divisions_only(tmp_path):
+    from epifinger.analysis.claims import leader_divisions
+    from epifinger.analysis.frame import TYPE_LEADER, write_trajectory
+    from epifinger.analysis.frames import Trajectory
+
+    def frame(t, tags, types, mothers=()):
+        n = len(tags)
+        p1 = np.column_stack([np.arange(n) * 2.0 + 1.0, np.full(n, 3.0)])
+        fr = frame_from_arrays(p1, p1 + [0.7, 0.0], 20.0, 10.0, time=t, cell_id=tags,
+                               cell_type=types, divisions=np.ones((len(mothers), 2)))
+        fr.division_mother = np.asarray(mothers, np.int64)
+        fr.division_daughter = np.arange(100, 100 + len(mothers))
+        return fr
+
+    L = TYPE_LEADER
+    frames = [frame(0.0, [1, 2], [L, 0]),
+              frame(1.0, [1, 2, 100], [L, 0, 0], mothers=[1]),        # the leader divides
+              frame(2.0, [1, 2, 100, 101], [0, 0, 0, 0], mothers=[2]),  # a follower divides
+              frame(3.0, [1, 2, 100, 101, 102], [0, 0, 0, 0, 0], mothers=[1])]  # 1 no longer leads
+    path = write_trajectory(tmp_path / "t.gsd", frames)
+    with Trajectory(path) as traj:
+        assert leader_divisions(traj) == 1
+        assert leader_divisions(traj, upto=0) == 0

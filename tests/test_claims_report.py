@@ -17,12 +17,20 @@ from epifinger.report import CLAIMS
 from epifinger.report.evaluate import evaluate
 from epifinger.report.plan import C12_VARIANTS, SCALES, experiment_config
 
-IDS = [f"C{i}" for i in range(1, 13)]
+IDS = [f"C{i}" for i in range(1, 13)] + ["I1"]  # the claims, then the cell-size invariant
 SEEDS = [11, 22]
 
 
+def sizes(below=0.001, leader_min=0.9, leader_median=1.2, bulk=0.75, graded=0.72, leaders=1):
+    """Cell-size readings (analysis.shape.cell_sizes) of a sheet whose cells keep their size."""
+    return {"cells": 1000, "frac_below_0.1": below, "frac_below_0.3": 0.02, "bulk_median": bulk,
+            "graded_median": graded, "graded_cells": 40, "graded_over_bulk": graded / bulk,
+            "leaders": leaders, "leader_min": leader_min, "leader_median": leader_median,
+            "leader_divisions": 0}
+
+
 def main_q(L=20.0, W=8.0, tip=2.0, demotions=1, detach=0, f30=0.7, c5=True, c7=True, c8=True,
-           front_std=1.0, prot=1.0, tin=0.5, T_l=None, speeds=None):
+           front_std=1.0, prot=1.0, tin=0.5, T_l=None, speeds=None, cell_size=None):
     T_l = T_l or [3.0, 0.2, -0.1, -0.3, -0.4, -0.3, -0.2, -0.1, 0.0, 0.1]
     finger = {"L": L, "W": W, "aspect": L / W, "tip_speed_ratio": tip}
     if speeds is not None:  # (tip speed, baseline front speed) [l0/t0]
@@ -35,7 +43,8 @@ def main_q(L=20.0, W=8.0, tip=2.0, demotions=1, detach=0, f30=0.7, c5=True, c7=T
                          "T_l": T_l, "T_in_edge": tin, "T_in_centre": 0.1, "c5": c5, "c7": c7,
                          "c8": c8}
     return {"exit_reason": "completed", "detachments": detach, "leaders_selected": 1,
-            "main": fr, "c4": json.loads(json.dumps(fr)), "demotions": demotions}
+            "main": fr, "c4": json.loads(json.dumps(fr)), "demotions": demotions,
+            "cell_size": cell_size or sizes()}
 
 
 def abl_q(L0=20.0, L100=18.0, L200=17.0, f0=0.7, f50=0.5, f100=0.3, side=0.2):
@@ -85,6 +94,11 @@ def test_a_model_that_does_what_the_paper_says_passes_every_claim():
     ({"s4": {s: abl_q(L100=10.0) for s in SEEDS}}, "C9"),
     ({"s5": {s: abl_q(L200=15.0, f50=0.2, f100=0.1, side=0.5) for s in SEEDS}}, "C10"),
     ({"s7": {s: dict(main_q(), divisions={"fraction": 0.5, "n": 40}) for s in SEEDS}}, "C11"),
+    # the cell-size invariant: today's collapse (a fifth of the cells, leaders of 0.02 l0)
+    ({"s1": {s: main_q(cell_size=sizes(below=0.2)) for s in SEEDS}}, "I1"),
+    ({"s1": {s: main_q(cell_size=sizes(leader_min=0.02)) for s in SEEDS}}, "I1"),
+    ({"s1": {s: main_q(cell_size=sizes(leader_median=0.85)) for s in SEEDS}}, "I1"),
+    ({"s1": {s: main_q(cell_size=sizes(graded=0.29)) for s in SEEDS}}, "I1"),
 ])
 def test_each_criterion_fails_when_its_measure_breaks_it(change, failing):
     v = verdicts(quantities(**change))
@@ -92,6 +106,19 @@ def test_each_criterion_fails_when_its_measure_breaks_it(change, failing):
     assert v["C5"] == "pass"  # the others are left alone
     if failing != "C1":
         assert v["C1"] == "pass"
+
+
+def test_the_cell_size_invariant_reads_its_limits_and_leaves_absent_groups_alone():
+    rec = next(r for r in evaluate(quantities(), SEEDS, SCALES["paper"]) if r["id"] == "I1")
+    v = rec["values"][str(SEEDS[0])]
+    assert v["parts"] == {"collapsed": True, "leader_min": True, "leader_median": True,
+                          "graded": True} and v["leader_divisions"] == 0
+    # at the limits (2 %, 0.3 l0, 1 l0, 0.9x) it holds; a sheet without leaders is judged on its
+    # collapsed cells alone
+    edge = sizes(below=0.02, leader_min=0.3, leader_median=1.0, bulk=1.0, graded=0.9)
+    none = sizes(leaders=0, leader_min=math.nan, leader_median=math.nan, graded=math.nan)
+    for cs in (edge, none):
+        assert verdicts(quantities(s1={s: main_q(cell_size=cs) for s in SEEDS}))["I1"] == "pass"
 
 
 @pytest.mark.parametrize("speeds", [(0.035, -0.002), (0.035, 0.0), (0.035, 0.02)])
@@ -214,7 +241,8 @@ def test_tiny_verdicts_come_with_a_warning_and_paper_ones_without():
     from epifinger.report.cli import verdict_lines
 
     tiny = verdict_lines(_fake_records(), "tiny")
-    assert len(tiny) == 13 and tiny[0].startswith("note: --scale tiny is a plumbing check")
+    assert len(tiny) == len(IDS) + 1
+    assert tiny[0].startswith("note: --scale tiny is a plumbing check")
     assert "say nothing" in tiny[0] and "--scale demo or paper" in tiny[0]
     # a plumbing check's verdicts are shown as meaningless, never as a bare pass or fail
     assert [line.split()[:3] for line in tiny[1:]] == [[c, "meaningless", "(fail)"] for c in IDS]
@@ -222,7 +250,7 @@ def test_tiny_verdicts_come_with_a_warning_and_paper_ones_without():
     assert all(" meaningless (pass) " in line for line in passing[1:])
     for scale in ("demo", "paper"):
         lines = verdict_lines(_fake_records("pass"), scale)
-        assert len(lines) == 12 and not any("note:" in line for line in lines)
+        assert len(lines) == len(IDS) and not any("note:" in line for line in lines)
 
 
 def test_claims_prints_the_warning_next_to_the_verdicts(tmp_path, capsys, monkeypatch):

@@ -27,7 +27,7 @@ def test_claims_report_at_demo_scale(tmp_path):
     args = ["claims", "--scale", "demo", "--seeds", str(SEEDS), "-o", str(out), "--quiet"]
     assert main(args) == 0
     records = {r["id"]: r for r in json.loads((out / "claims.json").read_text())}
-    assert list(records) == [f"C{i}" for i in range(1, 13)]
+    assert list(records) == [f"C{i}" for i in range(1, 13)] + ["I1"]
     for r in records.values():
         assert len(r["values"]) == SEEDS
         print(f"{r['id']:<4} {r['verdict']:<5} {r['pass_fraction']:.0%}")

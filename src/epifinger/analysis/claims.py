@@ -26,6 +26,7 @@ from .window import DEFAULT_WINDOW, windowed_frame
 
 __all__ = [
     "finger_length",
+    "leader_divisions",
     "finger_width",
     "finger_aspect",
     "front_std",
@@ -196,6 +197,21 @@ def leader_events(traj: Trajectory, t_range: tuple[float, float] | None = None) 
             pro += [(float(t), c) for c in sorted(now - was) if c in set(pcid.tolist())]
         prev = (cid, lead)
     return {"demotions": dem, "promotions": pro}
+
+
+def leader_divisions(traj: Trajectory, upto: int | None = None) -> int:
+    """Divisions of a leader up to frame ``upto`` (inclusive; default all): a division whose
+    mother was a leader in the frame before (``Frame.division_mother``; the cell-size
+    invariant counts them, since R_div^l is the leader's size in the SI).  A division between
+    frames that ``traj`` skips (an ``interval``) is not seen: open it on every frame."""
+    n = 0
+    prev: set = set()
+    last = len(traj) - 1 if upto is None else min(int(upto), len(traj) - 1)
+    for k in range(last + 1):
+        fr = traj[k]
+        n += sum(int(m) in prev for m in fr.division_mother)
+        prev = set(fr.cell_tag[fr.leader_cells].tolist())
+    return n
 
 
 def leader_demotions(traj: Trajectory, t_range=None) -> int:

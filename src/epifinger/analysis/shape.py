@@ -34,7 +34,7 @@ import numpy as np
 from .frame import _front_minus_rear, _nematic, _orientation, _wrap
 
 __all__ = ["cell_vectors", "cell_length", "cell_orientation", "nematic_angle", "wrap_angle",
-           "shape_grid", "COLLAPSED_LENGTH"]
+           "shape_grid", "COLLAPSED_LENGTH", "CELL_SIZE_LIMITS", "cell_sizes", "cell_size_parts"]
 
 #: a cell shorter than this [l0] has collapsed (its two elements on top of each other)
 COLLAPSED_LENGTH = 0.1
@@ -99,3 +99,64 @@ def shape_grid(frame, x0: float, y0: float, grid: float, nx: int, ny: int
     director[~(n_th > 0)] = np.nan
     return {"length": mean_l.reshape(ny, nx), "S": S.reshape(ny, nx),
             "director": director.reshape(ny, nx), "cells": cnt.reshape(ny, nx)}
+
+
+# ------------------------------------------------------------------ the cell-size invariant
+#: the cell-size invariant (docs/CLAIMS.md, "Invariants"): at most this fraction of the cells
+#: collapsed, no leader shorter than ``leader_min`` [l0], the leaders' median at least
+#: ``leader_median`` [l0], and the graded followers' median length at least
+#: ``graded_over_bulk`` times the bulk's
+CELL_SIZE_LIMITS = {"collapsed_fraction": 0.02, "leader_min": 0.3, "leader_median": 1.0,
+                    "graded_over_bulk": 0.9}
+#: a bulk cell has a mean g below this; a graded follower above ``GRADED_G`` (leaders excluded)
+BULK_G = 0.05
+GRADED_G = 0.5
+
+
+def cell_sizes(frame) -> dict:
+    """The cell-size readings of one frame (issue 31's, the invariant's inputs).
+
+    Returns ``cells``; ``frac_below_0.1`` and ``frac_below_0.3`` (fractions of all cells
+    shorter than 0.1 and 0.3 l0); ``bulk_median`` (regular and boundary cells with mean g <
+    ``BULK_G``), ``graded_median`` (non-leaders with mean g > ``GRADED_G``) and their ratio
+    ``graded_over_bulk``; ``leaders``, ``leader_min`` and ``leader_median`` [l0]. Medians of
+    an empty group are ``nan``.
+    """
+    from .frame import TYPE_LEADER
+
+    length = cell_length(frame)
+    lead = np.asarray(frame.cell_type) == TYPE_LEADER
+    gc = np.asarray(frame.cell_g, np.float64)
+    bulk, graded, leaders = length[(gc < BULK_G) & ~lead], length[(gc > GRADED_G) & ~lead], \
+        length[lead]
+
+    def med(a):
+        return float(np.median(a)) if a.size else float("nan")
+
+    ratio = med(graded) / med(bulk) if bulk.size and graded.size and med(bulk) > 0 \
+        else float("nan")
+    n = max(1, length.size)
+    return {"cells": int(length.size),
+            "frac_below_0.1": float(np.count_nonzero(length < COLLAPSED_LENGTH) / n),
+            "frac_below_0.3": float(np.count_nonzero(length < 0.3) / n),
+            "bulk_median": med(bulk), "graded_median": med(graded),
+            "graded_cells": int(graded.size), "graded_over_bulk": float(ratio),
+            "leaders": int(leaders.size),
+            "leader_min": float(leaders.min()) if leaders.size else float("nan"),
+            "leader_median": med(leaders)}
+
+
+def cell_size_parts(readings: dict) -> dict:
+    """Each part of the cell-size invariant on :func:`cell_sizes`'s readings (True: holds).
+
+    A group that is absent (no leader, no graded follower) does not fail its part: a sheet
+    without leaders is judged on its collapsed fraction alone.
+    """
+    lim = CELL_SIZE_LIMITS
+    r = readings
+    lead = r["leaders"] > 0
+    return {"collapsed": r["frac_below_0.1"] <= lim["collapsed_fraction"],
+            "leader_min": (not lead) or r["leader_min"] >= lim["leader_min"],
+            "leader_median": (not lead) or r["leader_median"] >= lim["leader_median"],
+            "graded": not np.isfinite(r["graded_over_bulk"])
+            or r["graded_over_bulk"] >= lim["graded_over_bulk"]}

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.shape import cell_size_parts, cell_sizes
 from .plan import C12_VARIANTS, Scale
 
 __all__ = ["CLAIMS", "run_quantities", "evaluate"]
@@ -56,6 +57,13 @@ CLAIMS = {
     "C12": ("The results do not hinge on the exact parameters.",
             "C1 still passes (>= 80 % of seeds) with m_max, R_LC, D, the cable contraction and "
             "the leader adhesion each varied by -30 % and +30 %"),
+    # an invariant of the model, not a claim of the paper: the SI's cells have a hard core
+    # and the leader is the larger cell (docs/CLAIMS.md, "Invariants")
+    "I1": ("Cells keep their size: no cell collapses onto one point, the leader is the larger "
+           "cell and the graded followers are not smaller than the bulk.",
+           "S1 at t_main: <= 2 % of cells shorter than 0.1 l0, no leader shorter than 0.3 l0, "
+           "the leaders' median length >= 1 l0, the graded followers' (g > 0.5) median length "
+           ">= 0.9x the bulk's (g < 0.05); leader divisions counted"),
 }
 
 
@@ -111,6 +119,8 @@ def _main_quantities(run: Path, traj, scale: Scale) -> dict:
         f["tip_speed"] = _f(tip.get("tip_speed", math.nan))
         f["front_speed"] = _f(tip.get("front_speed", math.nan))
     q["demotions"] = C.leader_demotions(traj, (0.0, scale.t_main))
+    k = traj.index_at(scale.t_main)
+    q["cell_size"] = cell_sizes(traj[k])  # positions of the frame itself (no window)
     return q
 
 
@@ -170,6 +180,10 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
             with open_trajectory(run) as traj:
                 dd = C.division_depth_fraction(traj)
             q["divisions"] = {"fraction": _f(dd["fraction"]), "n": dd["n"]}
+        if "cell_size" in q:  # over every frame: a division between two measured frames too
+            with open_trajectory(run) as traj:
+                q["cell_size"]["leader_divisions"] = C.leader_divisions(
+                    traj, traj.index_at(scale.t_main))
     if cache:
         cache_file.write_text(json.dumps({"scale": scale.name, "experiment": experiment,
                                           "analysis_version": ANALYSIS_VERSION,
@@ -366,4 +380,18 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
     pf = min(per_var.values()) if per_var else 0.0
     claim("C12", v, pass_fraction=pf, variants=per_var,
           varied=list(C12_VARIANTS))
+
+    v = {}
+    for s in seeds:
+        r = s1.get(s)
+        cs = r.get("cell_size") if _ok(r) else None
+        if cs is None:
+            v[s] = {"pass": False, "failed_run": True}
+            continue
+        parts = cell_size_parts(cs)
+        v[s] = {"pass": all(parts.values()), "parts": parts,
+                **{k: cs[k] for k in ("frac_below_0.1", "frac_below_0.3", "leader_min",
+                                      "leader_median", "bulk_median", "graded_median",
+                                      "graded_over_bulk", "leader_divisions") if k in cs}}
+    claim("I1", v)
     return out

@@ -37,6 +37,7 @@ FIGURES = {
     "C10": ("s5", "end", ["orientation_ablation", "front"]),
     "C11": ("s7", "t_main", ["divisions"]),
     "C12": (None, None, ["c12_variants"]),
+    "I1": ("s1", "t_main", ["cell_shapes"]),
 }
 
 
