@@ -23,6 +23,8 @@ import numpy as np
 # (both live in .runinfo, below render, which uses them too; run_d_max stays importable here)
 from ..cliparse import OneLineParser
 from .runinfo import no_finger_reason, run_d_max
+from .shape import cell_sizes
+from .spectrum import profile_spectrum
 from .window import DEFAULT_WINDOW, check_window, windowed_frame
 
 __all__ = ["add_parsers", "main", "analyze_run", "fields_run", "run_d_max",
@@ -148,6 +150,17 @@ def _clean(v, key: str | None = None):
     return v
 
 
+def _spectrum(fa, periodic: bool) -> dict | None:
+    """The front's height spectrum of an analysed frame, as ``analyze --json`` gives it
+    (None: fewer than 4 bins of front)."""
+    try:
+        sp = profile_spectrum(fa.front, periodic)
+    except ValueError:
+        return None
+    return {"q": sp.q.tolist(), "power": sp.power.tolist(), "length": sp.length,
+            "variance": sp.variance}
+
+
 def analyze_run(out: str, time: float | None = None, *, require_leader: bool = True,
                 d_max: float | None = None, explain: bool = False,
                 window: float | None = None, notes: bool = False) -> dict:
@@ -158,7 +171,10 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     ``detached`` (``small``, ``clusters``, ``cells``, ``clusters_with_leader``),
     ``protrusions``, ``protrusions_per_100``, ``leaders``, ``velocity_correlation_length``
     (xi_v [l0]: where the correlation of the cells' velocity fluctuations falls below 1/e,
-    :func:`.velcorr.velocity_correlation`; None when it stays above up to 20 l0). Non-finite
+    :func:`.velcorr.velocity_correlation`; None when it stays above up to 20 l0),
+    ``cell_sizes`` (:func:`.shape.cell_sizes`: the collapsed fractions, bulk, graded and leader
+    lengths [l0]) and ``height_spectrum`` (the front's modes: ``q`` [1/l0], ``power`` [l0^2],
+    the span's ``length`` [l0] and h's ``variance`` [l0^2], :mod:`.spectrum`). Non-finite
     numbers become ``None``;
     lengths and positions are rounded to 0.001 l0, other floats to 4 significant digits.
     ``require_leader=False`` counts bumps without a leader as fingers (``--any-bump``);
@@ -206,6 +222,8 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
         "protrusions_per_100": fa.protrusions_per_100(),
         "leaders": int(fr.leader_cells.size),
         "velocity_correlation_length": velocity_correlation(fr).xi,
+        "cell_sizes": cell_sizes(fr),
+        "height_spectrum": _spectrum(fa, fr.periodic_x),
     }
     if why is not None:
         res["no_finger"] = why

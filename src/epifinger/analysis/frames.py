@@ -252,6 +252,39 @@ class Trajectory:
         return mean_squared_displacement((self[k] for k in idx), cells,
                                          subtract_mean=subtract_mean, max_lag=max_lag)
 
+    def height_spectrum(self, *, every: int = 1, frames=None, **front_kw):
+        """The front's height spectrum <|h_q|^2> frame by frame (for a leaderless front).
+
+        Parameters
+        ----------
+        every : int
+            Use every ``every``-th frame (ignored when ``frames`` is given).
+        frames : iterable of int, optional
+            Frame indices to use.
+        **front_kw
+            Passed to :func:`epifinger.analysis.front.sheet_front`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per frame and mode: ``time`` [t0], ``n`` (mode number), ``q`` [1/l0],
+            ``power`` [l0^2] (the modes' powers of a frame sum to the variance of its h(x);
+            :func:`epifinger.analysis.spectrum.front_spectrum`). A frame without a front gives
+            no rows.
+        """
+        import pandas as pd
+
+        from .spectrum import front_spectrum
+
+        rows = []
+        for k in _frame_indices(self, every, frames):
+            fr = self[k]
+            try:
+                rows += front_spectrum(fr, **front_kw).as_rows(fr.time)
+            except ValueError:  # no front in this frame
+                continue
+        return pd.DataFrame(rows, columns=["time", "n", "q", "power"])
+
     def close(self) -> None:
         self._f.close()
 
