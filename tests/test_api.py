@@ -153,7 +153,7 @@ def _frame(time, step, order=None):
 
 def test_frame_to_dataframe_per_element():
     fr = _frame(2.0, 40)
-    df = fr.to_dataframe()
+    df = fr.to_dataframe("element")
     assert list(df.columns) == ["time", "step", "element", "cell", "tag", "parent", "type",
                                 "typeid", "x", "y", "vx", "vy", "Tx", "Ty", "g",
                                 "front_element", "motile"]
@@ -233,6 +233,19 @@ def _family_frames():
     return frames
 
 
+def test_a_views_frame_lists_every_division_since_the_views_previous_frame(tmp_path):
+    path = write_trajectory(tmp_path / "fam.gsd", _family_frames())  # times 0, 1, 2, 3
+    with Trajectory(path, interval=2.0) as view, Trajectory(path) as whole:
+        assert view.times.tolist() == [0.0, 2.0]
+        # the view's frame at t = 2: the divisions of file frames 1 and 2, in time order
+        assert view[1].division_mother.tolist() == [10, 12, 11]
+        assert view[1].division_daughter.tolist() == [12, 13, 15]
+        assert view[1].divisions.shape == (3, 2)
+        assert view[0].division_mother.tolist() == []
+        # the whole file's frames are untouched: each lists its own
+        assert whole[2].division_mother.tolist() == [12, 11]
+
+
 def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
     path = write_trajectory(tmp_path / "fam.gsd", _family_frames())
     with epifinger.open(path) as traj:
@@ -243,7 +256,8 @@ def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
         assert (traj.to_dataframe("element").groupby("tag").parent.nunique() == 1).all()
         tree = traj.lineage().set_index("tag")
         assert tree.loc[[10, 12, 13, 14], "first_frame"].tolist() == [0, 1, 2, 3]
-        assert tree.loc[[10, 11, 12, 13], "daughters"].tolist() == [2, 1, 1, 0]
+        assert tree.loc[[10, 11, 12, 13], "n_daughters"].tolist() == [2, 1, 1, 0]
+        assert tree.loc[[10, 11, 12, 13], "daughters"].tolist() == [(12, 14), (15,), (13,), ()]
         assert tree.born.tolist() == [False, False, True, True, True, True]
         assert tree.first_time.loc[14] == 3.0
 

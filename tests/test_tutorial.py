@@ -44,7 +44,7 @@ TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "TUTORIAL.md"
 REDUCE = {"until=200": "until=8", "until=300": "until=12", "every=5": "every=2"}
 # what the tutorial must show: the public API and the tables
 MUST_CALL = ("epifinger.prepare(", "epifinger.run(", "epifinger.resume(", "epifinger.analyze(",
-             "epifinger.open(", ".to_dataframe()", '.to_dataframe("cell")', ".series(",
+             "epifinger.open(", ".to_dataframe()", '.to_dataframe("element")', ".series(",
              ".follow(", "make_figures(", "render_movie(", "savefig(")
 
 _BLOCK = re.compile(r"(?:<!-- tutorial: (?P<mark>[^>]*?) -->\n)?```python\n(?P<code>.*?)```",

@@ -202,8 +202,10 @@ def leader_events(traj: Trajectory, t_range: tuple[float, float] | None = None) 
 def leader_divisions(traj: Trajectory, upto: int | None = None) -> int:
     """Divisions of a leader up to frame ``upto`` (inclusive; default all): a division whose
     mother was a leader in the frame before (``Frame.division_mother``; the cell-size
-    invariant counts them, since R_div^l is the leader's size in the SI).  A division between
-    frames that ``traj`` skips (an ``interval``) is not seen: open it on every frame."""
+    invariant counts them, since R_div^l is the leader's size in the SI).  On a view with an
+    ``interval`` each frame lists the divisions since the view's previous frame, and a mother
+    counts as a leader when she was one in that frame: open it on every frame to judge each
+    division by the frame just before it."""
     n = 0
     prev: set = set()
     last = len(traj) - 1 if upto is None else min(int(upto), len(traj) - 1)

@@ -179,15 +179,17 @@ class Frame:
         """(C,) the tag of each cell's mother (-1: none, or not recorded)."""
         return self.parent[0::2]
 
-    def to_dataframe(self, per: str = "element"):
-        """This frame as a pandas DataFrame: one row per element by default, per cell with "cell".
+    def to_dataframe(self, per: str = "cell"):
+        """This frame as a pandas DataFrame: one row per cell by default (as
+        :meth:`Trajectory.to_dataframe <epifinger.analysis.frames.Trajectory.to_dataframe>`),
+        per element with "element".
 
         Parameters
         ----------
-        per : {"element", "cell"}
-            One row per element (the default: ``tag, parent, type, x, y, vx, vy, Tx, Ty, g,
-            front_element, motile``, ...) or per cell (centre, mean velocity, summed traction,
-            mean g, length, orientation, nematic angle).
+        per : {"cell", "element"}
+            One row per cell (the default: centre, mean velocity, summed traction, mean g,
+            length, orientation, nematic angle) or per element (``tag, parent, type, x, y, vx,
+            vy, Tx, Ty, g, front_element, motile``, ...).
 
         Returns
         -------
@@ -214,15 +216,15 @@ def _types(typeid: np.ndarray):
     return pd.Categorical.from_codes(np.asarray(typeid, np.int64), categories=list(TYPE_NAMES))
 
 
-def frame_dataframe(frame: Frame, per: str = "element"):
-    """One frame as a table: one row per element (the default) or per cell.
+def frame_dataframe(frame: Frame, per: str = "cell"):
+    """One frame as a table: one row per cell (the default) or per element.
 
     Parameters
     ----------
     frame : Frame
         A frame of a trajectory.
-    per : {"element", "cell"}
-        One row per element (``2 n_cells`` rows, in the frame's row order) or per cell.
+    per : {"cell", "element"}
+        One row per cell, or per element (``2 n_cells`` rows, in the frame's row order).
 
     Returns
     -------
@@ -395,6 +397,28 @@ def _frame_from_snapshot(snap) -> Frame:
         division_mother=mother if mother.size == k else np.full(k, -1, np.int64),
         division_daughter=daughter if daughter.size == k else np.full(k, -1, np.int64),
     )
+
+
+def _file_frame_divisions(f, k: int):
+    """(centres (K, 2), mothers (K,), daughters (K,)) of file frame ``k`` of an open
+    ``gsd.fl`` file, read from its three log chunks only (a chunk absent from frame k takes
+    frame 0's, as the HOOMD schema says and :func:`_frame_from_snapshot` reads it)."""
+
+    def chunk(name):
+        for j in (k, 0):
+            if f.chunk_exists(j, name):
+                return np.asarray(f.read_chunk(j, name))
+        return None
+
+    div = chunk("log/divisions")
+    div = np.zeros((0, 2)) if div is None else div.astype(np.float64).reshape(-1, 2)
+    n = len(div)
+    out = [div]
+    for name in ("log/divisions/mother", "log/divisions/daughter"):
+        v = chunk(name)
+        v = np.full(n, -1, np.int64) if v is None else v.astype(np.int64).reshape(-1)
+        out.append(v if v.size == n else np.full(n, -1, np.int64))
+    return tuple(out)
 
 
 def _chunks_per_frame(path: str | os.PathLike, names: tuple[str, ...], frames=None):

@@ -23,6 +23,7 @@ from .frame import (
     TYPE_NAMES,
     TYPE_REGULAR,
     Frame,
+    _file_frame_divisions,
     _frame_from_snapshot,
     frame_from_arrays,
     write_trajectory,
@@ -82,7 +83,17 @@ class Trajectory:
         if not 0 <= i < n:
             raise IndexError(f"frame {i} out of range (trajectory has {n} frames)")
         k = i if self.file_frames is None else int(self.file_frames[i])
-        return _frame_from_snapshot(self._f[k])
+        fr = _frame_from_snapshot(self._f[k])
+        if self.file_frames is not None and i > 0 and int(self.file_frames[i - 1]) + 1 < k:
+            # a view's frame lists every division since the view's previous frame, not only
+            # those since the file's previous frame
+            lo = int(self.file_frames[i - 1]) + 1
+            parts = [_file_frame_divisions(self._f.file, j) for j in range(lo, k)]
+            parts.append((fr.divisions, fr.division_mother, fr.division_daughter))
+            fr.divisions = np.concatenate([d for d, _, _ in parts]).reshape(-1, 2)
+            fr.division_mother = np.concatenate([m for _, m, _ in parts])
+            fr.division_daughter = np.concatenate([d for _, _, d in parts])
+        return fr
 
     def __iter__(self):
         for i in range(len(self)):
@@ -216,7 +227,8 @@ class Trajectory:
         -------
         pandas.DataFrame
             One row per tag: ``tag``, ``parent``, ``first_frame``, ``first_time``, ``born``,
-            ``daughters`` (:func:`epifinger.analysis.series.lineage_table`).
+            ``daughters`` (their tags), ``n_daughters``
+            (:func:`epifinger.analysis.series.lineage_table`).
         """
         return lineage_table(self)
 

@@ -215,7 +215,8 @@ def lineage_table(traj) -> pd.DataFrame:
         does not record it); ``first_frame`` and ``first_time`` [t0], the first frame holding
         the cell; ``born``, True when it appeared after the first frame (it was born by the
         division of ``parent`` between frames ``first_frame - 1`` and ``first_frame``);
-        ``daughters``, how many daughters were born to it in the trajectory.
+        ``daughters``, the tags of the daughters born to it in the trajectory (a tuple, in
+        birth order), and ``n_daughters``, how many.
     """
     import pandas as pd
 
@@ -240,8 +241,12 @@ def lineage_table(traj) -> pd.DataFrame:
         "first_time": times[first[order]] if first.size else np.zeros(0),
         "born": first[order] > 0,
     })
-    counts = df.loc[df.born, "parent"].value_counts()
-    df["daughters"] = df.tag.map(counts).fillna(0).astype(np.int64)
+    kids: dict = {}
+    born = df[df.born].sort_values(["first_frame", "tag"], kind="stable")
+    for t, p in zip(born.tag.tolist(), born.parent.tolist()):
+        kids.setdefault(p, []).append(t)
+    df["daughters"] = [tuple(kids.get(t, ())) for t in df.tag.tolist()]
+    df["n_daughters"] = np.array([len(d) for d in df.daughters], np.int64)
     return df
 
 
