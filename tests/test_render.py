@@ -112,13 +112,13 @@ def test_time_stamp_and_cable_are_drawn(run):
                           movie_frame(fr1, resolution=0.2, cable=False))  # no bonds: nothing
     from epifinger.render.movie import TimeStamp
 
-    c = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14))
-    d = movie_frame(fr1, resolution=0.2, stamp=TimeStamp(14))
+    c = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14), scale_bar=False)
+    d = movie_frame(fr1, resolution=0.2, stamp=TimeStamp(14), scale_bar=False)
     assert (c[:30, :150] != a[:30, :150]).any()  # text in the top-left corner
     assert (c[:30, :150] != d[:30, :150]).any()  # a different time, a different stamp
     # with a band: the picture is unchanged above it, the stamp goes into the band's left
     band = legend_band(a.shape[1], "type")
-    e = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14), band=band)
+    e = movie_frame(fr0, resolution=0.2, stamp=TimeStamp(14), band=band, scale_bar=False)
     hb = band.shape[0]
     H = e.shape[0]
     assert H % 16 == 0 and H >= hb + 150 and e.shape[1] == a.shape[1]
@@ -254,3 +254,28 @@ def test_render_movie_refuses_bad_arguments(run, tmp_path):
                      (dict(fps=0), "fps")]:
         with pytest.raises(ValueError, match=word):
             render_movie(run, **{"path": tmp_path / "m.mp4", **kw}, progress=False)
+
+
+def test_the_movie_has_a_scale_bar_in_l0_and_micrometres(run):
+    from epifinger.render.movie import (L0_MICROMETRES, TimeStamp, draw_scale_bar,
+                                        scale_bar_length, scale_label)
+
+    assert [scale_bar_length(w) for w in (3.0, 12.0, 60.0, 80.0, 400.0)] == \
+        [1.0, 2.0, 10.0, 10.0, 50.0]
+    assert scale_label(10.0) == f"10 l0 = {10 * L0_MICROMETRES:g} \u00b5m"
+    assert scale_label(5.0, 11.0) == "5 l0 = 55 \u00b5m"
+    img = np.full((200, 400, 3), 250, np.uint8)
+    length = draw_scale_bar(img, 0.1, TimeStamp(12))  # a 40 l0 wide picture: a 5 l0 bar
+    assert length == 5.0
+    rows = np.flatnonzero((img[:, 391] < 100).all(axis=1))  # the bar's rows, 8 px in
+    assert rows.size >= 2 and rows[0] >= 8
+    dark = np.flatnonzero((img[rows[0]] < 100).all(axis=1))
+    assert dark[-50:].tolist() == list(range(342, 392))  # 5 l0 at 0.1 l0 per pixel
+    assert (img[8:40, 150:334] != 250).any()  # its label to its left
+    with open_trajectory(run) as traj:
+        fr = traj[0]
+    with_bar = movie_frame(fr, resolution=0.2, stamp=TimeStamp(14))
+    without = movie_frame(fr, resolution=0.2, stamp=TimeStamp(14), scale_bar=False)
+    w = with_bar.shape[1]
+    assert (with_bar[:40, w // 2:] != without[:40, w // 2:]).any()
+    assert np.array_equal(with_bar[:, : w // 4], without[:, : w // 4])

@@ -23,7 +23,7 @@ from ..analysis.voronoi import VoronoiImage, voronoi
 
 __all__ = ["COLOR_MODES", "MOVIE_FORMATS", "voronoi_rgb", "render_movie", "movie_frame",
            "legend_band", "movie_resolution", "time_label", "TimeStamp", "type_handles",
-           "TYPE_LABELS"]
+           "TYPE_LABELS", "L0_MICROMETRES", "draw_scale_bar", "scale_bar_length", "scale_label"]
 
 COLOR_MODES = ("type", "speed", "traction", "g")
 MOVIE_FORMATS = (".mp4", ".gif")
@@ -38,6 +38,42 @@ CABLE_RGB = np.array([20, 20, 20], np.uint8)
 _CMAPS = {"speed": "viridis", "traction": "magma", "g": "plasma"}
 #: legend labels of the type colours, shared by the movie's band and the figures
 TYPE_LABELS = ("regular (colour per cell)", "boundary", "leader")
+#: l0 in micrometres for the scale bar's second label: a calibration, not a model value (an
+#: MDCK cell of 150-250 um^2 at the strip's 1.15 l0^2 per cell gives l0 of 11-15 um;
+#: docs/MODEL.md, "Mapping to um, hours and Pa")
+L0_MICROMETRES = 12.0
+_NICE = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+
+
+def scale_bar_length(width: float) -> float:
+    """The scale bar's length [l0] for a picture ``width`` l0 wide: the longest of 1, 2, 5, 10,
+    20, 50, 100 l0 that is at most a fifth of the width (1 l0 for narrower pictures)."""
+    fits = [v for v in _NICE if v <= 0.2 * width]
+    return fits[-1] if fits else _NICE[0]
+
+
+def scale_label(length: float, l0_um: float = L0_MICROMETRES) -> str:
+    """``10 l0 = 120 µm`` (the bar's length in l0 and, at ``l0_um`` µm per l0, in µm)."""
+    return f"{length:g} l0 = {length * l0_um:g} \u00b5m"
+
+
+def draw_scale_bar(img: np.ndarray, resolution: float, stamp: "TimeStamp", *,
+                   l0_um: float = L0_MICROMETRES, margin_px: int = 8) -> float:
+    """Draw a scale bar into the top-right corner of a top-down picture of pixel size
+    ``resolution`` [l0], ``margin_px`` from the edges, with its label (:func:`scale_label`) to
+    its left, in place; returns its length [l0]."""
+    h, w = img.shape[:2]
+    length = scale_bar_length(w * resolution)
+    n = max(1, int(round(length / resolution)))
+    text = scale_label(length, l0_um)
+    th, tw = stamp.mask(text).shape
+    thick = max(2, h // 200)
+    x1 = w - margin_px
+    x0 = max(0, x1 - n)
+    yb = margin_px + max(0, (th - thick) // 2)  # the bar level with the label's middle
+    img[yb:yb + thick, x0:x1] = CABLE_RGB
+    stamp.stamp(img, text, xy=(max(0, x0 - tw - margin_px), margin_px))
+    return length
 
 
 def time_label(t: float) -> str:
@@ -206,17 +242,22 @@ def movie_frame(
     band: np.ndarray | None = None,
     d_max: float = 0.75,
     block: int = 16,
+    scale_bar: bool = True,
 ) -> np.ndarray:
     """One top-down RGB movie frame, padded to a multiple of ``block`` pixels.
 
     ``band`` (:func:`legend_band`, as wide as the padded picture) goes under the picture, with
     the time stamp at its left; without a band the stamp is drawn in the top-left corner.
+    With ``scale_bar`` (and a ``stamp`` to write its label) the picture's top-right corner
+    holds a scale bar labelled in l0 and µm (:func:`draw_scale_bar`).
     """
     vimg = voronoi(frame, resolution=resolution, y_range=y_range, d_max=d_max)
     img = voronoi_rgb(frame, vimg, color, vmax)
     if cable:
         draw_bonds(img, frame, vimg)
-    img = img[::-1]
+    img = np.ascontiguousarray(img[::-1])
+    if scale_bar and stamp is not None:
+        draw_scale_bar(img, vimg.dx, stamp)
     ny, nx = img.shape[:2]
     hb = 0 if band is None else band.shape[0]
     W = -(-nx // block) * block
