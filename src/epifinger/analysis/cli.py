@@ -469,6 +469,7 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
         window = _check_window(traj, k, window)
         fr = windowed_frame(traj, k, window)
         d_max = run_d_max(traj.path)
+        forces, stress_frames = _stress_inputs(traj, k, window)
         folder = Path(output) if output is not None else traj.path.parent / "fields"
     side = min(fr.Lx, fr.Ly)
     if grid > side:
@@ -480,7 +481,7 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     else:
         _output_folder(folder, "fields", option="fields folder", default=True,
                        command="epifinger fields")
-    f = coarse_fields(fr, grid, window=window)
+    f = coarse_fields(fr, grid, window=window, forces=forces, stress_frames=stress_frames)
     from ..render.fields import plot_fields
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -494,6 +495,22 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     import matplotlib.pyplot as plt
     plt.close(fig)
     return [*paths, png]
+
+
+def _stress_inputs(traj, k: int, window: float):
+    """The run's force parameters and the frames whose stresses the fields average (those of
+    the traction's window, :func:`~epifinger.analysis.window.window_traction`); ``(None,
+    None)`` without a readable ``config.toml`` next to the trajectory (no stress then)."""
+    from ..params import ConfigError
+    from .stress import ForceModel
+
+    try:
+        forces = ForceModel.from_run(traj.path)
+    except (OSError, ConfigError):
+        return None, None
+    times = traj.times
+    ks = [j for j in range(k, -1, -1) if times[j] >= times[k] - window - 1e-6]
+    return forces, [traj[j] for j in ks]
 
 
 def _cmd_fields(args) -> int:
@@ -551,11 +568,16 @@ def add_parsers(subparsers) -> None:
         "fields", help="coarse velocity and traction fields (PIV, traction microscopy)",
         description="The coarse-grained velocity (cell displacements over a window, as PIV "
         "measures it) and traction stress (the traction T = xi v - m of the elements per box "
-        "area, averaged over the window's frames, as traction microscopy gives it) on square "
-        "boxes, at time T. Writes OUT/fields/fields_tT_gridL_windowW.nc (NetCDF: "
+        "area, averaged over the window's frames, as traction microscopy gives it) and the "
+        "intercellular stress (sxx, sxy, syy: the virials of the pair forces split over the "
+        "boxes by length, per box area, tension positive, as monolayer stress microscopy "
+        "reports it; with s_mean, s1, s2, s_angle; averaged over the same frames; from the "
+        "run's config.toml, none without it) on square boxes, at time T. Writes "
+        "OUT/fields/fields_tT_gridL_windowW.nc (NetCDF: "
         "xarray.open_dataset), .csv (one row per non-empty box) and .png (velocity arrows "
         "over the Voronoi picture, traction as a colour map), so other times, grids and "
-        "windows never overwrite them. Lengths in l0, speeds in l0/t0, stresses in F0/l0^2.")
+        "windows never overwrite them. Lengths in l0, speeds in l0/t0, tractions in F0/l0^2, "
+        "stresses in F0/l0.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="time since release [t0], within the run's frames; between two frames the "

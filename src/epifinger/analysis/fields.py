@@ -36,6 +36,8 @@ UNITS = {
     "x": "l0", "y": "l0", "vx": "l0/t0", "vy": "l0/t0", "speed": "l0/t0",
     "Tx": "F0/l0^2", "Ty": "F0/l0^2", "traction": "F0/l0^2", "count": "1",
     "length": "l0", "S": "1", "director": "rad", "cells": "1",
+    "sxx": "F0/l0", "sxy": "F0/l0", "syy": "F0/l0", "s_mean": "F0/l0", "s1": "F0/l0",
+    "s2": "F0/l0", "s_angle": "rad",
 }
 _LONG = {
     "x": "box centre, x", "y": "box centre, y",
@@ -50,6 +52,16 @@ _LONG = {
     "S": "nematic order parameter |<exp(2i theta)>| of the cells centred in the box",
     "director": "mean cell axis arg(<exp(2i theta)>)/2 in (-pi/2, pi/2], from +x",
     "cells": "cells whose centre is in the box",
+    "sxx": "intercellular stress, xx (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "sxy": "intercellular stress, xy (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "syy": "intercellular stress, yy (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "s_mean": "mean normal stress (sxx + syy)/2 (tension positive)",
+    "s1": "larger principal stress",
+    "s2": "smaller principal stress",
+    "s_angle": "axis of the larger principal stress s1, from +x, in (-pi/2, pi/2]",
 }
 _INTEGER = ("count", "cells")
 
@@ -72,6 +84,9 @@ class Fields:
     S: np.ndarray | None = None
     director: np.ndarray | None = None
     cells: np.ndarray | None = None
+    sxx: np.ndarray | None = None
+    sxy: np.ndarray | None = None
+    syy: np.ndarray | None = None
 
     @property
     def speed(self) -> np.ndarray:
@@ -81,12 +96,21 @@ class Fields:
     def traction(self) -> np.ndarray:
         return np.hypot(self.Tx, self.Ty)
 
+    def principal(self):
+        """``(s_mean, s1, s2, s_angle)`` of the stress (:func:`.stress.principal_stress`)."""
+        from .stress import principal_stress
+
+        return principal_stress(self.sxx, self.sxy, self.syy)
+
     def variables(self) -> dict[str, np.ndarray]:
         out = {"vx": self.vx, "vy": self.vy, "speed": self.speed, "Tx": self.Tx, "Ty": self.Ty,
                "traction": self.traction, "count": self.count}
         for k in ("length", "S", "director", "cells"):  # the cell shape (None: not measured)
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)
+        if self.sxx is not None:  # the intercellular stress (None: not measured)
+            out.update(sxx=self.sxx, sxy=self.sxy, syy=self.syy)
+            out.update(zip(("s_mean", "s1", "s2", "s_angle"), self.principal()))
         return out
 
     def to_dataset(self):
@@ -131,7 +155,8 @@ class Fields:
 
 
 def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
-                  extent: tuple[float, float, float, float] | None = None) -> Fields:
+                  extent: tuple[float, float, float, float] | None = None,
+                  forces=None, stress_frames=None) -> Fields:
     """The velocity, traction and cell-shape fields of ``frame`` on boxes of side ``grid`` [l0].
 
     Parameters
@@ -146,6 +171,14 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         Recorded in the result (the window the frame's fields were averaged over) [t0].
     extent : (x0, x1, y0, y1), optional
         Region [l0]; default the whole box.
+    forces : ForceModel, optional
+        The run's force parameters (:class:`~epifinger.analysis.stress.ForceModel`): with them
+        the intercellular stress ``sxx, sxy, syy`` [F0/l0] of ``frame`` is added
+        (:func:`~epifinger.analysis.stress.stress_grid`; ``nan`` in boxes that hold no element
+        and that no pair crosses).
+    stress_frames : list of Frame, optional
+        With ``forces``: the stress is the mean over these frames' stresses (the frames of the
+        window, like the traction) instead of that of ``frame`` alone.
     """
     grid = float(grid)
     if not np.isfinite(grid) or grid <= 0:
@@ -171,6 +204,20 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         Tx = total(T[:, 0]) / grid**2 * empty
         Ty = total(T[:, 1]) / grid**2 * empty
     shape = shape_grid(frame, x0, y0, grid, nx, ny)
+    if forces is not None:
+        from .stress import stress_grid
+
+        acc = np.zeros((3, ny, nx))
+        cover = np.zeros((ny, nx))
+        frames = [frame] if not stress_frames else list(stress_frames)
+        for fr in frames:
+            *s, cov = stress_grid(fr, forces, x0, y0, grid, nx, ny)
+            acc += np.array(s)
+            cover += cov
+        acc /= len(frames)
+        gone = (cnt == 0) & (cover == 0)
+        acc[:, gone] = np.nan
+        shape.update(sxx=acc[0], sxy=acc[1], syy=acc[2])
     return Fields(time=float(frame.time), grid=grid, window=float(window),
                   x=x0 + (np.arange(nx) + 0.5) * grid, y=y0 + (np.arange(ny) + 0.5) * grid,
                   vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, **shape)

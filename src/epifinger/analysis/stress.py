@@ -1,0 +1,487 @@
+"""Intercellular stress, as monolayer stress microscopy reports it (Tambe et al. 2011).
+
+Every force between two elements of the model is a central pair force: the adhesion and
+repulsion between elements of two cells (``step.laws.pair_force_scaled``, with the adhesion of
+the type pair and the graded increment, R_cc of the longer cell: ``rules/adhesion.py``), the
+intracellular force between a cell's two elements (``step.laws.intracellular_force``, plus the
+hard core ``step.laws.core_force`` when ``cell.core = "linear"``) and the cable links
+(``step.laws.cable_force``, none on a link longer than ``cable.break_length``).  For a pair
+(i, j) with r_ij = x_i - x_j (the minimum image when periodic in x) the force on i is
+f_ij = f (r_ij / r), f > 0 repulsive, and -f_ij acts on j.  The walls are external forces and
+the propulsion m (with a leader's graded pull) acts on the substrate, so away from the walls the
+traction of an element, T_i = xi v_i - m_i, is the sum of the pair forces on it.
+
+**Sign: tension positive.**  The virial of a pair is ``W_ij = -f_ij (x) r_ij = -(f / r) r_ij
+(x) r_ij`` [F0 l0]: a repulsive pair (f > 0) is compressive (negative), an adhesive one
+tensile.
+
+**Per cell** (:func:`cell_stress`): the virial of a cell is half the virial of every pair
+between one of its elements and another cell's (adhesion and cable), plus the whole virial of
+its own intracellular pair [F0 l0] (a virial, not divided by an area: the sum over the cells is
+the sheet's total virial; divide by the cell's area, for example that of its Voronoi cell, for
+a stress).
+
+**Coarse-grained** (:func:`stress_grid`, ``sxx``, ``sxy``, ``syy`` of
+:func:`~epifinger.analysis.fields.coarse_fields`): the Irving-Kirkwood/Hardy stress averaged
+over each box of side h, ``sigma_box = sum over pairs of W_ij lambda_ij(box) / h^2`` [F0/l0],
+with lambda_ij(box) the fraction of the segment i-j inside the box (a pair crossing boxes is
+split among them by length).  With this bond function the integral of div sigma over a region
+equals the sum of the pair forces on the elements inside it (the flux of sigma through its
+edges is carried by the bonds that cross them), so ``div sigma = T / area`` away from the walls:
+the divergence of the coarse stress balances the traction field of the same boxes
+(:func:`force_balance` measures it).
+
+The forces are recomputed from the frame's positions, types and g with the package's own laws
+(``step/laws.py``) and type tables (``engine.build_parameters``), so a change to a law or a
+table changes the stress.  GSD positions and g are float32, and the traction stored in a frame
+is that of the force pass of the frame's last step (before that step's move of about
+v dt): recomputed forces match the stored traction to about 1e-3 F0, not bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from ..step.laws import (KA, cable_force, core_force, intracellular_force_inv, pair_force_scaled,
+                         rcc_of_length)
+from .frame import Frame
+
+__all__ = ["ForceModel", "Pairs", "interaction_pairs", "interaction_forces", "cell_stress",
+           "stress_grid", "principal_stress", "divergence", "box_mean3", "force_balance",
+           "PAIR_ADHESION", "PAIR_INTRACELLULAR", "PAIR_CABLE"]
+
+PAIR_ADHESION, PAIR_INTRACELLULAR, PAIR_CABLE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class ForceModel:
+    """The parameters of the forces between elements (and of the walls, for the balance test),
+    from a run's Config (:meth:`from_config`, :meth:`from_run`)."""
+
+    R_cc_factor: float
+    R_cc_min: float
+    R_cc_max: float
+    R_rep_factor: float
+    f_adh: np.ndarray        # (3, 3) by cell type [F0]
+    f_adh_g: np.ndarray      # (3, 3) graded increment per unit of g_i + g_j [F0]
+    f_contr: np.ndarray      # (3,) intracellular contraction by cell type [F0]
+    f_contr_ext: np.ndarray  # (3,) graded increment per unit of the cell's mean g [F0]
+    R_contr: float
+    f_exp: float
+    l_cap: float
+    core_on: bool
+    l_core: float
+    k_core: float
+    cable_on: bool
+    cable_f_contr: float
+    cable_f_exp: float
+    cable_R: float
+    cable_form: int
+    cable_cap: float
+    cable_break: float
+    width: float
+    periodic_x: bool
+    strip_height: float
+    wall_range: float
+
+    @classmethod
+    def from_config(cls, cfg) -> ForceModel:
+        """From an ``epifinger.params.Config`` (the tables exactly as the engine builds them)."""
+        from ..engine import build_parameters
+        from ..rules.cable import parameters as cable_parameters
+        from ..rules.core import parameters as core_parameters
+
+        P, tab = build_parameters(cfg)
+        cp = cable_parameters(cfg)
+        co = core_parameters(cfg)
+        return cls(
+            R_cc_factor=P.R_cc_factor, R_cc_min=P.R_cc_min, R_cc_max=P.R_cc_max,
+            R_rep_factor=P.R_rep_factor, f_adh=np.array(tab.f_adh, float),
+            f_adh_g=np.array(tab.f_adh_g, float), f_contr=np.array(tab.f_contr, float),
+            f_contr_ext=np.array(tab.f_contr_ext, float), R_contr=P.R_contr, f_exp=P.f_exp,
+            l_cap=P.l_cap, core_on=co.on > 0.5, l_core=co.l_core, k_core=co.k_core,
+            cable_on=cp.enabled > 0.5, cable_f_contr=cp.f_contr, cable_f_exp=cp.f_exp,
+            cable_R=cp.R, cable_form=int(cp.form), cable_cap=cp.contraction_cap,
+            cable_break=cp.break_length, width=P.width, periodic_x=P.periodic_x > 0.5,
+            strip_height=cfg.box.strip_height, wall_range=P.wall_range)
+
+    @classmethod
+    def from_run(cls, path) -> ForceModel:
+        """From the ``config.toml`` of a run folder (or next to its GSD file); a
+        :class:`epifinger.params.ConfigError` (or OSError) when there is none."""
+        from ..io.config import load
+
+        p = Path(path)
+        cfg = (p if p.is_dir() else p.parent) / "config.toml"
+        if not cfg.is_file():
+            raise FileNotFoundError(f"{cfg}: no config.toml, so no force parameters")
+        return cls.from_config(load(cfg, warn=False, prepared=True))
+
+
+@dataclass
+class Pairs:
+    """Every interacting pair of a frame, once: elements ``i``, ``j``, ``d`` = x_i - x_j
+    (minimum image) [l0], ``r`` = |d| [l0], ``f`` the force magnitude on i along d/r [F0]
+    (> 0 repulsive), ``kind`` (:data:`PAIR_ADHESION`, :data:`PAIR_INTRACELLULAR`,
+    :data:`PAIR_CABLE`)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    d: np.ndarray
+    r: np.ndarray
+    f: np.ndarray
+    kind: np.ndarray
+
+    def force_on_i(self) -> np.ndarray:
+        """(M, 2) f_ij, the force on element i [F0] (-f_ij on j)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(self.r[:, None] > 0, self.f[:, None] * self.d / self.r[:, None], 0.0)
+
+    def virial(self) -> np.ndarray:
+        """(M, 3) the pair's virial -f_ij (x) r_ij as (xx, xy, yy) [F0 l0] (tension positive)."""
+        fi = self.force_on_i()
+        return -np.column_stack([fi[:, 0] * self.d[:, 0], fi[:, 0] * self.d[:, 1],
+                                 fi[:, 1] * self.d[:, 1]])
+
+
+# ------------------------------------------------------------------ the laws, per pair (numba)
+
+@njit(cache=True)
+def _adhesion_magnitudes(r, rc, fa, rrep_f):
+    kw = 1.0 / ((1.0 - rrep_f) * (1.0 - rrep_f))
+    ka = KA / (1.0 - rrep_f)
+    out = np.empty(r.size)
+    for k in range(r.size):
+        rr = max(r[k], 1e-12)
+        out[k] = pair_force_scaled(rc[k] - rr, 1.0 / rc[k], ka, kw, fa[k])
+    return out
+
+
+@njit(cache=True)
+def _intracellular_magnitudes(l, fc, r_contr, f_exp, l_cap, core_on, l_core, k_core):
+    out = np.empty(l.size)
+    for k in range(l.size):
+        le = max(l[k], 1e-12)
+        f = intracellular_force_inv(le, 1.0 / le, fc[k], r_contr, f_exp, l_cap)
+        if core_on:
+            f += core_force(le, l_core, k_core)
+        out[k] = f
+    return out
+
+
+@njit(cache=True)
+def _cable_magnitudes(r, f_contr, f_exp, R, form, cap, rb):
+    out = np.empty(r.size)
+    for k in range(r.size):
+        rr = max(r[k], 1e-12)
+        out[k] = 0.0 if rr > rb else cable_force(rr, f_contr, f_exp, R, form, cap)
+    return out
+
+
+@njit(cache=True)
+def _rcc(l, f, rmin, rmax):
+    out = np.empty(l.size)
+    for k in range(l.size):
+        out[k] = rcc_of_length(l[k], f, rmin, rmax)
+    return out
+
+
+def _min_image(d: np.ndarray, frame: Frame) -> np.ndarray:
+    if frame.periodic_x:
+        d[:, 0] -= frame.Lx * np.rint(d[:, 0] / frame.Lx)
+    return d
+
+
+def interaction_pairs(frame: Frame, model: ForceModel) -> Pairs:
+    """Every pair of elements of ``frame`` that exerts a force, with its force (see
+    :class:`Pairs`): the adhesion pairs within R_cc of the longer cell, one intracellular pair
+    per cell, and the frame's cable bonds when the cable is enabled."""
+    from scipy.spatial import cKDTree
+
+    pos = np.asarray(frame.pos, np.float64)
+    n = pos.shape[0]
+    ct = frame.cell_type.astype(np.int64)
+    g = np.asarray(frame.g, np.float64)
+    # the intracellular pairs: (2c, 2c + 1)
+    ia = np.arange(0, n, 2)
+    ib = ia + 1
+    dc = _min_image(pos[ia] - pos[ib], frame)
+    lc = np.hypot(dc[:, 0], dc[:, 1])
+    gc = 0.5 * (g[ia] + g[ib])
+    fc = model.f_contr[ct] + model.f_contr_ext[ct] * gc
+    fin = _intracellular_magnitudes(lc, fc, model.R_contr, model.f_exp, model.l_cap,
+                                    model.core_on, model.l_core, model.k_core)
+    # the adhesion pairs, R_cc of the longer cell
+    rcc = _rcc(lc, model.R_cc_factor, model.R_cc_min, model.R_cc_max)
+    rmax = float(rcc.max()) if rcc.size else 0.0
+    if n and rmax > 0:
+        if frame.periodic_x:
+            q = pos.copy()
+            q[:, 0] %= frame.Lx
+            q[:, 1] -= q[:, 1].min()
+            tree = cKDTree(q, boxsize=[frame.Lx, q[:, 1].max() + 2 * rmax + 1.0])
+        else:
+            tree = cKDTree(pos)
+        pr = tree.query_pairs(rmax, output_type="ndarray").astype(np.int64).reshape(-1, 2)
+    else:
+        pr = np.zeros((0, 2), np.int64)
+    pr = pr[pr[:, 0] // 2 != pr[:, 1] // 2]
+    ai, aj = pr[:, 0], pr[:, 1]
+    da = _min_image(pos[ai] - pos[aj], frame)
+    ra = np.hypot(da[:, 0], da[:, 1])
+    rc = np.maximum(rcc[ai // 2], rcc[aj // 2])
+    keep = ra * ra < rc * rc  # as the engine tests it (r^2 < R_cc^2)
+    ai, aj, da, ra, rc = ai[keep], aj[keep], da[keep], ra[keep], rc[keep]
+    ti, tj = ct[ai // 2], ct[aj // 2]
+    fa = model.f_adh[ti, tj] + model.f_adh_g[ti, tj] * (g[ai] + g[aj])
+    fadh = _adhesion_magnitudes(ra, rc, fa, model.R_rep_factor)
+    parts = [(ai, aj, da, ra, fadh, PAIR_ADHESION), (ia, ib, dc, lc, fin, PAIR_INTRACELLULAR)]
+    b = np.asarray(frame.bonds, np.int64).reshape(-1, 2)
+    if model.cable_on and b.shape[0]:
+        db = _min_image(pos[b[:, 0]] - pos[b[:, 1]], frame)
+        rb = np.hypot(db[:, 0], db[:, 1])
+        fb = _cable_magnitudes(rb, model.cable_f_contr, model.cable_f_exp, model.cable_R,
+                               model.cable_form, model.cable_cap, model.cable_break)
+        parts.append((b[:, 0], b[:, 1], db, rb, fb, PAIR_CABLE))
+    return Pairs(i=np.concatenate([p[0] for p in parts]), j=np.concatenate([p[1] for p in parts]),
+                 d=np.concatenate([p[2] for p in parts]), r=np.concatenate([p[3] for p in parts]),
+                 f=np.concatenate([p[4] for p in parts]),
+                 kind=np.concatenate([np.full(len(p[0]), p[5], np.int64) for p in parts]))
+
+
+def interaction_forces(frame: Frame, model: ForceModel, pairs: Pairs | None = None
+                       ) -> np.ndarray:
+    """(N, 2) the sum of the pair forces on each element [F0]: its traction T = xi v - m less
+    the walls' force."""
+    pairs = interaction_pairs(frame, model) if pairs is None else pairs
+    fi = pairs.force_on_i()
+    n = frame.n_elements
+    out = np.zeros((n, 2))
+    for a in (0, 1):
+        out[:, a] = (np.bincount(pairs.i, fi[:, a], minlength=n)
+                     - np.bincount(pairs.j, fi[:, a], minlength=n))
+    return out
+
+
+def cell_stress(frame: Frame, model: ForceModel, pairs: Pairs | None = None) -> np.ndarray:
+    """(C, 3) each cell's virial stress (xx, xy, yy) [F0 l0], tension positive.
+
+    Half the virial -f_ij (x) r_ij of every pair between one of the cell's elements and another
+    cell's (adhesion, cable), plus the whole virial of its own intracellular pair.  The sum over
+    the cells is the sheet's total virial (the box-integrated coarse stress).
+    """
+    pairs = interaction_pairs(frame, model) if pairs is None else pairs
+    w = pairs.virial()
+    c = frame.n_cells
+    ci, cj = pairs.i // 2, pairs.j // 2
+    same = ci == cj
+    out = np.zeros((c, 3))
+    for a in range(3):
+        out[:, a] = (np.bincount(ci, np.where(same, w[:, a], 0.5 * w[:, a]), minlength=c)
+                     + np.bincount(cj[~same], 0.5 * w[~same, a], minlength=c))
+    return out
+
+
+# ------------------------------------------------------------------ the coarse stress
+
+@njit(cache=True)
+def _split_segments(ax, ay, bx, by, wxx, wxy, wyy, fr, x0, y0, h, nx, ny, out, cover):
+    """Add each segment a-b's virial (wxx, wxy, wyy) to the boxes it crosses, by the fraction
+    of its length in each (boxes outside the grid get nothing); ``fr``: the piece's fraction of
+    its pair's segment, added to ``cover`` by the same split."""
+    ts = np.empty(64)
+    for k in range(ax.size):
+        dx = bx[k] - ax[k]
+        dy = by[k] - ay[k]
+        need = 4 + int(abs(dx) / h) + int(abs(dy) / h) + 2
+        if need > ts.size:
+            ts = np.empty(need)
+        m = 0
+        ts[m] = 0.0
+        m += 1
+        ts[m] = 1.0
+        m += 1
+        if dx != 0.0:
+            lo = min(ax[k], bx[k])
+            hi = max(ax[k], bx[k])
+            q = math.floor((lo - x0) / h) + 1
+            while x0 + q * h < hi:
+                ts[m] = (x0 + q * h - ax[k]) / dx
+                m += 1
+                q += 1
+        if dy != 0.0:
+            lo = min(ay[k], by[k])
+            hi = max(ay[k], by[k])
+            q = math.floor((lo - y0) / h) + 1
+            while y0 + q * h < hi:
+                ts[m] = (y0 + q * h - ay[k]) / dy
+                m += 1
+                q += 1
+        t = np.sort(ts[:m])
+        for s in range(m - 1):
+            w = t[s + 1] - t[s]
+            if w <= 0.0:
+                continue
+            tm = 0.5 * (t[s] + t[s + 1])
+            ix = math.floor((ax[k] + tm * dx - x0) / h)
+            iy = math.floor((ay[k] + tm * dy - y0) / h)
+            if ix < 0 or ix >= nx or iy < 0 or iy >= ny:
+                continue
+            out[0, iy, ix] += w * wxx[k]
+            out[1, iy, ix] += w * wxy[k]
+            out[2, iy, ix] += w * wyy[k]
+            cover[iy, ix] += w * fr[k]
+
+
+def stress_grid(frame: Frame, model: ForceModel, x0: float, y0: float, grid: float, nx: int,
+                ny: int, pairs: Pairs | None = None):
+    """The coarse stress on ``ny`` x ``nx`` boxes of side ``grid`` from (x0, y0).
+
+    Returns ``(sxx, sxy, syy, cover)``: (ny, nx) arrays [F0/l0] (the pairs' virials split by
+    length over the boxes, per box area) and the summed length fractions of the segments in
+    each box (0: no pair crosses it).  Periodic in x: a segment crossing x = 0 or Lx is
+    continued on the other side.
+    """
+    pairs = interaction_pairs(frame, model) if pairs is None else pairs
+    w = pairs.virial()
+    a = np.asarray(frame.pos, np.float64)[pairs.j].copy()
+    if frame.periodic_x:
+        a[:, 0] %= frame.Lx
+    b = a + pairs.d  # x_i, unwrapped next to x_j
+    rows = np.arange(len(a))
+    frac = np.ones(len(a))
+    if frame.periodic_x:  # the part beyond x = 0 or Lx again from the other side
+        L = frame.Lx
+        ps, qs, rs, fs = [], [], [], []
+        for side, xe, shift in ((b[:, 0] > L, L, -L), (b[:, 0] < 0, 0.0, L)):
+            aa, bb = a[side], b[side]
+            t = (xe - aa[:, 0]) / (bb[:, 0] - aa[:, 0])
+            cut = aa + t[:, None] * (bb - aa)
+            ps += [aa, cut + [shift, 0.0]]
+            qs += [cut, bb + [shift, 0.0]]
+            rs += [rows[side], rows[side]]
+            fs += [t, 1.0 - t]
+        whole = (b[:, 0] >= 0) & (b[:, 0] <= L)
+        a = np.concatenate([a[whole], *ps])
+        b = np.concatenate([b[whole], *qs])
+        rows = np.concatenate([rows[whole], *rs])
+        frac = np.concatenate([frac[whole], *fs])
+    ww = w[rows] * frac[:, None]
+    out = np.zeros((3, ny, nx))
+    cover = np.zeros((ny, nx))
+    _split_segments(a[:, 0], a[:, 1], b[:, 0], b[:, 1], ww[:, 0], ww[:, 1], ww[:, 2], frac,
+                    float(x0), float(y0), float(grid), int(nx), int(ny), out, cover)
+    out /= grid * grid
+    return out[0], out[1], out[2], cover
+
+
+def principal_stress(sxx, sxy, syy):
+    """The mean normal stress ``(sxx + syy) / 2``, the principal stresses s1 >= s2 and the
+    angle of the s1 axis from +x in (-pi/2, pi/2] [rad]: ``(s_mean, s1, s2, s_angle)``."""
+    sxx, sxy, syy = (np.asarray(a, np.float64) for a in (sxx, sxy, syy))
+    mean = 0.5 * (sxx + syy)
+    rad = np.hypot(0.5 * (sxx - syy), sxy)
+    ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    ang = np.where(ang <= -0.5 * np.pi, ang + np.pi, ang)
+    return mean, mean + rad, mean - rad, ang
+
+
+def divergence(sxx, sxy, syy, grid: float):
+    """(div_x, div_y) = (d sxx/dx + d sxy/dy, d sxy/dx + d syy/dy) by central differences on
+    boxes of side ``grid`` [F0/l0^2]; ``nan`` on the outer boxes (and next to ``nan``)."""
+    def dx(a):
+        out = np.full(a.shape, np.nan)
+        out[:, 1:-1] = (a[:, 2:] - a[:, :-2]) / (2.0 * grid)
+        return out
+
+    def dy(a):
+        out = np.full(a.shape, np.nan)
+        out[1:-1, :] = (a[2:, :] - a[:-2, :]) / (2.0 * grid)
+        return out
+
+    return dx(sxx) + dy(sxy), dx(sxy) + dy(syy)
+
+
+def box_mean3(a):
+    """The mean of each box and its 8 neighbours; ``nan`` on the outer boxes and wherever one
+    of the nine is ``nan``."""
+    a = np.asarray(a, np.float64)
+    out = np.full(a.shape, np.nan)
+    ny, nx = a.shape
+    if ny < 3 or nx < 3:
+        return out
+    acc = np.zeros((ny - 2, nx - 2))
+    for u in range(3):
+        for v in range(3):
+            acc = acc + a[u:ny - 2 + u, v:nx - 2 + v]
+    out[1:-1, 1:-1] = acc / 9.0
+    return out
+
+
+def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid: int = 1,
+                  margin: float = 3.0) -> dict:
+    """How well the divergence of the coarse stress balances the traction field of ``frame``.
+
+    On the boxes of side ``grid`` [l0] (those of :func:`~epifinger.analysis.fields.coarse_fields`)
+    whose every point is at least ``margin`` [l0] from the walls (bottom; the sides unless
+    periodic; the top wall before the release) and whose neighbourhood is full (the 5 x 5 boxes
+    around it hold elements, so that the central differences and the 3 x 3 means are made of
+    occupied boxes): ``div sigma`` (central differences) against the traction ``(Tx, Ty)``,
+    both smoothed by the same 3 x 3 box mean.
+
+    ``subgrid = 1``: the central differences of the coarse stress of the ``grid`` boxes
+    themselves (the fields' ``sxx, sxy, syy``).  ``subgrid = m > 1``: the stress on boxes of
+    side ``grid / m``, its central differences there, averaged over each ``grid`` box (it tends
+    to the box's exact balance as m grows; docs/ANALYSIS.md).
+
+    Returns ``{"boxes": n, "x": {"corr": r, "slope": s, "slope0": s0}, "y": {...}}`` per
+    component: the Pearson correlation, the least-squares slope of the divergence on the
+    traction (with an intercept) and that of the fit through the origin.
+    """
+    from .fields import coarse_fields
+
+    f = coarse_fields(frame, grid, forces=model if subgrid == 1 else None)
+    h = f.grid
+    ny, nx = f.count.shape
+    if subgrid == 1:
+        dvx, dvy = divergence(f.sxx, f.sxy, f.syy, h)
+    else:
+        m = int(subgrid)
+        if m < 1:
+            raise ValueError(f"subgrid = {subgrid}: must be an integer >= 1")
+        sxx, sxy, syy, _ = stress_grid(frame, model, 0.0, 0.0, h / m, nx * m, ny * m)
+        dx, dy = divergence(sxx, sxy, syy, h / m)
+        with np.errstate(invalid="ignore"):
+            dvx, dvy = (a.reshape(ny, m, nx, m).mean(axis=(1, 3)) for a in (dx, dy))
+    ok = f.count > 0
+    sx, sy = box_mean3(dvx), box_mean3(dvy)
+    tx, ty = box_mean3(f.Tx), box_mean3(f.Ty)
+    X, Y = np.meshgrid(f.x, f.y)
+    far = Y - 0.5 * h >= margin
+    if not model.periodic_x:
+        far &= (X - 0.5 * h >= margin) & (X + 0.5 * h <= model.width - margin)
+    if f.time < 0:
+        far &= Y + 0.5 * h <= model.strip_height - margin
+    full = np.zeros(ok.shape, bool)
+    if ny >= 5 and nx >= 5:
+        blk = np.ones((ny - 4, nx - 4), bool)
+        for u in range(5):
+            for v in range(5):
+                blk &= ok[u:ny - 4 + u, v:nx - 4 + v]
+        full[2:-2, 2:-2] = blk
+    sel = far & full & np.isfinite(sx) & np.isfinite(sy) & np.isfinite(tx) & np.isfinite(ty)
+    out = {"boxes": int(sel.sum())}
+    for name, d, t in (("x", sx, tx), ("y", sy, ty)):
+        a, b = d[sel], t[sel]
+        if a.size < 3 or np.std(a) == 0 or np.std(b) == 0:
+            out[name] = {"corr": float("nan"), "slope": float("nan"), "slope0": float("nan")}
+            continue
+        out[name] = {"corr": float(np.corrcoef(a, b)[0, 1]),
+                     "slope": float(np.cov(a, b)[0, 1] / np.var(b, ddof=1)),
+                     "slope0": float(np.dot(a, b) / np.dot(b, b))}
+    return out
