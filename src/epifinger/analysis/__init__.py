@@ -1,6 +1,8 @@
 """Analysis of trajectories: generalized Voronoi picture, front and fingers, profiles, claims.
 
-Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine.
+Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine, but for
+:mod:`.stress`, which evaluates the model's force laws (``step/laws.py``) with the engine's
+type tables (``engine.build_parameters``, imported when a ``ForceModel`` is made).
 
 ``ANALYSIS_VERSION`` counts changes of what the analysis measures (a definition of the front,
 the fingers or a profile, not a refactoring): measurements cached on disk (the claims report's

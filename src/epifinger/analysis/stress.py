@@ -427,7 +427,8 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
                   margin: float = 3.0) -> dict:
     """How well the divergence of the coarse stress balances the traction field of ``frame``.
 
-    On the boxes of side ``grid`` [l0] (those of :func:`~epifinger.analysis.fields.coarse_fields`)
+    On the boxes of side ``grid`` [l0] from (0, 0) (those of ``coarse_fields``; the traction
+    field is its ``Tx, Ty``, the sum of the elements' T per box area)
     whose every point is at least ``margin`` [l0] from the walls (bottom; the sides unless
     periodic; the top wall before the release) and whose neighbourhood is full (the 5 x 5 boxes
     around it hold elements, so that the central differences and the 3 x 3 means are made of
@@ -443,13 +444,23 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     component: the Pearson correlation, the least-squares slope of the divergence on the
     traction (with an intercept) and that of the fit through the origin.
     """
-    from .fields import coarse_fields
-
-    f = coarse_fields(frame, grid, forces=model if subgrid == 1 else None)
-    h = f.grid
-    ny, nx = f.count.shape
+    h = float(grid)
+    nx = max(1, int(np.ceil(frame.Lx / h - 1e-9)))
+    ny = max(1, int(np.ceil(frame.Ly / h - 1e-9)))
+    # the traction field and the counts as coarse_fields makes them (sum of T per box area)
+    p, T = frame.pos, frame.traction
+    ix = np.floor(p[:, 0] / h).astype(np.int64)
+    iy = np.floor(p[:, 1] / h).astype(np.int64)
+    inside = ((ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & np.isfinite(frame.vel).all(axis=1)
+              & np.isfinite(T).all(axis=1))
+    kb = iy[inside] * nx + ix[inside]
+    count = np.bincount(kb, minlength=nx * ny).reshape(ny, nx)
+    with np.errstate(invalid="ignore"):
+        Tx, Ty = (np.where(count > 0, np.bincount(kb, T[inside, a], minlength=nx * ny)
+                           .reshape(ny, nx) / h**2, np.nan) for a in (0, 1))
     if subgrid == 1:
-        dvx, dvy = divergence(f.sxx, f.sxy, f.syy, h)
+        sxx, sxy, syy, _ = stress_grid(frame, model, 0.0, 0.0, h, nx, ny)
+        dvx, dvy = divergence(sxx, sxy, syy, h)
     else:
         m = int(subgrid)
         if m < 1:
@@ -458,14 +469,14 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
         dx, dy = divergence(sxx, sxy, syy, h / m)
         with np.errstate(invalid="ignore"):
             dvx, dvy = (a.reshape(ny, m, nx, m).mean(axis=(1, 3)) for a in (dx, dy))
-    ok = f.count > 0
+    ok = count > 0
     sx, sy = box_mean3(dvx), box_mean3(dvy)
-    tx, ty = box_mean3(f.Tx), box_mean3(f.Ty)
-    X, Y = np.meshgrid(f.x, f.y)
+    tx, ty = box_mean3(Tx), box_mean3(Ty)
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h)
     far = Y - 0.5 * h >= margin
     if not model.periodic_x:
         far &= (X - 0.5 * h >= margin) & (X + 0.5 * h <= model.width - margin)
-    if f.time < 0:
+    if frame.time < 0:
         far &= Y + 0.5 * h <= model.strip_height - margin
     full = np.zeros(ok.shape, bool)
     if ny >= 5 and nx >= 5:
