@@ -10,8 +10,8 @@ import pytest
 from epifinger.analysis.fields import UNITS, coarse_fields
 from epifinger.analysis.frame import frame_from_arrays
 from epifinger.analysis.stress import (
-    ForceModel, cell_stress, force_balance, interaction_forces, interaction_pairs,
-    principal_stress, stress_grid)
+    ForceModel, cell_stress, force_balance, interaction_forces, interaction_pairs, points_kernel,
+    principal_stress, stress_grid, stress_kernel)
 
 from helpers import config, tissue
 
@@ -203,3 +203,46 @@ def test_balance_on_a_demo_run(tmp_path):
     assert b["boxes"] >= 100
     for c in "xy":
         assert b[c]["corr"] >= 0.9 and 0.9 <= b[c]["slope"] <= 1.1, b
+
+
+def a_few_cells(periodic=False):
+    """Six cells by hand, a cluster of overlapping ones (periodic: two across the seam)."""
+    p1 = np.array([[5.0, 5.0], [5.0, 5.5], [5.6, 5.1], [6.1, 5.6], [11.7, 5.2], [0.2, 5.5]])
+    p2 = np.array([[5.6, 5.0], [5.5, 5.9], [6.2, 5.4], [6.3, 6.3], [11.1, 5.3], [0.7, 5.1]])
+    return frame_from_arrays(p1, p2, 12.0, 12.0, time=1.0, periodic_x=periodic)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_smooth_stress_divergence_is_the_smoothed_force(periodic):
+    """The continuous identity of the Gaussian coarse-graining: div sigma(X) =
+    sum_i F_i phi(X - x_i), by central differences of step 1e-3 l0 around points X."""
+    fr = a_few_cells(periodic)
+    F = interaction_forces(fr, MODEL)
+    w, e = 0.8, 1e-3
+    scale = np.abs(points_kernel(fr, fr.pos, F, 0.0, 0.0, 0.25, 48, 48, w)).max()
+    pts = [(5.3, 5.2), (5.9, 5.7), (4.6, 6.1), (6.6, 5.0), (11.9, 5.3), (0.05, 5.4)]
+    for X, Y in pts:
+        x0, y0 = X - 1.5 * e, Y - 1.5 * e
+        sxx, sxy, syy = stress_kernel(fr, MODEL, x0, y0, e, 3, 3, w)
+        div = np.array([(sxx[1, 2] - sxx[1, 0] + sxy[2, 1] - sxy[0, 1]) / (2 * e),
+                        (sxy[1, 2] - sxy[1, 0] + syy[2, 1] - syy[0, 1]) / (2 * e)])
+        f = points_kernel(fr, fr.pos, F, x0, y0, e, 3, 3, w)[:, 1, 1]
+        np.testing.assert_allclose(div, f, atol=1e-6 * scale, rtol=0)
+    # the Gaussian stress integrates to the whole virial (a grid wide enough for its tails)
+    sxx, sxy, syy = stress_kernel(fr, MODEL, -6.0 if not periodic else 0.0, -1.0, 0.1,
+                                  240 if not periodic else 120, 140, w)
+    tot = np.array([sxx.sum(), sxy.sum(), syy.sum()]) * 0.01
+    np.testing.assert_allclose(tot, interaction_pairs(fr, MODEL).virial().sum(0), rtol=1e-6)
+
+
+def test_smooth_balance_on_a_tissue(engine_frame):
+    """The Gaussian coarse-graining, central differences on a 1 l0 grid: against the smoothed
+    pair forces (no walls in them) the balance holds within the finite-difference error."""
+    fr, _ = engine_frame
+    b = force_balance(fr, MODEL, 1.0, margin=1.5, kernel="gaussian", width=1.5,
+                      traction="pairs")
+    assert b["boxes"] >= 6
+    for c in "xy":
+        assert b[c]["corr"] > 0.95 and 0.85 < b[c]["slope"] < 1.1, b
+    with pytest.raises(ValueError):
+        force_balance(fr, MODEL, 1.0, kernel="gaussian")

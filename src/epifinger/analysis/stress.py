@@ -52,7 +52,8 @@ from ..step.laws import (KA, cable_force, core_force, intracellular_force_inv, p
 from .frame import Frame
 
 __all__ = ["ForceModel", "Pairs", "interaction_pairs", "interaction_forces", "cell_stress",
-           "stress_grid", "principal_stress", "divergence", "box_mean3", "force_balance",
+           "stress_grid", "stress_kernel", "points_kernel", "KERNEL_CUT", "principal_stress",
+           "divergence", "box_mean3", "force_balance",
            "PAIR_ADHESION", "PAIR_INTRACELLULAR", "PAIR_CABLE"]
 
 PAIR_ADHESION, PAIR_INTRACELLULAR, PAIR_CABLE = 0, 1, 2
@@ -380,6 +381,134 @@ def stress_grid(frame: Frame, model: ForceModel, x0: float, y0: float, grid: flo
     return out[0], out[1], out[2], cover
 
 
+
+# ------------------------------------------------------------------ the smooth (Gaussian) kernel
+
+KERNEL_CUT = 6.0  # the Gaussian is cut at KERNEL_CUT widths (its tail there: exp(-18) ~ 1.5e-8)
+
+
+@njit(cache=True)
+def _gauss_bonds(ax, ay, dx, dy, wxx, wxy, wyy, x0, y0, h, nx, ny, w, cut, out):
+    """Add to the grid points (x0 + (i + 1/2) h, y0 + (j + 1/2) h) each segment's virial times
+    the bond integral of the Gaussian of width ``w``, int_0^1 phi(X - a - s d) ds, exact (erf)."""
+    c0 = 1.0 / (2.0 * math.pi * w * w)
+    r2w = 1.0 / (math.sqrt(2.0) * w)
+    cl = w * math.sqrt(0.5 * math.pi)
+    reach = cut * w
+    for k in range(ax.size):
+        L = math.sqrt(dx[k] * dx[k] + dy[k] * dy[k])
+        bx0 = min(ax[k], ax[k] + dx[k]) - reach
+        bx1 = max(ax[k], ax[k] + dx[k]) + reach
+        by0 = min(ay[k], ay[k] + dy[k]) - reach
+        by1 = max(ay[k], ay[k] + dy[k]) + reach
+        i0 = max(0, int(math.ceil((bx0 - x0) / h - 0.5)))
+        i1 = min(nx - 1, int(math.floor((bx1 - x0) / h - 0.5)))
+        j0 = max(0, int(math.ceil((by0 - y0) / h - 0.5)))
+        j1 = min(ny - 1, int(math.floor((by1 - y0) / h - 0.5)))
+        if L > 1e-9 * w:
+            ex = dx[k] / L
+            ey = dy[k] / L
+        else:
+            ex = 1.0
+            ey = 0.0
+        for j in range(j0, j1 + 1):
+            py = y0 + (j + 0.5) * h - ay[k]
+            for i in range(i0, i1 + 1):
+                px = x0 + (i + 0.5) * h - ax[k]
+                if L > 1e-9 * w:
+                    u = px * ex + py * ey
+                    v = px * ey - py * ex
+                    b = c0 * math.exp(-v * v / (2.0 * w * w)) * cl / L * (
+                        math.erf(u * r2w) - math.erf((u - L) * r2w))
+                else:
+                    b = c0 * math.exp(-(px * px + py * py) / (2.0 * w * w))
+                out[0, j, i] += b * wxx[k]
+                out[1, j, i] += b * wxy[k]
+                out[2, j, i] += b * wyy[k]
+
+
+@njit(cache=True)
+def _gauss_points(px, py, vals, x0, y0, h, nx, ny, w, cut, out):
+    """Add to the grid points each point's values (vals[:, k]) times phi(X - p)."""
+    c0 = 1.0 / (2.0 * math.pi * w * w)
+    reach = cut * w
+    nv = vals.shape[0]
+    for k in range(px.size):
+        i0 = max(0, int(math.ceil((px[k] - reach - x0) / h - 0.5)))
+        i1 = min(nx - 1, int(math.floor((px[k] + reach - x0) / h - 0.5)))
+        j0 = max(0, int(math.ceil((py[k] - reach - y0) / h - 0.5)))
+        j1 = min(ny - 1, int(math.floor((py[k] + reach - y0) / h - 0.5)))
+        for j in range(j0, j1 + 1):
+            ry = y0 + (j + 0.5) * h - py[k]
+            for i in range(i0, i1 + 1):
+                rx = x0 + (i + 0.5) * h - px[k]
+                b = c0 * math.exp(-(rx * rx + ry * ry) / (2.0 * w * w))
+                for a in range(nv):
+                    out[a, j, i] += b * vals[a, k]
+
+
+def _check_width(width) -> float:
+    w = float(width)
+    if not (np.isfinite(w) and w > 0):
+        raise ValueError(f"width = {width}: the Gaussian's standard deviation in l0, > 0")
+    return w
+
+
+def _periodic_images(frame: Frame, x: np.ndarray, reach: float):
+    """The rows of ``x`` (points or segment starts, x wrapped into [0, Lx)) and their copies
+    shifted by -Lx / +Lx for those within ``reach`` of the far side: ``(rows, shift)``."""
+    rows = [np.arange(len(x))]
+    shift = [np.zeros(len(x))]
+    if frame.periodic_x:
+        L = frame.Lx
+        for s, near in ((L, x[:, 0] > L - reach), (-L, x[:, 0] < reach)):
+            rows.append(np.flatnonzero(near))
+            shift.append(np.full(int(near.sum()), -s))
+    return np.concatenate(rows), np.concatenate(shift)
+
+
+def stress_kernel(frame: Frame, model: ForceModel, x0: float, y0: float, grid: float, nx: int,
+                  ny: int, width: float, pairs: Pairs | None = None, cut: float = KERNEL_CUT):
+    """The smooth coarse stress at the grid points ``(x0 + (i + 1/2) grid, y0 + (j + 1/2)
+    grid)``: ``sigma(X) = sum over pairs of W_ij int_0^1 phi(X - x_j - s r_ij) ds`` [F0/l0]
+    with phi the normalised Gaussian of standard deviation ``width`` [l0] (Goldhirsch 2010;
+    the bond integral exact, by erf; phi cut at ``cut`` widths).  Its divergence is the
+    smoothed force density ``sum_i F_i phi(X - x_i)`` exactly (F_i the pair forces on i;
+    docs/ANALYSIS.md).  Returns ``(sxx, sxy, syy)``, (ny, nx) arrays."""
+    w = _check_width(width)
+    pairs = interaction_pairs(frame, model) if pairs is None else pairs
+    W = pairs.virial()
+    a = np.asarray(frame.pos, np.float64)[pairs.j].copy()
+    if frame.periodic_x:
+        a[:, 0] %= frame.Lx
+    d = pairs.d
+    reach = cut * w + (float(np.abs(d[:, 0]).max()) if len(d) else 0.0)
+    rows, shift = _periodic_images(frame, a, reach)
+    out = np.zeros((3, ny, nx))
+    _gauss_bonds(a[rows, 0] + shift, a[rows, 1], d[rows, 0], d[rows, 1], W[rows, 0], W[rows, 1],
+                 W[rows, 2], float(x0), float(y0), float(grid), int(nx), int(ny), w,
+                 float(cut), out)
+    return out[0], out[1], out[2]
+
+
+def points_kernel(frame: Frame, points: np.ndarray, values: np.ndarray, x0: float, y0: float,
+                  grid: float, nx: int, ny: int, width: float, cut: float = KERNEL_CUT):
+    """``sum_k values_k phi(X - points_k)`` at the grid points (as :func:`stress_kernel`):
+    ``values`` (N,) or (N, m); returns (ny, nx) or (m, ny, nx) [values per l0^2]."""
+    w = _check_width(width)
+    p = np.asarray(points, np.float64).copy()
+    v = np.asarray(values, np.float64)
+    one = v.ndim == 1
+    v = v.reshape(len(p), -1)
+    if frame.periodic_x:
+        p[:, 0] %= frame.Lx
+    rows, shift = _periodic_images(frame, p, cut * w)
+    out = np.zeros((v.shape[1], ny, nx))
+    _gauss_points(p[rows, 0] + shift, p[rows, 1], np.ascontiguousarray(v[rows].T), float(x0),
+                  float(y0), float(grid), int(nx), int(ny), w, float(cut), out)
+    return out[0] if one else out
+
+
 def principal_stress(sxx, sxy, syy):
     """The mean normal stress ``(sxx + syy) / 2``, the principal stresses s1 >= s2 and the
     angle of the s1 axis from +x in (-pi/2, pi/2] [rad]: ``(s_mean, s1, s2, s_angle)``."""
@@ -424,7 +553,8 @@ def box_mean3(a):
 
 
 def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid: int = 1,
-                  margin: float = 3.0) -> dict:
+                  margin: float = 3.0, kernel: str = "box", width: float | None = None,
+                  traction: str = "frame") -> dict:
     """How well the divergence of the coarse stress balances the traction field of ``frame``.
 
     On the boxes of side ``grid`` [l0] from (0, 0) (those of ``coarse_fields``; the traction
@@ -440,6 +570,14 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     side ``grid / m``, its central differences there, averaged over each ``grid`` box (it tends
     to the box's exact balance as m grows; docs/ANALYSIS.md).
 
+    ``kernel = "gaussian"``, ``width`` w [l0]: the smooth coarse-graining instead of the boxes
+    (:func:`stress_kernel` and the traction ``sum_i T_i phi(X - x_i)``, :func:`points_kernel`,
+    both at the box centres), central differences on the ``grid`` (``subgrid`` 1 only).
+
+    ``traction = "pairs"``: a diagnosis, not the test: the pair forces on the elements
+    (:func:`interaction_forces`, the traction less the walls' force) instead of the frame's
+    traction T.
+
     Returns ``{"boxes": n, "x": {"corr": r, "slope": s, "slope0": s0}, "y": {...}}`` per
     component: the Pearson correlation, the least-squares slope of the divergence on the
     traction (with an intercept) and that of the fit through the origin.
@@ -448,7 +586,10 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     nx = max(1, int(np.ceil(frame.Lx / h - 1e-9)))
     ny = max(1, int(np.ceil(frame.Ly / h - 1e-9)))
     # the traction field and the counts as coarse_fields makes them (sum of T per box area)
-    p, T = frame.pos, frame.traction
+    if traction not in ("frame", "pairs"):
+        raise ValueError(f"traction = {traction!r}: 'frame' or 'pairs'")
+    p = frame.pos
+    T = frame.traction if traction == "frame" else interaction_forces(frame, model)
     ix = np.floor(p[:, 0] / h).astype(np.int64)
     iy = np.floor(p[:, 1] / h).astype(np.int64)
     inside = ((ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & np.isfinite(frame.vel).all(axis=1)
@@ -458,7 +599,19 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     with np.errstate(invalid="ignore"):
         Tx, Ty = (np.where(count > 0, np.bincount(kb, T[inside, a], minlength=nx * ny)
                            .reshape(ny, nx) / h**2, np.nan) for a in (0, 1))
-    if subgrid == 1:
+    if kernel == "gaussian":
+        if width is None:
+            raise ValueError("kernel = 'gaussian' needs a width [l0]")
+        if subgrid != 1:
+            raise ValueError("subgrid applies to the box kernel only")
+        sxx, sxy, syy = stress_kernel(frame, model, 0.0, 0.0, h, nx, ny, width)
+        dvx, dvy = divergence(sxx, sxy, syy, h)
+        good = inside & np.isfinite(frame.vel).all(axis=1)
+        Tx, Ty = points_kernel(frame, p[good], T[good], 0.0, 0.0, h, nx, ny, width)
+        Tx, Ty = (np.where(count > 0, a, np.nan) for a in (Tx, Ty))
+    elif kernel != "box":
+        raise ValueError(f"kernel = {kernel!r}: 'box' or 'gaussian'")
+    elif subgrid == 1:
         sxx, sxy, syy, _ = stress_grid(frame, model, 0.0, 0.0, h, nx, ny)
         dvx, dvy = divergence(sxx, sxy, syy, h)
     else:
