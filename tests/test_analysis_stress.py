@@ -189,9 +189,10 @@ def test_balance_of_a_tissue_box_by_box(engine_frame):
 @pytest.mark.validate
 def test_balance_on_a_demo_run(tmp_path):
     """The demo (a small S1) to t = 100: on its 2 l0 boxes 3 l0 from the walls, the stress's
-    divergence (a 1/8 l0 sub-grid, averaged over the boxes) against the traction, both 3 x 3
+    divergence (a 1/16 l0 sub-grid, averaged over the boxes) against the traction, both 3 x 3
     box means, correlates at >= 0.9 with a slope in 0.9-1.1 (docs/ANALYSIS.md; the central
-    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held)."""
+    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held;
+    so does the Gaussian coarse-graining against the frame's traction)."""
     import epifinger
     from epifinger.analysis import open_trajectory
 
@@ -201,6 +202,13 @@ def test_balance_on_a_demo_run(tmp_path):
         fr = tr[len(tr) - 1]
     b = force_balance(fr, model, 2.0, subgrid=16)
     assert b["boxes"] >= 100
+    for c in "xy":
+        assert b[c]["corr"] >= 0.9 and 0.9 <= b[c]["slope"] <= 1.1, b
+    # the Gaussian coarse-graining (w = 3 l0), central differences on the 2 l0 grid itself,
+    # against the smoothed pair forces (the traction less the walls' force, which the kernel
+    # carries 3 l0 and more into the tissue: against the frame's traction it falls short,
+    # slope 0.70-0.82 here, measured, not held; docs/ANALYSIS.md)
+    b = force_balance(fr, model, 2.0, kernel="gaussian", width=3.0, traction="pairs")
     for c in "xy":
         assert b[c]["corr"] >= 0.9 and 0.9 <= b[c]["slope"] <= 1.1, b
 
@@ -246,3 +254,30 @@ def test_smooth_balance_on_a_tissue(engine_frame):
         assert b[c]["corr"] > 0.95 and 0.85 < b[c]["slope"] < 1.1, b
     with pytest.raises(ValueError):
         force_balance(fr, MODEL, 1.0, kernel="gaussian")
+
+
+def test_fields_with_the_gaussian_kernel(engine_frame, tmp_path):
+    fr, _ = engine_frame
+    f = coarse_fields(fr, 1.0, forces=MODEL, kernel="gaussian", width=1.5)
+    assert f.kernel == "gaussian" and f.width == 1.5
+    ok = f.count > 0
+    T = points_kernel(fr, fr.pos, fr.traction, 0.0, 0.0, 1.0, 12, 12, 1.5)
+    np.testing.assert_allclose(f.Tx[ok], T[0][ok], rtol=1e-12)
+    np.testing.assert_allclose(f.Ty[ok], T[1][ok], rtol=1e-12)
+    s = stress_kernel(fr, MODEL, 0.0, 0.0, 1.0, 12, 12, 1.5)
+    np.testing.assert_allclose(f.syy[ok], s[2][ok], rtol=1e-12)
+    assert np.isnan(f.Tx[~ok]).all()
+    box = coarse_fields(fr, 1.0, forces=MODEL)
+    assert box.kernel == "box" and box.width is None
+    np.testing.assert_array_equal(box.vx, f.vx)  # the velocity stays a box mean
+    import xarray as xr
+
+    nc, _ = f.write(tmp_path / "g")
+    with xr.open_dataset(nc) as ds:
+        assert ds.attrs["kernel"] == "gaussian" and ds.attrs["kernel_width"] == 1.5
+    from epifinger.analysis.cli import fields_name
+
+    assert fields_name(100.0, 2.0, 0.0, "gaussian", 3.0).endswith("_window0_gauss3")
+    assert fields_name(100.0, 2.0, 0.0) == fields_name(100.0, 2.0, 0.0, "box")
+    with pytest.raises(ValueError):
+        coarse_fields(fr, 1.0, kernel="tophat")

@@ -434,16 +434,19 @@ def _window_option(p) -> None:
                    f"{DEFAULT_WINDOW:g}, from the first frame when the run is shorter)")
 
 
-def fields_name(time: float, grid: float, window: float) -> str:
+def fields_name(time: float, grid: float, window: float, kernel: str = "box",
+                width: float | None = None) -> str:
     """The stem of the files of ``epifinger fields``: every option that changes them, e.g.
-    ``fields_t100_grid2_window10``."""
+    ``fields_t100_grid2_window10`` (boxes) or ``fields_t100_grid2_window10_gauss3``."""
     from ..render.figures import time_tag
 
-    return f"fields_{time_tag(time)}_grid{grid:g}_window{window:g}"
+    tail = "" if kernel == "box" else f"_gauss{3.0 if width is None else width:g}"
+    return f"fields_{time_tag(time)}_grid{grid:g}_window{window:g}{tail}"
 
 
 def fields_run(out: str, time: float | None = None, *, window: float | None = None,
-               grid: float = 2.0, output: str | None = None, notes: bool = False) -> list[Path]:
+               grid: float = 2.0, output: str | None = None, notes: bool = False,
+               kernel: str = "box", width: float | None = None) -> list[Path]:
     """Write the coarse fields of run ``out`` at ``time``: NetCDF, CSV and PNG; returns the paths.
 
     The files are ``fields_tT_gridL_windowW.nc``, ``.csv`` and ``.png`` (:func:`fields_name`)
@@ -458,6 +461,12 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
 
     if not (float(grid) > 0 and math.isfinite(grid)):
         raise _BadInput(f"--grid {grid}: must be a box side in l0 > 0")
+    if kernel not in ("box", "gaussian"):
+        raise _BadInput(f"--kernel {kernel}: box or gaussian")
+    if width is not None and kernel == "box":
+        raise _BadInput("--width: the Gaussian's width; give it with --kernel gaussian")
+    if width is not None and not (float(width) > 0 and math.isfinite(width)):
+        raise _BadInput(f"--width {width}: must be a standard deviation in l0 > 0")
     if window is not None:
         try:
             check_window(window)
@@ -481,13 +490,14 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     else:
         _output_folder(folder, "fields", option="fields folder", default=True,
                        command="epifinger fields")
-    f = coarse_fields(fr, grid, window=window, forces=forces, stress_frames=stress_frames)
+    f = coarse_fields(fr, grid, window=window, forces=forces, stress_frames=stress_frames,
+                      kernel=kernel, width=width)
     from ..render.fields import plot_fields
 
     folder.mkdir(parents=True, exist_ok=True)
     if folder_kind(folder) is None:
         mark_folder(folder, "fields")
-    stem = folder / fields_name(fr.time, grid, window)
+    stem = folder / fields_name(fr.time, grid, window, kernel, width)
     paths = f.write(stem)
     fig = plot_fields(fr, f, d_max=d_max)
     png = stem.with_name(stem.name + ".png")
@@ -516,7 +526,8 @@ def _stress_inputs(traj, k: int, window: float):
 def _cmd_fields(args) -> int:
     try:
         paths = fields_run(args.out, args.time, window=args.window, grid=args.grid,
-                           output=args.output, notes=True)
+                           output=args.output, notes=True, kernel=args.kernel,
+                           width=args.width)
     except _BadInput as e:
         return _fail(str(e), "fields")
     for p in paths:
@@ -585,6 +596,14 @@ def add_parsers(subparsers) -> None:
     _window_option(p)
     p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
                    help="box side [l0], > 0 and at most the box's shorter side (default 2)")
+    p.add_argument("--kernel", choices=("box", "gaussian"), default="box",
+                   help="coarse-graining of the traction and the stress: box (sums per box "
+                   "area, pairs split over the boxes by length; default) or gaussian (smooth "
+                   "fields at the box centres, the Gaussian of standard deviation --width; "
+                   "files named ..._gaussW; docs/ANALYSIS.md)")
+    p.add_argument("--width", type=_positive_float, default=None, metavar="W",
+                   help="with --kernel gaussian: the Gaussian's standard deviation [l0] "
+                   "(default 3)")
     p.add_argument("-o", "--output", default=None, metavar="DIR",
                    help="folder for the files: a new or empty one, or a fields folder "
                    "epifinger wrote (default: OUT/fields; not a run folder itself)")

@@ -87,6 +87,8 @@ class Fields:
     sxx: np.ndarray | None = None
     sxy: np.ndarray | None = None
     syy: np.ndarray | None = None
+    kernel: str = "box"
+    width: float | None = None
 
     @property
     def speed(self) -> np.ndarray:
@@ -128,6 +130,9 @@ class Fields:
             attrs={"time": self.time, "time_units": "t0 since the release",
                    "grid": self.grid, "grid_units": "l0", "window": self.window,
                    "window_units": "t0 (0: the frame's instantaneous velocity and traction)",
+                   "kernel": self.kernel,
+                   "kernel_width": float("nan") if self.width is None else self.width,
+                   "kernel_width_units": "l0 (the Gaussian's standard deviation; nan: boxes)",
                    "source": "epifinger fields"})
         return ds
 
@@ -156,7 +161,8 @@ class Fields:
 
 def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
                   extent: tuple[float, float, float, float] | None = None,
-                  forces=None, stress_frames=None) -> Fields:
+                  forces=None, stress_frames=None, kernel: str = "box",
+                  width: float | None = None) -> Fields:
     """The velocity, traction and cell-shape fields of ``frame`` on boxes of side ``grid`` [l0].
 
     Parameters
@@ -179,10 +185,26 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
     stress_frames : list of Frame, optional
         With ``forces``: the stress is the mean over these frames' stresses (the frames of the
         window, like the traction) instead of that of ``frame`` alone.
+    kernel : "box" or "gaussian"
+        The coarse-graining of the traction and the stress (the velocity, count and cell shape
+        are box values either way).  "box": sums per box area, the stress split over the boxes
+        by length.  "gaussian": the smooth fields at the box centres with the normalised
+        Gaussian of standard deviation ``width`` [l0] (default 3),
+        ``Tx, Ty = sum_i T_i phi(X - x_i)`` and the stress of
+        :func:`~epifinger.analysis.stress.stress_kernel`, whose divergence is the smoothed
+        pair-force density exactly (docs/ANALYSIS.md); the same boxes are ``nan``.
     """
     grid = float(grid)
     if not np.isfinite(grid) or grid <= 0:
         raise ValueError(f"grid = {grid}: must be a box side in l0 > 0")
+    if kernel not in ("box", "gaussian"):
+        raise ValueError(f"kernel = {kernel!r}: 'box' or 'gaussian'")
+    if kernel == "gaussian":
+        width = 3.0 if width is None else float(width)
+        if not (np.isfinite(width) and width > 0):
+            raise ValueError(f"width = {width}: the Gaussian's standard deviation in l0, > 0")
+    else:
+        width = None
     x0, x1, y0, y1 = extent if extent is not None else (0.0, frame.Lx, 0.0, frame.Ly)
     nx = max(1, int(np.ceil((x1 - x0) / grid - 1e-9)))
     ny = max(1, int(np.ceil((y1 - y0) / grid - 1e-9)))
@@ -203,15 +225,22 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         vy = total(v[:, 1]) / cnt
         Tx = total(T[:, 0]) / grid**2 * empty
         Ty = total(T[:, 1]) / grid**2 * empty
+    if kernel == "gaussian":
+        from .stress import points_kernel
+
+        keep = np.isfinite(v).all(axis=1) & np.isfinite(T).all(axis=1)
+        Tx, Ty = points_kernel(frame, p[keep], T[keep], x0, y0, grid, nx, ny, width) * empty
     shape = shape_grid(frame, x0, y0, grid, nx, ny)
     if forces is not None:
-        from .stress import stress_grid
+        from .stress import stress_grid, stress_kernel
 
         acc = np.zeros((3, ny, nx))
         cover = np.zeros((ny, nx))
         frames = [frame] if not stress_frames else list(stress_frames)
         for fr in frames:
             *s, cov = stress_grid(fr, forces, x0, y0, grid, nx, ny)
+            if kernel == "gaussian":
+                s = stress_kernel(fr, forces, x0, y0, grid, nx, ny, width)
             acc += np.array(s)
             cover += cov
         acc /= len(frames)
@@ -220,4 +249,4 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         shape.update(sxx=acc[0], sxy=acc[1], syy=acc[2])
     return Fields(time=float(frame.time), grid=grid, window=float(window),
                   x=x0 + (np.arange(nx) + 0.5) * grid, y=y0 + (np.arange(ny) + 0.5) * grid,
-                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, **shape)
+                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, kernel=kernel, width=width, **shape)
