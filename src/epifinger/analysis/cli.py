@@ -452,16 +452,19 @@ def _window_option(p) -> None:
                    f"{DEFAULT_WINDOW:g}, from the first frame when the run is shorter)")
 
 
-def fields_name(time: float, grid: float, window: float) -> str:
+def fields_name(time: float, grid: float, window: float, kernel: str = "box",
+                width: float | None = None) -> str:
     """The stem of the files of ``epifinger fields``: every option that changes them, e.g.
-    ``fields_t100_grid2_window10``."""
+    ``fields_t100_grid2_window10`` (boxes) or ``fields_t100_grid2_window10_gauss3``."""
     from ..render.figures import time_tag
 
-    return f"fields_{time_tag(time)}_grid{grid:g}_window{window:g}"
+    tail = "" if kernel == "box" else f"_gauss{3.0 if width is None else width:g}"
+    return f"fields_{time_tag(time)}_grid{grid:g}_window{window:g}{tail}"
 
 
 def fields_run(out: str, time: float | None = None, *, window: float | None = None,
-               grid: float = 2.0, output: str | None = None, notes: bool = False) -> list[Path]:
+               grid: float = 2.0, output: str | None = None, notes: bool = False,
+               kernel: str = "box", width: float | None = None) -> list[Path]:
     """Write the coarse fields of run ``out`` at ``time``: NetCDF, CSV and PNG; returns the paths.
 
     The files are ``fields_tT_gridL_windowW.nc``, ``.csv`` and ``.png`` (:func:`fields_name`)
@@ -476,6 +479,12 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
 
     if not (float(grid) > 0 and math.isfinite(grid)):
         raise _BadInput(f"--grid {grid}: must be a box side in l0 > 0")
+    if kernel not in ("box", "gaussian"):
+        raise _BadInput(f"--kernel {kernel}: box or gaussian")
+    if width is not None and kernel == "box":
+        raise _BadInput("--width: the Gaussian's width; give it with --kernel gaussian")
+    if width is not None and not (float(width) > 0 and math.isfinite(width)):
+        raise _BadInput(f"--width {width}: must be a standard deviation in l0 > 0")
     if window is not None:
         try:
             check_window(window)
@@ -487,6 +496,7 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
         window = _check_window(traj, k, window)
         fr = windowed_frame(traj, k, window)
         d_max = run_d_max(traj.path)
+        forces, stress_frames = _stress_inputs(traj, k, window)
         folder = Path(output) if output is not None else traj.path.parent / "fields"
     side = min(fr.Lx, fr.Ly)
     if grid > side:
@@ -498,13 +508,14 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     else:
         _output_folder(folder, "fields", option="fields folder", default=True,
                        command="epifinger fields")
-    f = coarse_fields(fr, grid, window=window)
+    f = coarse_fields(fr, grid, window=window, forces=forces, stress_frames=stress_frames,
+                      kernel=kernel, width=width)
     from ..render.fields import plot_fields
 
     folder.mkdir(parents=True, exist_ok=True)
     if folder_kind(folder) is None:
         mark_folder(folder, "fields")
-    stem = folder / fields_name(fr.time, grid, window)
+    stem = folder / fields_name(fr.time, grid, window, kernel, width)
     paths = f.write(stem)
     fig = plot_fields(fr, f, d_max=d_max)
     png = stem.with_name(stem.name + ".png")
@@ -514,10 +525,27 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     return [*paths, png]
 
 
+def _stress_inputs(traj, k: int, window: float):
+    """The run's force parameters and the frames whose stresses the fields average (those of
+    the traction's window, :func:`~epifinger.analysis.window.window_traction`); ``(None,
+    None)`` without a readable ``config.toml`` next to the trajectory (no stress then)."""
+    from ..params import ConfigError
+    from .stress import ForceModel
+
+    try:
+        forces = ForceModel.from_run(traj.path)
+    except (OSError, ConfigError):
+        return None, None
+    times = traj.times
+    ks = [j for j in range(k, -1, -1) if times[j] >= times[k] - window - 1e-6]
+    return forces, [traj[j] for j in ks]
+
+
 def _cmd_fields(args) -> int:
     try:
         paths = fields_run(args.out, args.time, window=args.window, grid=args.grid,
-                           output=args.output, notes=True)
+                           output=args.output, notes=True, kernel=args.kernel,
+                           width=args.width)
     except _BadInput as e:
         return _fail(str(e), "fields")
     for p in paths:
@@ -569,11 +597,16 @@ def add_parsers(subparsers) -> None:
         "fields", help="coarse velocity and traction fields (PIV, traction microscopy)",
         description="The coarse-grained velocity (cell displacements over a window, as PIV "
         "measures it) and traction stress (the traction T = xi v - m of the elements per box "
-        "area, averaged over the window's frames, as traction microscopy gives it) on square "
-        "boxes, at time T. Writes OUT/fields/fields_tT_gridL_windowW.nc (NetCDF: "
+        "area, averaged over the window's frames, as traction microscopy gives it) and the "
+        "intercellular stress (sxx, sxy, syy: the virials of the pair forces split over the "
+        "boxes by length, per box area, tension positive, as monolayer stress microscopy "
+        "reports it; with s_mean, s1, s2, s_angle; averaged over the same frames; from the "
+        "run's config.toml, none without it) on square boxes, at time T. Writes "
+        "OUT/fields/fields_tT_gridL_windowW.nc (NetCDF: "
         "xarray.open_dataset), .csv (one row per non-empty box) and .png (velocity arrows "
         "over the Voronoi picture, traction as a colour map), so other times, grids and "
-        "windows never overwrite them. Lengths in l0, speeds in l0/t0, stresses in F0/l0^2.")
+        "windows never overwrite them. Lengths in l0, speeds in l0/t0, tractions in F0/l0^2, "
+        "stresses in F0/l0.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="time since release [t0], within the run's frames; between two frames the "
@@ -581,6 +614,14 @@ def add_parsers(subparsers) -> None:
     _window_option(p)
     p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
                    help="box side [l0], > 0 and at most the box's shorter side (default 2)")
+    p.add_argument("--kernel", choices=("box", "gaussian"), default="box",
+                   help="coarse-graining of the traction and the stress: box (sums per box "
+                   "area, pairs split over the boxes by length; default) or gaussian (smooth "
+                   "fields at the box centres, the Gaussian of standard deviation --width; "
+                   "files named ..._gaussW; docs/ANALYSIS.md)")
+    p.add_argument("--width", type=_positive_float, default=None, metavar="W",
+                   help="with --kernel gaussian: the Gaussian's standard deviation [l0] "
+                   "(default 3)")
     p.add_argument("-o", "--output", default=None, metavar="DIR",
                    help="folder for the files: a new or empty one, or a fields folder "
                    "epifinger wrote (default: OUT/fields; not a run folder itself)")

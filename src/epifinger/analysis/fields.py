@@ -36,6 +36,8 @@ UNITS = {
     "x": "l0", "y": "l0", "vx": "l0/t0", "vy": "l0/t0", "speed": "l0/t0",
     "Tx": "F0/l0^2", "Ty": "F0/l0^2", "traction": "F0/l0^2", "count": "1",
     "length": "l0", "S": "1", "director": "rad", "cells": "1",
+    "sxx": "F0/l0", "sxy": "F0/l0", "syy": "F0/l0", "s_mean": "F0/l0", "s1": "F0/l0",
+    "s2": "F0/l0", "s_angle": "rad",
 }
 _LONG = {
     "x": "box centre, x", "y": "box centre, y",
@@ -50,6 +52,16 @@ _LONG = {
     "S": "nematic order parameter |<exp(2i theta)>| of the cells centred in the box",
     "director": "mean cell axis arg(<exp(2i theta)>)/2 in (-pi/2, pi/2], from +x",
     "cells": "cells whose centre is in the box",
+    "sxx": "intercellular stress, xx (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "sxy": "intercellular stress, xy (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "syy": "intercellular stress, yy (pair virials split over the boxes by length, per box "
+           "area; tension positive)",
+    "s_mean": "mean normal stress (sxx + syy)/2 (tension positive)",
+    "s1": "larger principal stress",
+    "s2": "smaller principal stress",
+    "s_angle": "axis of the larger principal stress s1, from +x, in (-pi/2, pi/2]",
 }
 _INTEGER = ("count", "cells")
 
@@ -72,6 +84,11 @@ class Fields:
     S: np.ndarray | None = None
     director: np.ndarray | None = None
     cells: np.ndarray | None = None
+    sxx: np.ndarray | None = None
+    sxy: np.ndarray | None = None
+    syy: np.ndarray | None = None
+    kernel: str = "box"
+    width: float | None = None
 
     @property
     def speed(self) -> np.ndarray:
@@ -81,12 +98,21 @@ class Fields:
     def traction(self) -> np.ndarray:
         return np.hypot(self.Tx, self.Ty)
 
+    def principal(self):
+        """``(s_mean, s1, s2, s_angle)`` of the stress (:func:`.stress.principal_stress`)."""
+        from .stress import principal_stress
+
+        return principal_stress(self.sxx, self.sxy, self.syy)
+
     def variables(self) -> dict[str, np.ndarray]:
         out = {"vx": self.vx, "vy": self.vy, "speed": self.speed, "Tx": self.Tx, "Ty": self.Ty,
                "traction": self.traction, "count": self.count}
         for k in ("length", "S", "director", "cells"):  # the cell shape (None: not measured)
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)
+        if self.sxx is not None:  # the intercellular stress (None: not measured)
+            out.update(sxx=self.sxx, sxy=self.sxy, syy=self.syy)
+            out.update(zip(("s_mean", "s1", "s2", "s_angle"), self.principal()))
         return out
 
     def to_dataset(self):
@@ -104,6 +130,9 @@ class Fields:
             attrs={"time": self.time, "time_units": "t0 since the release",
                    "grid": self.grid, "grid_units": "l0", "window": self.window,
                    "window_units": "t0 (0: the frame's instantaneous velocity and traction)",
+                   "kernel": self.kernel,
+                   "kernel_width": float("nan") if self.width is None else self.width,
+                   "kernel_width_units": "l0 (the Gaussian's standard deviation; nan: boxes)",
                    "source": "epifinger fields"})
         return ds
 
@@ -131,7 +160,9 @@ class Fields:
 
 
 def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
-                  extent: tuple[float, float, float, float] | None = None) -> Fields:
+                  extent: tuple[float, float, float, float] | None = None,
+                  forces=None, stress_frames=None, kernel: str = "box",
+                  width: float | None = None) -> Fields:
     """The velocity, traction and cell-shape fields of ``frame`` on boxes of side ``grid`` [l0].
 
     Parameters
@@ -146,10 +177,34 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         Recorded in the result (the window the frame's fields were averaged over) [t0].
     extent : (x0, x1, y0, y1), optional
         Region [l0]; default the whole box.
+    forces : ForceModel, optional
+        The run's force parameters (:class:`~epifinger.analysis.stress.ForceModel`): with them
+        the intercellular stress ``sxx, sxy, syy`` [F0/l0] of ``frame`` is added
+        (:func:`~epifinger.analysis.stress.stress_grid`; ``nan`` in boxes that hold no element
+        and that no pair crosses).
+    stress_frames : list of Frame, optional
+        With ``forces``: the stress is the mean over these frames' stresses (the frames of the
+        window, like the traction) instead of that of ``frame`` alone.
+    kernel : "box" or "gaussian"
+        The coarse-graining of the traction and the stress (the velocity, count and cell shape
+        are box values either way).  "box": sums per box area, the stress split over the boxes
+        by length.  "gaussian": the smooth fields at the box centres with the normalised
+        Gaussian of standard deviation ``width`` [l0] (default 3),
+        ``Tx, Ty = sum_i T_i phi(X - x_i)`` and the stress of
+        :func:`~epifinger.analysis.stress.stress_kernel`, whose divergence is the smoothed
+        pair-force density exactly (docs/ANALYSIS.md); the same boxes are ``nan``.
     """
     grid = float(grid)
     if not np.isfinite(grid) or grid <= 0:
         raise ValueError(f"grid = {grid}: must be a box side in l0 > 0")
+    if kernel not in ("box", "gaussian"):
+        raise ValueError(f"kernel = {kernel!r}: 'box' or 'gaussian'")
+    if kernel == "gaussian":
+        width = 3.0 if width is None else float(width)
+        if not (np.isfinite(width) and width > 0):
+            raise ValueError(f"width = {width}: the Gaussian's standard deviation in l0, > 0")
+    else:
+        width = None
     x0, x1, y0, y1 = extent if extent is not None else (0.0, frame.Lx, 0.0, frame.Ly)
     nx = max(1, int(np.ceil((x1 - x0) / grid - 1e-9)))
     ny = max(1, int(np.ceil((y1 - y0) / grid - 1e-9)))
@@ -170,7 +225,28 @@ def coarse_fields(frame: Frame, grid: float = 2.0, *, window: float = 0.0,
         vy = total(v[:, 1]) / cnt
         Tx = total(T[:, 0]) / grid**2 * empty
         Ty = total(T[:, 1]) / grid**2 * empty
+    if kernel == "gaussian":
+        from .stress import points_kernel
+
+        keep = np.isfinite(v).all(axis=1) & np.isfinite(T).all(axis=1)
+        Tx, Ty = points_kernel(frame, p[keep], T[keep], x0, y0, grid, nx, ny, width) * empty
     shape = shape_grid(frame, x0, y0, grid, nx, ny)
+    if forces is not None:
+        from .stress import stress_grid, stress_kernel
+
+        acc = np.zeros((3, ny, nx))
+        cover = np.zeros((ny, nx))
+        frames = [frame] if not stress_frames else list(stress_frames)
+        for fr in frames:
+            *s, cov = stress_grid(fr, forces, x0, y0, grid, nx, ny)
+            if kernel == "gaussian":
+                s = stress_kernel(fr, forces, x0, y0, grid, nx, ny, width)
+            acc += np.array(s)
+            cover += cov
+        acc /= len(frames)
+        gone = (cnt == 0) & (cover == 0)
+        acc[:, gone] = np.nan
+        shape.update(sxx=acc[0], sxy=acc[1], syy=acc[2])
     return Fields(time=float(frame.time), grid=grid, window=float(window),
                   x=x0 + (np.arange(nx) + 0.5) * grid, y=y0 + (np.arange(ny) + 0.5) * grid,
-                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, **shape)
+                  vx=vx, vy=vy, Tx=Tx, Ty=Ty, count=cnt, kernel=kernel, width=width, **shape)
