@@ -279,3 +279,20 @@ def test_the_movie_has_a_scale_bar_in_l0_and_micrometres(run):
     w = with_bar.shape[1]
     assert (with_bar[:40, w // 2:] != without[:40, w // 2:]).any()
     assert np.array_equal(with_bar[:, : w // 4], without[:, : w // 4])
+
+
+def test_titles_print_the_value_used():
+    from epifinger.render.figures import value_text
+
+    assert value_text(0.9955) == "0.9955" and value_text(0.5) == "0.5"
+    assert value_text(0.712345) == "0.7123" and value_text(1.0) == "1"
+    import matplotlib.pyplot as plt
+
+    from epifinger.analysis.profiles import Orientation
+
+    edges = np.linspace(-180.0, 180.0, 13)
+    o = Orientation(theta=np.zeros(3), edges=edges, counts=np.r_[np.zeros(6), 3, np.zeros(5)],
+                    f30=0.9955, sideways=0.0, n=3)
+    ax = plot_orientation(o)
+    assert "f30 = 0.9955" in ax.get_title()
+    plt.close(ax.figure)

@@ -125,6 +125,12 @@ def _ax(ax, figsize=(5, 4)):
     return ax
 
 
+def value_text(v: float) -> str:
+    """A measured value as titles and labels print it: the value used, to 4 significant
+    digits (f30 = 0.9955, not 1.00; 0.5, not 0.50)."""
+    return f"{float(v):.4g}"
+
+
 def _tval(t: float) -> str:
     """``600`` of ``t = 600 t0`` (the one time format, :func:`time_label`)."""
     return time_label(t)[len("t = "):-len(" t0")]
@@ -623,7 +629,7 @@ def plot_orientation(o: Orientation, ax=None, title=None, *, time: float | None 
     ax = _ax(ax)
     w = np.diff(o.edges)
     ax.axvspan(-30, 30, color="tab:green", alpha=0.15, lw=0,
-               label=f"|angle| <= 30 deg: f30 = {o.f30:.2f}")
+               label=f"|angle| <= 30 deg: f30 = {value_text(o.f30)}")
     bins = f"fraction per {float(w[0]):g} deg bin (n = {o.n} elements)" if w.size else None
     ax.bar(o.edges[:-1], o.fraction, width=w, align="edge", color="tab:blue", edgecolor="k",
            lw=0.3, label=bins)
@@ -633,7 +639,7 @@ def plot_orientation(o: Orientation, ax=None, title=None, *, time: float | None 
     ax.set_ylabel("fraction of the elements [-]")
     ax.legend(fontsize=7, loc="upper right")
     if title is None:
-        title = f"f30 = {o.f30:.2f} (n = {o.n})"
+        title = f"f30 = {value_text(o.f30)} (n = {o.n})"
         if time is not None:
             title = f"{time_label(time)}: {title}"
     ax.set_title(title, fontsize=9)
@@ -933,7 +939,7 @@ def render_figures(
                 allo.sideways = float(np.mean((th >= 60) & (th <= 120))) if th.size else np.nan
                 ax = plot_orientation(allo, title=(
                     f"{time_label(t)}: the {len(orients)} fingers' elements, "
-                    f"f30 = {allo.f30:.2f} (n = {allo.n})"))
+                    f"f30 = {value_text(allo.f30)} (n = {allo.n})"))
             save(ax, "orientation", _concat([
                 {"finger": np.full(o.counts.size, i), "theta_lo": o.edges[:-1],
                  "theta_hi": o.edges[1:], "count": o.counts, "fraction": o.fraction,
@@ -1002,7 +1008,7 @@ def render_figures(
                 for a, r in zip(axes[0], res):
                     plot_orientation(r["orientation"], a, title=(
                         f"finger {r['finger']}, {time_label(r['time'])} (t_r + "
-                        f"{r['delay']:.0f} t0): f30 = {r['f30']:.2f}"))
+                        f"{r['delay']:.0f} t0): f30 = {value_text(r['f30'])}"))
                 save(axes[0][0], "orientation_ablation", _concat([
                     {"finger": np.full(r["orientation"].counts.size, r["finger"]),
                      "delay": np.full(r["orientation"].counts.size, r["delay"]),

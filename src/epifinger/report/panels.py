@@ -52,6 +52,7 @@ from ..render.figures import (  # noqa: E402
     plot_division_map,
     plot_profiles,
     pool_profiles,
+    value_text,
 )
 from ..render.movie import time_label  # noqa: E402
 
@@ -379,7 +380,7 @@ def _draw_orientations(ax, items: list[tuple[str, list[Orientation]]], color="ta
     f30s = [o.f30 for o in os_]
     med30 = float(np.median(f30s))
     ax.axvspan(-30, 30, color="tab:green", alpha=0.15, lw=0,
-               label=f"|angle| <= 30 deg: median f30 = {med30:.2f}")
+               label=f"|angle| <= 30 deg: median f30 = {value_text(med30)}")
     ax.bar(pp.edges[:-1], pp.median, width=w, align="edge", color=color, alpha=0.75,
            edgecolor="k", lw=0.3, label=f"median fraction per {float(w[0]):g} deg bin")
     some = pp.q75 > 0  # (no zero-length whiskers along the axis)
@@ -389,7 +390,7 @@ def _draw_orientations(ax, items: list[tuple[str, list[Orientation]]], color="ta
                 label="whiskers: interquartile range")
     handles, labels = ax.get_legend_handles_labels()
     for lab, ors in items:
-        vals = ", ".join(f"{o.f30:.2f}" for o in ors if o.n > 0)
+        vals = ", ".join(value_text(o.f30) for o in ors if o.n > 0)
         handles.append(Line2D([], [], ls="none"))
         labels.append(f"{lab}: f30 = {vals}" if vals else f"{lab}: no finger")
     ax.legend(handles, labels, fontsize=6, loc="upper right", title=title_band,
@@ -421,7 +422,7 @@ def pooled_orientation(runs, time: float, *, condition: str = "S1",
     med = _draw_orientations(ax, [(r.label, r.orientation) for r in rfs], "tab:blue",
                              _band(rfs))
     ax.set_title(f"Fig 2F: velocity orientation in the finger, {condition}, all seeds pooled\n"
-                 f"{_times(r.time for r in rfs)}; {_n_text(rfs)}; median f30 = {med:.2f}",
+                 f"{_times(r.time for r in rfs)}; {_n_text(rfs)}; median f30 = {value_text(med)}",
                  fontsize=9)
     return fig
 
@@ -492,7 +493,7 @@ def pooled_orientation_ablation(runs_s4, runs_s5, delays=(50.0, 100.0), *,
                     f"{_plural(m, 'seed')}")
             med = _draw_orientations(ax, items, "tab:blue" if i == 0 else "tab:red", band)
             ax.set_title(f"{head}\n{_plural(len(rr), 'run')}, {_plural(n_f, 'finger')}; "
-                         f"median f30 = {med:.2f}", fontsize=9)
+                         f"median f30 = {value_text(med)}", fontsize=9)
     fig.suptitle(f"Fig 4: velocity orientation of the cells of the finger at the leader "
                  f"removal ({_times(t_rs).replace('t =', 't_r =')}), all seeds pooled\n"
                  f"{conditions[0]} against {conditions[1]}", fontsize=9)
