@@ -128,9 +128,9 @@ def test_pooled_orientation_of_the_ablation_runs_follows_the_cells(runs):
     fig = P.pooled_orientation_ablation(runs["s4"], runs["s5"], (5.0, 10.0))
     titles = [ax.get_title() for ax in fig.axes[:4]]
     # S4 moves up its old axis (f30 = 1), S5 sideways (f30 = 0); t_r = 615 from the file
-    assert "t_r + 5 t0 (t = 620 t0)" in titles[0] and "median f30 = 1.00" in titles[0]
+    assert "t_r + 5 t0 (t = 620 t0)" in titles[0] and titles[0].endswith("median f30 = 1")
     assert "t_r + 10 t0 (t = 625 t0)" in titles[1]
-    assert titles[2].startswith("S5") and "median f30 = 0.00" in titles[2]
+    assert titles[2].startswith("S5") and titles[2].endswith("median f30 = 0")
     assert "t_r = 615 t0" in fig.get_suptitle()
     plt.close(fig)
 
