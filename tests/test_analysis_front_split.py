@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from test_analysis_front_golden import _h, _r, _same
 
 from epifinger.analysis.front import analyze_front, find_fingers
@@ -108,6 +109,51 @@ def test_the_cases_take_the_paths_the_golden_ones_do_not():
     assert want["no_census"]["parts"] is None
     assert len(want["find_fingers_settings"]["direct"]["fingers"]) >= 1
     assert len(want["find_fingers_leaderless_settings"]["direct"]["fingers"]) >= 1
+
+
+#: every name ``analysis/front.py`` defined before its split (its public ones and the private
+#: ones tests read), each still importable from it
+FORMER_NAMES = (
+    "TissueParts Component FrontProfile Finger FrontAnalysis tissue_parts sheet_mask "
+    "front_picture sheet_front body_mask front_profile find_fingers protrusions analyze_front "
+    "detachment_series front_roughness CROP_MARGIN AXES AXIS _FOUR _EIGHT _label_components "
+    "_centres_of_components _largest _largest_share _disk _fill_holes _windows_for_cores "
+    "_principal_axis _base_tip_along _midline_axis _first_row_above _label_from_row _near_set"
+).split()
+
+
+def test_every_former_name_is_importable_from_front():
+    from epifinger.analysis import front
+
+    missing = [n for n in FORMER_NAMES if not hasattr(front, n)]
+    assert not missing
+    assert all(hasattr(front, n) for n in front.__all__)
+
+
+def test_the_settings_keep_find_fingers_defaults_and_keywords():
+    from epifinger.analysis.front import FingerSearch
+
+    # find_fingers' keyword defaults before the split
+    assert FingerSearch() == FingerSearch(threshold=3.0, wall_margin=5.0, require_leader=True,
+                                          tip_depth=1.0, max_iter=10, leader_reach=2.5,
+                                          max_window_frac=0.5, min_outside_frac=0.5,
+                                          axis="midline")
+    assert FingerSearch(axis=None).axis == "midline"
+    fr = next(c[1] for c in _cases() if c[0] == "leader_beside_the_wall")
+    fa = analyze_front(fr)
+    kw = dict(threshold=2.5, tip_depth=0.6, axis="base_tip")
+    by_kw, yb_kw = find_fingers(fa.body, fa.vimg, fa.front, fr, **kw)
+    by_settings, yb_s = find_fingers(fa.body, fa.vimg, fa.front, fr,
+                                     settings=FingerSearch(**kw))
+    # keywords override the settings given
+    over, yb_o = find_fingers(fa.body, fa.vimg, fa.front, fr,
+                              settings=FingerSearch(threshold=9.0, axis="principal"), **kw)
+    for other, yb in ((by_settings, yb_s), (over, yb_o)):
+        assert yb == yb_kw and [_finger(f) for f in other] == [_finger(f) for f in by_kw]
+    with pytest.raises(TypeError):
+        find_fingers(fa.body, fa.vimg, fa.front, fr, treshold=2.0)
+    with pytest.raises(ValueError, match="axis = 'leader'"):
+        FingerSearch(axis="leader")
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
