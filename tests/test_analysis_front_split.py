@@ -8,7 +8,8 @@ margin, past leaders given by id, the principal axis, the pipeline without the c
 ``find_fingers`` called directly with every one of its settings away from its default.  Each
 finger's numbers (length, width, tip, base, axis, normal, baseline, window), its mask, cells,
 elements and leaders are compared, as in ``test_analysis_front_golden`` (floats to a relative
-1e-12, the rest exactly).
+1e-12, the rest exactly).  Also: every name the module had is still importable from
+``analysis.front``, and ``FingerSearch`` keeps ``find_fingers``' defaults and keywords.
 """
 
 import json
