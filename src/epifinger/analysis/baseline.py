@@ -15,16 +15,14 @@ to a fixed point from the median of all h (:func:`iterate_baseline`); each step 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 from scipy import ndimage
 
+from .fingersettings import FingerSearch
 from .frontline import FrontGrid, FrontProfile
 from .sheet import _FOUR
-
-if TYPE_CHECKING:
-    from .fingersearch import FingerSearch
 
 __all__ = ["Baseline", "cores_at_level", "cores_and_windows", "outside_windows",
            "iterate_baseline"]

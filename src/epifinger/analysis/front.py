@@ -16,16 +16,20 @@ theirs is importable from here as before the split:
    1.5 l0; counted when at least ``min_length`` = 3 l0 long).
 3. :mod:`.frontline`: the **front** h(x): per pixel column, the top edge of the highest body
    pixel; averaged over 1 l0 bins; bins within ``wall_margin`` (5 l0) of a side wall are left
-   out (not when periodic); the picture (:func:`front_picture`), the roughness.
+   out (not when periodic); the picture it is measured on (:func:`front_picture`).
 4. :mod:`.baseline`: the **cores** (the body above ``y_b + threshold``, 3 l0), their base
    windows, and the **baseline** ``y_b``, the median of h over valid bins outside the
    fingers' base windows, iterated to a fixed point.
-5. :mod:`.fingersearch`: the **finger search** (:func:`find_fingers`, its settings
-   :class:`FingerSearch`): the leaders, each core's mask, and which are fingers.
+5. :mod:`.fingersearch`: the **finger search** (:func:`find_fingers`, under the settings of a
+   :class:`FingerSearch`, :mod:`.fingersettings`): the leaders, each core's mask, and which
+   are fingers.
 6. :mod:`.fingergeom`: a **finger's geometry** (:class:`Finger`): ``L_f = y_tip - y_b``, the
    axis e_f (``axis="midline"``: the least-squares line through the centroids of the mask's
    rows between L_f/3 and 3 L_f/4 above ``y_b``), base and tip points, ``W_f`` the chord at
    mid-height through the axis, times ``|e_f . y|``.
+
+Here: :func:`analyze_front`, :class:`FrontAnalysis`, and :func:`front_roughness` (std(h) outside
+the fingers' footprints), which needs both the front and the fingers.
 """
 
 from __future__ import annotations
@@ -45,7 +49,8 @@ from .fingergeom import (  # noqa: F401
     _midline_axis,
     _principal_axis,
 )
-from .fingersearch import FingerSearch, _near_set, find_fingers  # noqa: F401
+from .fingersearch import _near_set, find_fingers  # noqa: F401
+from .fingersettings import FingerSearch
 from .frame import Frame
 from .frontline import (  # noqa: F401
     CROP_MARGIN,
@@ -54,7 +59,6 @@ from .frontline import (  # noqa: F401
     _first_row_above,
     front_picture,
     front_profile,
-    front_roughness,
     sheet_front,
 )
 from .sheet import (  # noqa: F401
@@ -91,6 +95,15 @@ __all__ = [
     "detachment_series",
     "front_roughness",
 ]
+
+
+def front_roughness(front: FrontProfile, fingers: list[Finger] | None = None) -> float:
+    """std(h) [l0] over valid bins outside the fingers' base windows."""
+    sel = front.valid.copy()
+    for f in fingers or []:
+        a, b = f.x_window
+        sel &= ~((front.x >= a) & (front.x <= b))
+    return float(np.std(front.h[sel])) if sel.any() else float("nan")
 
 
 @dataclass

@@ -3,15 +3,14 @@
 Step 3 of the front pipeline: per pixel column, the top edge of the highest body pixel;
 averaged over 1 l0 bins; bins within ``wall_margin`` (5 l0) of a side wall are left out (not
 when periodic).  :func:`front_picture` is the Voronoi picture the pipeline measures (the rows
-the sheet can occupy), :func:`sheet_front` steps 1-3 for the sheet alone, and
-:func:`front_roughness` std(h) outside the fingers.  :class:`FrontGrid` is the picture's rows
-and columns as the finger search reads them.
+the sheet can occupy), :func:`sheet_front` steps 1-3 for the sheet alone; :class:`FrontGrid`
+is the picture's rows and columns as the finger search reads them.  (The roughness std(h)
+outside the fingers is :func:`~epifinger.analysis.front.front_roughness`.)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,11 +19,8 @@ from .frame import Frame
 from .sheet import sheet_mask
 from .voronoi import VoronoiImage, voronoi
 
-if TYPE_CHECKING:
-    from .fingergeom import Finger
-
 __all__ = ["FrontProfile", "FrontGrid", "front_profile", "front_picture", "sheet_front",
-           "front_roughness", "CROP_MARGIN"]
+           "CROP_MARGIN"]
 
 #: the rows :func:`~epifinger.analysis.front.analyze_front` keeps above the highest pixel a
 #: cell can reach [l0] (plus twice ``open_radius``): far more than the body's closing and
@@ -151,12 +147,3 @@ def sheet_front(
         vimg = front_picture(frame, resolution=resolution, d_max=d_max, open_radius=open_radius)
     body = body_mask(sheet_mask(vimg), vimg.dx, open_radius, vimg.periodic_x)
     return vimg, body, front_profile(body, vimg, bin_width=bin_width, wall_margin=wall_margin)
-
-
-def front_roughness(front: FrontProfile, fingers: list[Finger] | None = None) -> float:
-    """std(h) [l0] over valid bins outside the fingers' base windows."""
-    sel = front.valid.copy()
-    for f in fingers or []:
-        a, b = f.x_window
-        sel &= ~((front.x >= a) & (front.x <= b))
-    return float(np.std(front.h[sel])) if sel.any() else float("nan")
