@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from epifinger.analysis import claims
-from epifinger.analysis.cli import add_parsers, analyze_run, main
+from epifinger.analysis.cli import analyze_run
+from epifinger.render.cli import add_all_parsers as add_parsers
+from epifinger.render.cli import main
 from epifinger.analysis.frames import open_trajectory, write_trajectory
 from epifinger.analysis.synthetic import gaussian_front, lattice_sheet
 

@@ -275,7 +275,7 @@ def test_fields_with_the_gaussian_kernel(engine_frame, tmp_path):
     nc, _ = f.write(tmp_path / "g")
     with xr.open_dataset(nc) as ds:
         assert ds.attrs["kernel"] == "gaussian" and ds.attrs["kernel_width"] == 1.5
-    from epifinger.analysis.cli import fields_name
+    from epifinger.render.cli import fields_name
 
     assert fields_name(100.0, 2.0, 0.0, "gaussian", 3.0).endswith("_window0_gauss3")
     assert fields_name(100.0, 2.0, 0.0) == fields_name(100.0, 2.0, 0.0, "box")

@@ -147,7 +147,7 @@ def test_fields_files_open_with_xarray_and_carry_units(traj, tmp_path):
 def test_fields_command_writes_netcdf_csv_png_and_refuses_bad_arguments(tmp_path, capsys):
     import xarray as xr
 
-    from epifinger.analysis.cli import main
+    from epifinger.render.cli import main
 
     run = tmp_path / "run"
     run.mkdir()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from epifinger.analysis.cli import analyze_run, run_d_max
-from epifinger.analysis.cli import main as analysis_main
+from epifinger.render.cli import main as analysis_main
 from epifinger.analysis.frames import write_trajectory
 from epifinger.analysis.synthetic import gaussian_front, lattice_sheet
 from epifinger.cli import build_parser, main

@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from epifinger.analysis.cli import main
+from epifinger.render.cli import main
 from epifinger.analysis.frames import write_trajectory
 from epifinger.io.config import load
 from epifinger.params import Config, ConfigError

@@ -209,7 +209,7 @@ def test_plot_functions_take_ax_and_return_it(run):
 
 
 def test_write_demo_outputs_and_movie_cli(run, capsys):
-    from epifinger.analysis.cli import main
+    from epifinger.render.cli import main
 
     paths = write_demo_outputs(run)
     assert (run / "movie_type.mp4") in paths and all(p.exists() for p in paths)

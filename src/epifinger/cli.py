@@ -258,9 +258,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     p.set_defaults(func=cmd_demo)
 
-    from .analysis.cli import add_parsers as add_analysis
+    from .analysis.cli import add_analyze_parser, add_compare_parser
     from .continuum.cli import add_parser as add_stability
-    add_analysis(sub)
+    from .render.cli import add_parsers as add_drawing
+    add_analyze_parser(sub)
+    add_drawing(sub)  # fields, figures, movie: the commands that draw
+    add_compare_parser(sub)
     add_stability(sub)
     from .sweep.cli import add_parser as add_sweep
     from .report.cli import add_parser as add_claims

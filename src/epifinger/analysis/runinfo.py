@@ -2,8 +2,9 @@
 
 :func:`run_d_max` reads the run's D_max from its ``config.toml``, :func:`run_event_times` the
 times of its ``[[events]]`` of one action; :func:`no_finger_reason` says
-in words why a frame has no finger. Both sit in the analysis package, below ``render`` and
-``analysis.cli``, which both use them: the analysis never imports the figures or the commands.
+in words why a frame has no finger. Both sit in the analysis package, below ``render`` (the
+pictures and ``render.cli``, the commands that draw) and ``analysis.cli``, which use them: the
+analysis never imports the figures or the commands that draw.
 """
 
 from __future__ import annotations
