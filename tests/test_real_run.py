@@ -45,7 +45,7 @@ FINGER_PANELS = {"voronoi_finger", "velocity_field", "speed_profile", "orientati
                  "traction_pattern", "traction_longitudinal", "traction_transverse"}
 CONTRACT = {"time", "step", "fingers", "front_std", "baseline", "n_cells", "sheet_cells",
             "detached", "protrusions", "protrusions_per_100", "leaders",
-            "velocity_correlation_length"}
+            "velocity_correlation_length", "cell_sizes", "height_spectrum"}
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +86,10 @@ def test_analyze_json_contract(real_run, capsys):
     for k in ("n_cells", "sheet_cells", "protrusions", "leaders"):
         assert isinstance(d[k], int), k
     assert isinstance(d["protrusions_per_100"], float)
+    assert d["cell_sizes"]["cells"] == last.n_cells and 0.0 <= d["cell_sizes"]["frac_below_0.1"]
+    hs = d["height_spectrum"]  # the flat strip's front: small modes summing to its variance
+    assert len(hs["q"]) == len(hs["power"]) == round(hs["length"]) - 1  # 1 l0 bins
+    assert sum(hs["power"]) == pytest.approx(hs["variance"], rel=0.01, abs=1e-4)
     assert set(d["detached"]) == {"small", "clusters", "cells", "clusters_with_leader"}
     assert all(isinstance(v, int) for v in d["detached"].values())
     assert d["n_cells"] == last.n_cells
@@ -173,8 +177,9 @@ def test_movie_has_one_frame_per_trajectory_frame(real_run, capsys):
         Hp = tissue.shape[0]
         # the strip fills the bottom of the picture
         assert tissue[int(0.7 * Hp):].mean() > 0.8, k
-        # the highest tissue row sits just above the highest element
-        rows = np.flatnonzero(tissue.any(1))
+        # the highest tissue row sits just above the highest element (the left half: the
+        # scale bar sits in the top-right corner)
+        rows = np.flatnonzero(tissue[:, : W // 2].any(1))
         y_edge = (Hp - rows[0]) * res
         assert 0.0 < y_edge - fr.pos[:, 1].max() < 1.2, k
         # a time stamp at the left of the band, different in every frame; the legend on the
