@@ -15,11 +15,12 @@ from .state import State
 __all__ = ["bench_config", "bench_state", "bench"]
 
 
-def bench_config(n_particles: int, seed: int = 1) -> Config:
+def bench_config(n_particles: int, seed: int = 1, pair_list: str = "full") -> Config:
     """A square walled box holding ``n_particles`` elements at 1 cell per l0^2."""
     side = math.sqrt(n_particles / 2.0)
     return Config().replace(run={"seed": seed}, box={"width": side, "height": side + 2.0,
-                                                     "strip_height": side + 1.0})
+                                                     "strip_height": side + 1.0},
+                            engine={"pair_list": pair_list})
 
 
 def bench_state(cfg: Config, rng: np.random.Generator) -> State:
@@ -29,13 +30,13 @@ def bench_state(cfg: Config, rng: np.random.Generator) -> State:
 
 
 def bench(n_particles: int, threads: int = 1, seconds: float = 2.0, warmup: int = 300,
-          repeats: int = 3) -> dict:
+          repeats: int = 3, pair_list: str = "full") -> dict:
     """Particle-steps per second of the full step (forces, rules, divisions), median of repeats.
 
     Returns ``{"n", "threads", "particle_steps_per_s", "steps", "state_bytes_per_particle",
     "n_actual"}``: ``n`` as asked, ``n_actual`` the elements after the warm-up (divisions).
     """
-    cfg = bench_config(n_particles)
+    cfg = bench_config(n_particles, pair_list=pair_list)
     rng = np.random.default_rng(1)
     sim = Simulation(cfg, bench_state(cfg, rng), rng, threads=threads)
     sim.refresh()

@@ -121,7 +121,8 @@ def cmd_bench(args) -> int:
             raise ConfigError(f"--n {n}: must be >= 100 particles")
     if not (args.seconds > 0 and math.isfinite(args.seconds)):
         raise ConfigError(f"--seconds {args.seconds:g}: must be a finite number of seconds > 0")
-    results = [bench(n, threads=args.threads, seconds=args.seconds) for n in args.n]
+    results = [bench(n, threads=args.threads, seconds=args.seconds, pair_list=args.pair_list)
+               for n in args.n]
     for r in results:
         if args.json:
             print(json.dumps({"n": r["n"], "threads": r["threads"],
@@ -247,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "single-thread figure)")
     p.add_argument("--seconds", type=float, default=2.0, help="timed seconds per size")
     p.add_argument("--json", action="store_true", help="one JSON object per size")
+    p.add_argument("--pair-list", choices=("full", "half"), default="full",
+                   help="engine.pair_list of the benchmark's config (default full)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("demo", help="the quick fingering demo: prepare, release, run, pictures",

@@ -21,6 +21,7 @@ import numpy as np
 
 from . import rules as _rules  # noqa: F401  (registers the model's rules)
 from .params import Config, ConfigError
+from .rules import adhesion as _adhesion
 from .rules import cable as _cable
 from .step import layout as lay
 from .step import terms
@@ -222,7 +223,8 @@ class Simulation:
     threads : number of threads (default: numba's current setting).  One thread uses the serial
         kernels; results are bitwise identical for any number.
     rules : the step's rules (``step.terms.Rule``), in order (default: the registered ones,
-        ``step.terms.registered()``).
+        ``step.terms.registered()``); with ``engine.pair_list = "half"`` the adhesion rule is
+        replaced by its half-list form (``rules.adhesion.HALF_RULE``).
     """
 
     def __init__(self, cfg: Config, state: State, rng: np.random.Generator,
@@ -232,6 +234,7 @@ class Simulation:
         self.rng = rng
         self.threads = check_threads(threads)
         self.rules = terms.registered() if rules is None else tuple(rules)
+        self.rules = _adhesion.with_pair_list(self.rules, cfg.engine.pair_list)
         self.kernels = step_kernels(self.threads, self.rules)
         self._serial = step_kernels(1, self.rules)
         self.origin_step = 0  # step of t = 0 (the release), for messages; set by the runner
@@ -268,6 +271,21 @@ class Simulation:
         self.sx = np.zeros(n_el)
         self.sy = np.zeros(n_el)
         self.sel = np.full((n_el, MAX_LINKS), -1, np.int32)
+        self._pair_scratch(n_el)
+
+    def _pair_scratch(self, n_el, spill=None):
+        """The half list's per-element pair sums (zero between force passes) and per-chunk
+        rows of spilled pairs (a few for the full list)."""
+        if not self.kernels.half:
+            if getattr(self, "pacc", None) is None:
+                self.pacc = np.zeros((1, 5))
+                self.pover = np.zeros((lay.MAX_CHUNKS, 1, 5))
+                self.pcount = np.zeros(lay.MAX_CHUNKS, np.int64)
+            return
+        self.pacc = np.zeros((n_el, 5))
+        if spill is not None or getattr(self, "pover", None) is None:
+            self.pover = np.zeros((lay.MAX_CHUNKS, spill or 64, 5))
+            self.pcount = np.zeros(lay.MAX_CHUNKS, np.int64)
 
     @property
     def R(self) -> tuple:
@@ -279,7 +297,7 @@ class Simulation:
         return lay.Scratch(self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
                            *self._hit_scratch(), self.lead, self.cand, self.bflags, self.sel,
                            self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj,
-                           self.sx, self.sy)
+                           self.sx, self.sy, self.pacc, self.pover, self.pcount)
 
     def _hit_scratch(self):
         """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""
@@ -379,6 +397,8 @@ class Simulation:
                     s.grow_divlog(2 * len(s.divlog))
                 elif code == lay.NEED_NBR:
                     s.widen_neighbors(int(s.ints[I_NBR_NEED] * 1.25) + 4)
+                elif code == lay.NEED_PAIRS:
+                    self._pair_scratch(len(s.x), int(s.ints[lay.I_PAIR_NEED] * 1.5) + 64)
                 else:
                     raise self._fault(code)
 

@@ -546,6 +546,13 @@ class EngineParams(_Section):
     sort_interval: int = param(1000, "steps between spatial sorts of the cells (memory "
                                "locality; the row order of frames changes, cell tags do not)",
                                lo=1)
+    pair_list: str = param("full", "how the adhesion term walks the pairs: full (every element "
+                           "sums its own pairs over a full neighbour list; the validated "
+                           "trajectories) or half (each pair once, over a half list, then "
+                           "gathered in a fixed order: bitwise independent of the thread "
+                           "count, but summed in another order, so the trajectories differ in "
+                           "the last bits from the first step: docs/PERFORMANCE.md)",
+                           choices=("full", "half"))
 
 
 @section("analysis")

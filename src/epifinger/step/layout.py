@@ -117,6 +117,13 @@ class Scratch(NamedTuple):
     sj: np.ndarray      # the serial leader pass's disk queries
     sx: np.ndarray
     sy: np.ndarray
+    # the half pair list (engine.pair_list = "half"; tiny with "full"): pacc, per element the
+    # pair sums (fx, fy, rx, ry, count) the pairs stage scatters (all zero between force
+    # passes); pover, per chunk the pairs whose second element lies beyond the next chunk
+    # (j, fx, fy, ux, uy), added after the stage in chunk order; pcount, their number
+    pacc: np.ndarray
+    pover: np.ndarray
+    pcount: np.ndarray
 
 
 DIR_NORMAL, DIR_VELOCITY, DIR_POLARITY = 0, 1, 2
@@ -157,6 +164,7 @@ I_NZONES = 23       # forbidden disks for new leaders in use (rows of State.zone
 I_CAB_BROKEN = 24   # link-steps skipped because a link was longer than cable.break_length
 I_PHENO_STEP = 25   # step at which the phenotype rules started (the release)
 I_BOUNDARY_OFF = 26  # 1 after a remove_boundary event
+I_PAIR_NEED = 27    # pair slots needed when the half list's slots overflowed
 N_INTS = 32
 MAX_ZONES = 64
 MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)
@@ -172,6 +180,7 @@ NEED_CAPACITY = 1   # fewer free cell slots than max_divisions_per_step
 NEED_RNG = 2        # the random buffer cannot serve the next step
 NEED_DIVLOG = 3     # the division log is full
 NEED_NBR = 4        # a neighbour list overflowed its width
+NEED_PAIRS = 5      # the half list has more pairs than its slots (engine.pair_list = "half")
 ERR_NAN = 10        # a non-finite position
 ERR_DISP = 11       # an element moved more than max_displacement in one step
 ERR_BOX = 12        # an element left the box

@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .layout import (chunks)
+from .layout import chunks
+from .terms import bind
 
 
 @njit(cache=True)
@@ -24,7 +25,10 @@ def grid_shape(P):
 
 def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_of, rcc,
                      rcc_ref, keep_ref):
-    """Full neighbour list: for every element, the other cells' elements that may interact.
+    """Neighbour list: for every element, the other cells' elements that may interact.
+
+    Full list (``HALF`` False, bound by ``order.Kernels``): every such j; half list (``HALF``
+    True, ``engine.pair_list = "half"``): only those with j > i, in the same order.
 
     j is listed for i if |x_i - x_j| < max(R_cc,i, R_cc,j) + range_grow + skin, with the R_cc
     of the build (``rcc_ref``; set from ``rcc`` unless ``keep_ref``, the exact restart).  The
@@ -58,13 +62,13 @@ def _build_neighbors(P, pos, n_el, nbr, nn, bin_start, bin_fill, bin_elems, bin_
     nch = chunks(n_el)
     most = 0
     for ch in prange(nch):
-        most = max(most, gather_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, pos, nbr, nn,
-                                      bin_start, bin_elems, bin_of, rcc_ref, nbx, nby))
+        got = GATHER(ch * n_el // nch, (ch + 1) * n_el // nch, P, pos, nbr, nn,  # noqa: F821
+                     bin_start, bin_elems, bin_of, rcc_ref, nbx, nby)
+        most = max(most, got)
     return most
 
 
-@njit(cache=True)
-def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref, nbx, nby):
+def _gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref, nbx, nby):
     """Neighbour lists of elements lo..hi-1 from the sorted bins; returns the largest count."""
     lx = P.width
     pad = P.range_grow + P.skin
@@ -102,7 +106,16 @@ def gather_range(lo, hi, P, pos, nbr, nn, bin_start, bin_elems, bin_of, rcc_ref,
                     dy = yi - pos[j, 1]
                     rl = max(rci, rcc_ref[j >> 1] + pad)
                     nbr[i, min(cnt, last)] = j
-                    cnt += (dx * dx + dy * dy < rl * rl) & ((j >> 1) != ci)
+                    if HALF:  # noqa: F821 (bound below: a constant, folded)
+                        cnt += (dx * dx + dy * dy < rl * rl) & ((j >> 1) != ci) & (j > i)
+                    else:
+                        cnt += (dx * dx + dy * dy < rl * rl) & ((j >> 1) != ci)
         nn[i] = cnt
         most = max(most, cnt)
     return most
+
+
+#: the full list's gather (every other cell's element in range) and the half list's (j > i)
+gather_range = njit(cache=True)(bind(_gather_range, "gather_range", HALF=False))
+gather_range_half = njit(cache=True)(bind(_gather_range, "gather_range_half", HALF=True))
+

@@ -17,8 +17,8 @@ from . import cells, forces, neighbours, terms
 from .division import _divide
 from .layout import (I_BOUNDARY_OFF, I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_ERR_CELL,
                      I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NLINKS,
-                     I_PHENO, I_PHENO_STEP, I_REBUILD, I_STEP, NEED_CAPACITY, NEED_DIVLOG,
-                     NEED_NBR, NEED_RNG, OK)
+                     I_PAIR_NEED, I_PHENO, I_PHENO_STEP, I_REBUILD, I_STEP, NEED_CAPACITY,
+                     NEED_DIVLOG, NEED_NBR, NEED_PAIRS, NEED_RNG, OK)
 from .neighbours import grid_shape
 
 #: the rules whose stages the step's order calls by name (their parameters by their index)
@@ -38,8 +38,12 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
       0. resources: free cell slots, random uniforms and division-log room for this step, else
          return NEED_* *before* touching the state (the caller grows and calls again);
       1. neighbour list, if flagged (after divisions, an element moved > skin/2, or a cell's
-         R_cc grew by more than range_grow);
-      2. force pass (parallel over elements): every rule's force terms in the rules' order
+         R_cc grew by more than range_grow); a half list (j > i) when a rule has a ``pairs``
+         stage (``engine.pair_list = "half"``);
+      2. force pass (parallel over elements): with a half list, first the ``pairs`` stage
+         (each pair once, scattered into both elements' sums, the even chunks then the odd
+         ones; NEED_PAIRS, before any state is written, if the spilled pairs overflowed);
+         then every rule's force terms in the rules' order
          (intracellular, adhesion, walls, propulsion, the graded pull, any registered after
          them) summed into F and m; v = (F + m) / xi, T = F;
       3. phenotype stages, once released (``ints[I_PHENO]``; rules/): the leader stage
@@ -85,6 +89,9 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
             ints[I_REBUILD] = 0
             ints[I_NBUILDS] += 1
         ncap = force_pass(P, tab, R, st, scr, 2 * n)  # noqa: F821
+        if ncap < 0:  # the half list's pairs stage had more spilled pairs than room
+            ints[I_PAIR_NEED] = -ncap
+            return NEED_PAIRS
         if ncap > 0:
             ints[I_NCAP] += 1
         if pheno:
@@ -148,6 +155,9 @@ class Kernels:
 
         self.parallel = parallel
         self.rules = rules
+        pairs = terms.stage(rules, "pairs")
+        #: a half pair list: a rule supplies the ``pairs`` stage (``engine.pair_list``)
+        self.half = pairs is not None
         force_terms, _ = terms.compose(rules)
         late_terms, nlate = terms.compose(rules, late=True)
         # The per-element loops are compiled without reference counting (numba's ``_nrt``
@@ -159,11 +169,21 @@ class Kernels:
             terms.bind(forces._force_range, f"force_range_{key}", TERMS=force_terms))
         self.late_range = njit(cache=cache, _nrt=False)(
             terms.bind(forces._late_range, f"late_range_{key}", LATE=late_terms))
-        self.force_pass = variant(forces._force_pass, f"force_pass_{key}",
-                                  force_range=self.force_range)
+        if self.half:
+            self.pair_range = njit(cache=cache, _nrt=False)(
+                terms.bind(pairs, f"pair_range_{key}"))
+            self.force_pass = variant(forces._force_pass_half, f"force_pass_half_{key}",
+                                      force_range=self.force_range, pair_range=self.pair_range)
+        else:
+            self.pair_range = None
+            self.force_pass = variant(forces._force_pass, f"force_pass_{key}",
+                                      force_range=self.force_range)
         self.late_pass = variant(forces._late_pass, f"late_pass_{key}",
                                  late_range=self.late_range)
-        self.build_neighbors = variant(neighbours._build_neighbors, "build_neighbors")
+        self.build_neighbors = variant(
+            neighbours._build_neighbors, "build_neighbors_half" if self.half else
+            "build_neighbors", GATHER=(neighbours.gather_range_half if self.half
+                                       else neighbours.gather_range))
         self.cell_pass = variant(cells._cell_pass, "cell_pass")
         self.leader_pass = terms.stage(rules, "leaders")
         self.boundary_pass = variant(terms.stage(rules, "boundary"), "boundary_pass")
