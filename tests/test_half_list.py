@@ -85,7 +85,7 @@ def test_half_list_spilled_pairs_and_a_shuffled_order():
     n = sim.state.n_elements
     np.testing.assert_allclose(sim.state.T[:n], F, rtol=1e-9, atol=1e-10)
     np.testing.assert_allclose(sim.state.m[:n], m, rtol=1e-9, atol=1e-12)
-    assert not sim.pacc.any() and not sim.pnext.any()  # cleared for the next pass
+    assert not sim.pacc.any()  # the sums are cleared for the next pass
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")

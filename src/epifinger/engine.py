@@ -279,12 +279,10 @@ class Simulation:
         if not self.kernels.half:
             if getattr(self, "pacc", None) is None:
                 self.pacc = np.zeros((1, 5))
-                self.pnext = np.zeros((1, 5))
                 self.pover = np.zeros((lay.MAX_CHUNKS, 1, 5))
                 self.pcount = np.zeros(lay.MAX_CHUNKS, np.int64)
             return
         self.pacc = np.zeros((n_el, 5))
-        self.pnext = np.zeros((n_el, 5))
         if spill is not None or getattr(self, "pover", None) is None:
             self.pover = np.zeros((lay.MAX_CHUNKS, spill or 64, 5))
             self.pcount = np.zeros(lay.MAX_CHUNKS, np.int64)
@@ -299,8 +297,7 @@ class Simulation:
         return lay.Scratch(self.bin_start, self.bin_fill, self.bin_elems, self.bin_of,
                            *self._hit_scratch(), self.lead, self.cand, self.bflags, self.sel,
                            self.cj, self.cx, self.cy, self.cd, self.gt, self.gl, self.sj,
-                           self.sx, self.sy, self.pacc, self.pnext, self.pover,
-                           self.pcount)
+                           self.sx, self.sy, self.pacc, self.pover, self.pcount)
 
     def _hit_scratch(self):
         """The force pass's per-chunk scratch, as wide as the neighbour list (not state)."""

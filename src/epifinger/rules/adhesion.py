@@ -93,12 +93,12 @@ def pair_range_half(lo, hi, lim, P, tab, st, scr, ch, hit_j, hd):
 
     The same two loops as :func:`pair_term` over i's half list; for each interacting pair,
     the force on i, f (dx, dy) / r, and the unit vector (dx, dy) / r are added to i's sums
-    (in registers, then into ``pacc[i]``) and subtracted from j's at once -- a Newton
-    scatter, as LAMMPS's and HOOMD-blue's half-list loops do -- into ``pacc[j]`` when j is
-    this chunk's element, into ``pnext[j]`` when it is the next chunk's (``lim`` is the start
-    of the chunk after next), so no two chunks write the same place; a pair reaching further
-    (rare: a daughter appended at the end of the arrays since the last sort) is kept in the
-    chunk's ``pover`` rows and added after the stage, in chunk order.  So every element's sums are
+    (in registers, then into ``pacc[i]``) and subtracted from j's (``pacc[j]``, at once) -- a
+    Newton scatter, as LAMMPS's and HOOMD-blue's half-list loops do.  The caller runs the
+    even chunks, then the odd ones, and ``lim`` is the start of the chunk after next, so no
+    two chunks running together write the same element; a pair reaching further (rare: a
+    daughter appended at the end of the arrays since the last sort) is kept in the chunk's
+    ``pover`` rows and added after the stage, in chunk order.  So every element's sums are
     made in one order whatever the thread count.  The force law is :func:`pair_term`'s with
     the same operands (antisymmetric bit for bit): only the order of the sums differs from the
     full list.
@@ -112,7 +112,6 @@ def pair_range_half(lo, hi, lim, P, tab, st, scr, ch, hit_j, hd):
     xf = st.x.reshape(-1)
     hf = hd.reshape(-1)
     acc = scr.pacc.reshape(-1)
-    nxt = scr.pnext.reshape(-1)
     over = scr.pover[ch]
     ocap = over.shape[0]
     nover = 0
@@ -171,20 +170,13 @@ def pair_range_half(lo, hi, lim, P, tab, st, scr, ch, hit_j, hd):
             fy += py
             rx -= ux
             ry -= uy
-            if j < hi:  # this chunk's element
+            if j < lim:
                 w = 5 * j
                 acc[w] -= px
                 acc[w + 1] -= py
                 acc[w + 2] += ux
                 acc[w + 3] += uy
                 acc[w + 4] += 1.0
-            elif j < lim:  # the next chunk's
-                w = 5 * j
-                nxt[w] -= px
-                nxt[w + 1] -= py
-                nxt[w + 2] += ux
-                nxt[w + 3] += uy
-                nxt[w + 4] += 1.0
             else:
                 if nover < ocap:
                     over[nover, 0] = j
@@ -204,25 +196,21 @@ def pair_range_half(lo, hi, lim, P, tab, st, scr, ch, hit_j, hd):
 
 @njit(cache=True, inline="always")
 def pair_term_half(i, P, tab, st, own, sc, acc):
-    """Element i's pair forces from the half list's pairs stage: its chunk's sums
-    (``pacc[i]``), then the previous chunk's (``pnext[i]``), each made in a fixed order; it
-    clears both (all zero between force passes)."""
+    """Element i's pair forces from the half list's pairs stage (``pacc[i]``, summed there in
+    a fixed order), which it clears (all zero between force passes)."""
     fx, fy, mx, my, rx, ry, n, ncap = acc
     pacc = sc[3]
-    pnext = sc[4]
     w = 5 * np.uint64(i)
     fx += pacc[w]
     fy += pacc[w + 1]
     rx += pacc[w + 2]
     ry += pacc[w + 3]
-    fx += pnext[w]
-    fy += pnext[w + 1]
-    rx += pnext[w + 2]
-    ry += pnext[w + 3]
-    cnt = np.int64(pacc[w + 4]) + np.int64(pnext[w + 4])
-    for k in range(5):
-        pacc[w + k] = 0.0
-        pnext[w + k] = 0.0
+    cnt = np.int64(pacc[w + 4])
+    pacc[w] = 0.0
+    pacc[w + 1] = 0.0
+    pacc[w + 2] = 0.0
+    pacc[w + 3] = 0.0
+    pacc[w + 4] = 0.0
     return (fx, fy, mx, my, rx, ry, n + cnt, ncap)
 
 

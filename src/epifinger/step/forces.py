@@ -58,10 +58,9 @@ def integrate_late(i, P, tab, st, fx, fy):
 def _force_range(lo, hi, P, tab, R, st, scr, hit_j, hit_d):
     """Every force term and the integration of elements lo..hi-1; returns the number whose
     intracellular force was capped.  ``hit_j``, ``hit_d``: this chunk's scratch rows; the
-    terms' ``sc`` also carries the half list's pair sums (``pacc``, ``pnext`` flat:
+    terms' ``sc`` also carries the half list's pair sums (``pacc`` flat:
     ``rules.adhesion.pair_term_half``)."""
-    sc = (hit_j, hit_d.reshape(-1), st.x.reshape(-1), scr.pacc.reshape(-1),
-          scr.pnext.reshape(-1))
+    sc = (hit_j, hit_d.reshape(-1), st.x.reshape(-1), scr.pacc.reshape(-1))
     ncap = 0
     for i in range(lo, hi):
         acc = TERMS(i, P, tab, st, R, sc, ACC0)  # noqa: F821 (bound by order.Kernels)
@@ -92,56 +91,46 @@ def _force_pass(P, tab, R, st, scr, n_el):
 def _force_pass_half(P, tab, R, st, scr, n_el):
     """The force pass over the half list (``engine.pair_list = "half"``).
 
-    First the ``pairs`` stage over every chunk: each pair once, its force and unit vector
-    added to both elements' sums.  Chunk ``ch`` adds into ``pacc`` for its own elements and
-    into ``pnext`` for those of the next chunk, so no two chunks write the same place; the
-    pairs that reach further are added after (serially, in chunk order).  Then
-    :func:`_force_pass`'s loop, the adhesion term reading ``pacc`` and ``pnext``.  The chunks
-    are fixed, so every sum has one order whatever the thread count.  Returns minus the
-    spilled pairs of the fullest chunk when they overflowed ``pover`` (nothing else written:
-    the engine enlarges it and the step runs again), else the capped count.
+    First the ``pairs`` stage: the even chunks (in parallel), then the odd ones, each pair
+    once, scattered into both elements' sums (``pacc``); chunk ``ch`` writes only elements
+    below the start of chunk ``ch + 2``, so the chunks running together never write the same
+    element; the pairs that reach further are added after, serially, in chunk order.  Then
+    :func:`_force_pass`'s loop (the adhesion term reads the sums).  The chunks are fixed, so
+    every sum has one order whatever the thread count.  Returns minus the spilled pairs of the
+    fullest chunk when they overflowed ``pover`` (nothing else written: the engine enlarges it
+    and the step runs again), else the capped count.
     """
     nch = chunks(n_el)
     hit_j = scr.hit_j
     hit_d = scr.hit_d
     pcount = scr.pcount
-    for ch in prange(nch):
-        pcount[ch] = pair_range(ch * n_el // nch, (ch + 1) * n_el // nch,  # noqa: F821
-                                min(n_el, (ch + 2) * n_el // nch), P, tab, st, scr, ch,
-                                hit_j[ch], hit_d[ch])
-    most = add_spilled(scr.pacc, scr.pnext, scr.pover, pcount, nch, n_el)
-    if most > 0:
+    for par in range(2):
+        for q in prange((nch - par + 1) // 2):
+            ch = 2 * q + par
+            pcount[ch] = pair_range(ch * n_el // nch, (ch + 1) * n_el // nch,  # noqa: F821
+                                    min(n_el, (ch + 2) * n_el // nch), P, tab, st, scr, ch,
+                                    hit_j[ch], hit_d[ch])
+    most = 0
+    for ch in range(nch):
+        most = max(most, pcount[ch])
+    pacc = scr.pacc
+    if most > scr.pover.shape[1]:
+        pacc[:n_el] = 0.0
         return -most
+    for ch in range(nch):
+        over = scr.pover[ch]
+        for r in range(pcount[ch]):
+            j = int(over[r, 0])
+            pacc[j, 0] -= over[r, 1]
+            pacc[j, 1] -= over[r, 2]
+            pacc[j, 2] += over[r, 3]
+            pacc[j, 3] += over[r, 4]
+            pacc[j, 4] += 1.0
     ncap = 0
     for ch in prange(nch):
         ncap += force_range(ch * n_el // nch, (ch + 1) * n_el // nch, P, tab, R,  # noqa: F821
                             st, scr, hit_j[ch], hit_d[ch])
     return ncap
-
-
-@njit(cache=True)
-def add_spilled(pacc, pnext, pover, pcount, nch, n_el):
-    """The spilled pairs of the half list's pairs stage added to their second elements' sums,
-    in chunk order (serial); returns 0, or the most spilled pairs of one chunk when they
-    overflowed ``pover`` (then the sums are cleared: the step is run again)."""
-    most = 0
-    for ch in range(nch):
-        most = max(most, pcount[ch])
-    if most > pover.shape[1]:
-        for i in range(n_el):
-            for k in range(5):
-                pacc[i, k] = 0.0
-                pnext[i, k] = 0.0
-        return most
-    for ch in range(nch):
-        for r in range(pcount[ch]):
-            j = int(pover[ch, r, 0])
-            pacc[j, 0] -= pover[ch, r, 1]
-            pacc[j, 1] -= pover[ch, r, 2]
-            pacc[j, 2] += pover[ch, r, 3]
-            pacc[j, 3] += pover[ch, r, 4]
-            pacc[j, 4] += 1.0
-    return 0
 
 
 def _late_range(lo, hi, P, tab, R, st):

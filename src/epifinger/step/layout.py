@@ -118,12 +118,10 @@ class Scratch(NamedTuple):
     sx: np.ndarray
     sy: np.ndarray
     # the half pair list (engine.pair_list = "half"; tiny with "full"): pacc, per element the
-    # pair sums (fx, fy, rx, ry, count) the pairs stage scatters from the element's own chunk,
-    # pnext those from the chunk before (both all zero between force passes); pover, per
-    # chunk the pairs whose second element lies beyond the next chunk (j, fx, fy, ux, uy),
-    # added after the stage in chunk order; pcount, their number
+    # pair sums (fx, fy, rx, ry, count) the pairs stage scatters (all zero between force
+    # passes); pover, per chunk the pairs whose second element lies beyond the next chunk
+    # (j, fx, fy, ux, uy), added after the stage in chunk order; pcount, their number
     pacc: np.ndarray
-    pnext: np.ndarray
     pover: np.ndarray
     pcount: np.ndarray
 
