@@ -81,7 +81,8 @@ def main(argv=None) -> int:
     print("run\t" + "\t".join(cols))
     for r in rows:
         print(r["run"] + "\t" + "\t".join(
-            f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+            f"{r.get(c, float('nan')):.3g}" if isinstance(r.get(c, float("nan")), float)
+        else str(r[c]) for c in cols))
     return 0
 
 
