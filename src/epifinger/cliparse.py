@@ -30,6 +30,17 @@ def set_command(name: str | None) -> None:
     _PROG[0] = f"epifinger {name}" if name else "epifinger"
 
 
+def run_command(parser, argv=None) -> int:
+    """Parse ``argv`` with ``parser`` and run the chosen subcommand's ``func`` under its name
+    (:func:`set_command`): the standalone entry points of a module's subcommands."""
+    args = parser.parse_args(argv)
+    set_command(args.command)
+    try:
+        return int(args.func(args))
+    finally:
+        set_command(None)
+
+
 def prog() -> str:
     """``epifinger CMD`` of the command running (``epifinger`` outside a command)."""
     return _PROG[0]

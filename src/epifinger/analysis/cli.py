@@ -358,14 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Standalone entry point with the analysis subcommands only."""
-    from ..cliparse import set_command
+    from ..cliparse import run_command
 
-    args = build_parser().parse_args(argv)
-    set_command(args.command)
-    try:
-        return int(args.func(args))
-    finally:
-        set_command(None)
+    return run_command(build_parser(), argv)
 
 
 if __name__ == "__main__":
