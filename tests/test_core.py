@@ -117,3 +117,53 @@ def test_a_core_with_daughters_born_inside_it_is_refused():
     with pytest.raises(ConfigError, match="cell.core"):
         config(cell={"core": "hard"})
     assert config(cell=CORE).cell.core == "linear"
+
+
+def _typed(cfg):
+    """The squeezed tissue with a few leaders and graded g set by hand (the same in every
+    config: the same seeds)."""
+    sim = _squeezed(cfg)
+    s = sim.state
+    n = s.n_cells
+    s.ctype[1:n:7] = 2  # leaders
+    s.g[: 2 * n] = np.repeat(np.random.default_rng(5).uniform(0.0, 1.0, n), 2)
+    sim.refresh()
+    sim.update_phenotypes(boundary=False, cable=False)
+    return sim
+
+
+def test_the_core_scaled_by_the_division_threshold():
+    """cell.core_scale = "division": a cell's core length is l_core R_div / R_div^0 (leader
+    1.8, graded 0.9 + 0.9 g), in the step and in the stress's force model alike."""
+    from epifinger.analysis.frame import frame_from_arrays
+    from epifinger.analysis.stress import ForceModel, interaction_forces
+
+    box = {"width": 12.0, "height": 12.0, "strip_height": 8.0}
+    fixed = config(box=box, cell=CORE)
+    scaled = config(box=box, cell={**CORE, "core_scale": "division"})
+    a, b = _typed(fixed), _typed(scaled)
+    s = b.state
+    n = s.n_cells
+    Fa, _, _ = _forces(a)
+    Fb, _, _ = _forces(b)
+    # by hand: the extra push k (l_c - l) - k (0.3 - l) on every cell shorter than l_c
+    gc = s.g[: 2 * n : 2]
+    r_div = np.where(s.ctype[:n] == 2, 1.8, 0.9) + 0.9 * gc
+    l_c = 0.3 * r_div / 0.9
+    l = s.clen[:n]
+    k = CORE["k_core"]
+    extra = k * np.clip(l_c - l, 0, None) - k * np.clip(0.3 - l, 0, None)
+    assert (extra > 1.0).sum() >= 10 and (s.ctype[:n] == 2).sum() >= 3
+    x = s.x[: 2 * n]
+    u = (x[1::2] - x[0::2]) / l[:, None]  # from element 2c to 2c + 1
+    dF = np.zeros((2 * n, 2))
+    dF[0::2] = -extra[:, None] * u
+    dF[1::2] = extra[:, None] * u
+    np.testing.assert_allclose(Fb - Fa, dF, rtol=1e-9, atol=1e-9)
+    # the stress's force model has the same core
+    fr = frame_from_arrays(x[0::2], x[1::2], 12.0, 12.0, cell_type=s.ctype[:n].copy(),
+                           g=s.g[: 2 * n].copy(), time=-1.0)
+    Ga = interaction_forces(fr, ForceModel.from_config(fixed))
+    Gb = interaction_forces(fr, ForceModel.from_config(scaled))
+    np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
+    assert scaled.cell.core_scale == "division" and config().cell.core_scale == "fixed"

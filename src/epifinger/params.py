@@ -241,6 +241,11 @@ class CellParams(_Section):
                       choices=("none", "linear"))
     l_core: float = param(0.3, "length below which the linear core pushes the two elements "
                           "apart", "l0", lo=0.0, lo_open=True)
+    core_scale: str = param("fixed", "the core length of a cell: fixed (l_core for every cell) "
+                            "or division (l_core times the cell's division threshold over "
+                            "R_div^0: a leader's core is twice a regular cell's, a graded "
+                            "follower's 1 + R_div_ext g / R_div^0 times)",
+                            choices=("fixed", "division"))
     k_core: float = param(100.0, "stiffness of the linear core (300 blew up the demo at run.dt = "
                           "0.0025)", "F0/l0", lo=0.0, lo_open=True)
 

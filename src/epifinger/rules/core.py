@@ -7,9 +7,16 @@ collapse.  This rule
 is the core made explicit, an option (``cell.core``):
 
 - ``"none"`` (default, the SI's model): no term acts; the step is bitwise that without the rule;
-- ``"linear"``: a cell shorter than ``cell.l_core`` adds a linear spring to its intracellular
-  force, potential U(l) = k_core (l_core - l)^2 / 2 for l < l_core (0 beyond), so the force on
-  element i is -k_core (l_core - l) u, with u the unit vector from i to its partner.
+- ``"linear"``: a cell shorter than its core length l_c adds a linear spring to its
+  intracellular force, potential U(l) = k_core (l_c - l)^2 / 2 for l < l_c (0 beyond), so the
+  force on element i is -k_core (l_c - l) u, with u the unit vector from i to its partner.
+
+The core length (``cell.core_scale``): ``"fixed"``, l_c = ``cell.l_core`` for every cell; or
+``"division"``, l_c = l_core R_div / R_div^0, the cell's division threshold (its type's plus
+the graded increment R_div_ext g, g the mean of its two elements) over the regular cell's.  The
+SI gives the leader and the graded followers their larger division thresholds to model their
+larger size; with ``"division"`` their core grows in proportion (a leader's is twice a regular
+cell's), so the graded pull toward the leader cannot press them below it.
 
 Force term (after the intracellular one): l is the cell pass's (or the division's)
 |x_p - x_i| (``st.clen``), u as in the intracellular term.  Parameters: :class:`CoreParams`.
@@ -24,7 +31,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..step.laws import core_force
+from ..step.laws import core_force, core_length
+from ..step.layout import REGULAR
 from ..step.terms import Rule
 
 
@@ -32,11 +40,13 @@ class CoreParams(NamedTuple):
     on: float      # 1.0 with cell.core = "linear", else 0.0
     l_core: float  # cell.l_core [l0]
     k_core: float  # cell.k_core [F0 / l0]
+    scaled: float  # 1.0 with cell.core_scale = "division", else 0.0
 
 
 def parameters(cfg) -> CoreParams:
     c = cfg.cell
-    return CoreParams(on=1.0 if c.core == "linear" else 0.0, l_core=c.l_core, k_core=c.k_core)
+    return CoreParams(on=1.0 if c.core == "linear" else 0.0, l_core=c.l_core, k_core=c.k_core,
+                      scaled=1.0 if c.core_scale == "division" else 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -45,7 +55,9 @@ def core_term(i, P, tab, st, own, sc, acc):
         return acc
     c = i >> 1
     l = st.clen[c]
-    if l >= own.l_core:
+    r_div = tab.R_div[st.ctype[c]] + P.R_div_ext * 0.5 * (st.g[2 * c] + st.g[2 * c + 1])
+    l_c = core_length(own.l_core, own.scaled > 0.5, r_div, tab.R_div[REGULAR])
+    if l >= l_c:
         return acc
     fx, fy, mx, my, rx, ry, n, ncap = acc
     x = st.x
@@ -56,7 +68,7 @@ def core_term(i, P, tab, st, own, sc, acc):
         dx -= lx * np.rint(dx / lx)
     dy = x[p, 1] - x[i, 1]
     inv_l = 1.0 / max(l, 1e-12)
-    f = core_force(l, own.l_core, own.k_core)  # > 0: apart
+    f = core_force(l, l_c, own.k_core)  # > 0: apart
     return (fx + (-f) * (dx * inv_l), fy + (-f) * (dy * inv_l), mx, my, rx, ry, n, ncap)
 
 

@@ -87,6 +87,14 @@ def core_force(l, l_core, k_core):
 
 
 @njit(cache=True, inline="always")
+def core_length(l_core, scaled, r_div, r_div0):
+    """A cell's core length: ``l_core``, or with ``scaled`` (cell.core_scale = "division")
+    ``l_core r_div / r_div0``, its division threshold r_div (type value plus the graded
+    increment) over the regular cell's r_div0: a leader (1.8 / 0.9) has twice the core."""
+    return l_core * (r_div / r_div0) if scaled else l_core
+
+
+@njit(cache=True, inline="always")
 def core_energy(l, l_core, k_core):
     """U(l) = k_core (l_core - l)^2 / 2 below l_core, 0 beyond: core_force = -dU/dl."""
     return 0.5 * k_core * (l_core - l) ** 2 if l < l_core else 0.0
