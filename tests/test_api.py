@@ -264,10 +264,13 @@ def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
         # the cell alone: its tag goes on through its divisions, and each row says so
         tr = traj.follow(10)
         assert tr.frame.tolist() == [0, 1, 2, 3] and (tr.tag == 10).all()
-        assert tr.divided.tolist() == [0, 1, 0, 1] and not tr.born.any()
+        assert tr.divided.tolist() == [False, True, False, True] and not tr.born.any()
+        assert tr.daughters.tolist() == [(), (12,), (), (14,)]
         assert "generation" not in tr
-        assert traj.follow(10, every=2).divided.tolist() == [0, 1]  # 12 born in (0, 2]
-        assert traj.follow(10, frames=[3]).divided.tolist() == [1]
+        assert traj.follow(10, every=2).daughters.tolist() == [(), (12,)]  # born in (0, 2]
+        assert traj.follow(10, every=2).divided.tolist() == [False, True]
+        assert traj.follow(10, frames=[3]).daughters.tolist() == [(14,)]
+        assert traj.follow(10, frames=[0, 3]).daughters.tolist() == [(), (12, 14)]
         assert traj.follow(12).born.tolist() == [True, False, False]
 
         # the line through the cell: itself and every descendant, not its sister's branch
@@ -276,8 +279,8 @@ def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
             (10,), (10, 12), (10, 12, 13), (10, 12, 14, 13)]
         assert dict(zip(tr.tag, tr.generation)) == {10: 0, 12: 1, 14: 1, 13: 2}
         assert tr[tr.born].tag.tolist() == [12, 13, 14]
-        assert tr[tr.divided > 0][["frame", "tag"]].values.tolist() == [[1, 10], [2, 12],
-                                                                         [3, 10]]
+        assert tr[tr.divided][["frame", "tag"]].values.tolist() == [[1, 10], [2, 12], [3, 10]]
+        assert tr[tr.divided].daughters.tolist() == [(12,), (13,), (14,)]
         # ... and its ancestors' track up to its birth
         tr = traj.follow(13, lineage=True)
         assert tr[["frame", "tag", "generation"]].values.tolist() == [
@@ -285,6 +288,58 @@ def test_lineage_parent_column_and_follow_through_divisions(tmp_path):
         assert tr.born.tolist() == [False, True, True, False]
         el = traj.follow(13, "element", lineage=True)
         assert len(el) == 8 and el.generation.tolist()[:2] == [-2, -2]
+
+
+def _dividing_frames():
+    """Cell 10 (length 1 l0 along x) drifts +0.05 l0 per frame and divides between frames 2
+    and 3 as the engine divides (step/division.py): it keeps its first element a and gets a new
+    one 0.4 l0 from it; the daughter 11 takes its second element b and a new one beside b."""
+    frames = []
+    for k in range(5):
+        a = np.array([[2.0 + 0.05 * k, 3.0]])
+        if k < 3:
+            p1, p2, tags, par = a, a + [1.0, 0.0], [10], [-1]
+            bs = []
+        else:
+            p1 = np.vstack([a, a + [1.0, 0.0]])
+            p2 = p1 + [0.4, 0.0]
+            tags, par, bs = [10, 11], [-1, 10], ([(10, 11)] if k == 3 else [])
+        fr = frame_from_arrays(p1, p2, 20.0, 10.0, time=float(k), step=10 * k, cell_id=tags,
+                               parent=par, divisions=np.full((len(bs), 2), 2.6))
+        fr.division_mother[:] = [m for m, _ in bs]
+        fr.division_daughter[:] = [d for _, d in bs]
+        frames.append(fr)
+    return frames
+
+
+def test_follow_marks_the_half_cell_jump_of_a_division(tmp_path):
+    """The followed centre jumps by about half the mother's length where the cell divides:
+    every such jump of the track is on a ``divided`` row naming the new daughter, and leaving
+    the ``divided`` rows out of the steps leaves the cell's own drift only."""
+    path = write_trajectory(tmp_path / "div.gsd", _dividing_frames())
+    with epifinger.open(path) as traj:
+        tr = traj.follow(10)
+        assert (tr.tag == 10).all() and tr.frame.tolist() == [0, 1, 2, 3, 4]
+        step = np.hypot(tr.x.diff(), tr.y.diff()).to_numpy()
+        jumps = np.flatnonzero(step > 0.2)
+        assert jumps.tolist() == [3]  # 2.55 + 0.5 -> 2.6 + 0.2: 0.25 l0 back
+        assert step[3] == pytest.approx(0.25, abs=1e-6)
+        # the jump is marked, with the tag of the daughter that left
+        assert tr.divided.dtype == bool and tr.divided.tolist() == [False] * 3 + [True, False]
+        assert tr.divided.to_numpy()[jumps].all()
+        assert tr.daughters.tolist() == [(), (), (), (11,), ()]
+        # without the divided rows the track is the drift alone
+        dx = tr.x.diff().where(~tr.divided).dropna().to_numpy()
+        assert dx == pytest.approx([0.05, 0.05, 0.05], abs=1e-6)
+        # the daughter's own track starts there, born
+        d = traj.follow(11)
+        assert d.frame.tolist() == [3, 4] and d.born.tolist() == [True, False]
+        assert not d.divided.any()
+        # the same marks per element and in the line through the cell
+        el = traj.follow(10, "element")
+        assert el[el.divided].frame.tolist() == [3, 3]
+        ln = traj.follow(10, lineage=True)
+        assert ln[ln.divided][["frame", "tag"]].values.tolist() == [[3, 10]]
 
 
 def test_the_reported_g_of_a_leader_is_one_and_the_state_keeps_zero(tmp_path):

@@ -210,8 +210,11 @@ class Trajectory:
         Returns
         -------
         pandas.DataFrame
-            The rows in every frame where they exist, with ``frame``, ``born`` and
-            ``divided`` columns (:func:`epifinger.analysis.series.follow_cell`).
+            The rows in every frame where they exist, with ``frame``, ``born``, ``divided``
+            and ``daughters`` columns (:func:`epifinger.analysis.series.follow_cell`). The tag
+            stays with the daughter holding the mother's first element, so the centre jumps
+            by about half the mother's length on a ``divided`` row: leave those rows out of
+            displacements.
 
         Raises
         ------

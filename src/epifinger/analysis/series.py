@@ -40,8 +40,11 @@ Columns, in simulation units (l0, t0, F0) and simulation coordinates (the bottom
 
 - ``born``: the cell was born (by the division of ``parent``) since the previous frame used
   (for the first frame used, since the frame before it);
-- ``divided``: how many daughters the cell had over the same interval (0 or 1 unless the
-  interval is long);
+- ``divided``: the cell divided over the same interval (a bool). The tag stays with the daughter
+  that holds the mother's first element, whose centre is then about half the mother's length
+  from the mother's: the track's step into a ``divided`` row is that jump, not a motion;
+- ``daughters``: the tags of the daughters born to the cell over that interval (a tuple, in
+  birth order; empty where ``divided`` is False; more than one only if the interval is long);
 - ``generation`` (with ``lineage=True``): divisions between this cell and the one followed: 0
   the cell, 1 its daughters, 2 their daughters, ..., -1 its mother, -2 her mother, ...
 
@@ -257,8 +260,15 @@ def follow_cell(traj, tag: int, per: str = "cell", *, every: int = 1,
     The row order of cells changes between frames (spatial sorting); the tag
     (``log/particles/cell``) does not. A cell that divides keeps its tag with the daughter that
     holds its first element; the other daughter gets a new tag and the cell's tag as its
-    ``parent``. So the track of a tag goes on through its divisions: the row after each one
-    says so (``divided``), and the new daughter's own track starts there (``born``).
+    ``parent``. So the track of a tag goes on through its divisions, following that daughter:
+    the row after each one says so (``divided`` True, ``daughters`` the new daughters' tags),
+    and the new daughter's own track starts there (``born``).
+
+    At a division the followed centre jumps: the mother's centre is the midpoint of her two
+    elements, the daughter's the midpoint of her first element and a new element placed near
+    it, about half the mother's length l away (so the jump is about l / 2, up to half a cell).
+    The jump is in the track, marked, not smoothed away: leave the ``divided`` rows out of a
+    displacement, e.g. ``df.x.diff().where(~df.divided)``, or split the track there.
 
     With ``lineage=True`` the table holds the whole line through the cell, as one follows a
     cell through a movie: the track of its mother up to the cell's birth, of her mother up to
@@ -288,7 +298,8 @@ def follow_cell(traj, tag: int, per: str = "cell", *, every: int = 1,
         The rows of :func:`frame_dataframe` of the cell (or its line) in every frame where it
         exists, with a ``frame`` column in front, in frame order (within a frame by
         generation, then tag), and the columns ``born`` (the cell was born since the previous
-        frame used), ``divided`` (its daughters born since the previous frame used) and, with
+        frame used), ``divided`` (it divided since the previous frame used: its centre jumped,
+        above), ``daughters`` (the tags of the daughters born since then, a tuple) and, with
         ``lineage``, ``generation``.  For the first frame used, "since the previous frame"
         means since the frame before it in the trajectory.
 
@@ -315,7 +326,8 @@ def follow_cell(traj, tag: int, per: str = "cell", *, every: int = 1,
         for t, p in zip(tree.tag.tolist(), tree.parent.tolist()):  # mothers come first
             if p in members and members[p][0] >= 0 and t not in members:
                 members[t] = (members[p][0] + 1, None)
-    births = tree.loc[tree.born, ["parent", "first_frame"]]
+    births = tree.loc[tree.born, ["tag", "parent", "first_frame"]].sort_values(
+        ["first_frame", "tag"], kind="stable")  # in birth order
     born_at = pd.Series(tree.first_frame.where(tree.born, -1).to_numpy(), index=tree.tag)
     idx = _frame_indices(traj, every, frames)
     used = sorted(set(idx))
@@ -333,7 +345,12 @@ def follow_cell(traj, tag: int, per: str = "cell", *, every: int = 1,
         b = df.tag.map(born_at).fillna(-1).to_numpy()
         df["born"] = (b > lo) & (b <= k)
         new = births[(births.first_frame > lo) & (births.first_frame <= k)]
-        df["divided"] = df.tag.map(new.parent.value_counts()).fillna(0).astype(np.int64)
+        kids: dict = {}
+        for t, p in zip(new.tag.tolist(), new.parent.tolist()):
+            kids.setdefault(p, []).append(t)
+        daughters = [tuple(kids.get(t, ())) for t in df.tag.tolist()]
+        df["divided"] = np.array([len(d) > 0 for d in daughters], bool)
+        df["daughters"] = daughters
         if lineage:
             df["generation"] = df.tag.map({t: g for t, (g, _) in members.items()}).astype(
                 np.int64)
