@@ -11,9 +11,9 @@ __all__ = ["demo", "snapshot"]
 
 
 def snapshot(run_dir: str | Path, path: str | Path | None = None, frame: int = -1) -> Path:
-    """A PNG of one trajectory frame: elements coloured by cell type, motile fronts marked,
-    the leaders on top, with a legend and the time as ``t = 60 t0``
-    (:func:`epifinger.render.figures.plot_snapshot`)."""
+    """A PNG of one trajectory frame: elements coloured by cell type, motile fronts ringed,
+    the leaders on top, cropped to the tissue, with a legend under it and the time as
+    ``t = 60 t0`` (:func:`epifinger.render.figures.plot_snapshot`)."""
     from .analysis.frames import open_trajectory
     from .render.figures import plot_snapshot  # (first: it selects the Agg backend)
 
@@ -23,8 +23,7 @@ def snapshot(run_dir: str | Path, path: str | Path | None = None, frame: int = -
     path = Path(path) if path else run_dir / "snapshot.png"
     with open_trajectory(run_dir / "trajectory.gsd") as t:
         fr = t[frame]
-    _, ax = plt.subplots(figsize=(8, 8 * fr.Ly / fr.Lx))
-    plot_snapshot(fr, ax)
+    ax = plot_snapshot(fr)  # sized for the tissue's window, the legend under it
     ax.figure.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(ax.figure)
     return path

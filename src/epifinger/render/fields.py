@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from ..analysis.fields import UNITS, Fields  # noqa: E402
 from ..analysis.frames import Frame  # noqa: E402
 from ..analysis.voronoi import voronoi  # noqa: E402
-from .figures import _nice  # noqa: E402  (the round arrow length of every key)
+from .figures import _legend_outside, _nice, resolve_extent  # noqa: E402
 from .movie import type_handles, voronoi_rgb  # noqa: E402
 
 __all__ = ["plot_fields"]
@@ -35,12 +35,11 @@ def _arrows(ax, f: Fields, u, v, unit: str, color: str):
 
 def plot_fields(frame: Frame, f: Fields, extent=None, *, d_max: float = 0.75):
     """Two panels: velocity arrows over the Voronoi picture, traction stress |T| as a colour map
-    with its arrows.  ``extent`` (x0, x1, y0, y1) [l0] zooms both (default: the box up to the
-    tissue's top).  Returns the Figure."""
-    if extent is None:
-        top = float(np.nanmax(frame.pos[:, 1])) if frame.n_elements else frame.Ly
-        extent = (0.0, frame.Lx, 0.0, min(frame.Ly, top + 2.0))
-    x0, x1, y0, y1 = extent
+    with its arrows.  ``extent`` (x0, x1, y0, y1) [l0] zooms both (default: the tissue and 2 l0
+    around it, :func:`~epifinger.render.figures.tissue_extent`; ``"box"``: the whole box).  The
+    cell types' legend is under the first panel, outside the picture, so it hides no cell.
+    Returns the Figure."""
+    x0, x1, y0, y1 = extent = resolve_extent(frame, extent)
     aspect = (y1 - y0) / max(x1 - x0, 1e-9)
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 2 * 7.5 * aspect * 0.75 + 1.6),
                              constrained_layout=True)
@@ -53,7 +52,8 @@ def plot_fields(frame: Frame, f: Fields, extent=None, *, d_max: float = 0.75):
     _arrows(ax, f, f.vx, f.vy, UNITS["vx"], "k")
     ax.set_title(f"t = {f.time:g} t0: velocity ({wlabel}), {f.grid:g} l0 boxes", fontsize=9,
                  loc="left")
-    ax.legend(handles=type_handles(), loc="upper left", fontsize=7, framealpha=0.8)
+    # under the axes: over the tissue it would hide the fingers' tips
+    _legend_outside(ax, type_handles())
     # (b) traction stress
     ax = axes[1]
     mesh = ax.pcolormesh(f.x, f.y, np.where(f.count > 0, f.traction, np.nan), cmap="magma_r",

@@ -82,6 +82,8 @@ __all__ = [
     "plot_division_map",
     "division_histogram",
     "picture_resolution",
+    "tissue_extent",
+    "resolve_extent",
     "finger_window",
     "make_figures",
     "render_figures",
@@ -193,6 +195,52 @@ def _wall_margins(ax, Lx: float, margin: float, periodic: bool):
 
 
 # --------------------------------------------------------------------------------------------
+# the window of a picture
+
+#: l0 of empty space the pictures keep around the tissue (:func:`tissue_extent`)
+TISSUE_MARGIN = 2.0
+
+
+def tissue_extent(frame: Frame, margin: float = TISSUE_MARGIN) -> tuple[float, float, float, float]:
+    """The window (x0, x1, y0, y1) [l0] of the tissue: its elements' extent plus ``margin``.
+
+    Clipped to the box; the box itself for a frame without elements. The box is much taller
+    than the tissue (the open space the fingers grow into), so a picture of the whole box is
+    mostly empty: the pictures show this window unless told ``extent="box"``.
+    """
+    if not frame.n_elements:
+        return (0.0, float(frame.Lx), 0.0, float(frame.Ly))
+    lo = np.nanmin(frame.pos, axis=0) - margin
+    hi = np.nanmax(frame.pos, axis=0) + margin
+    if frame.periodic_x:
+        lo[0], hi[0] = 0.0, frame.Lx
+    return (float(max(0.0, lo[0])), float(min(frame.Lx, hi[0])),
+            float(max(0.0, lo[1])), float(min(frame.Ly, hi[1])))
+
+
+def resolve_extent(frame: Frame, extent) -> tuple[float, float, float, float]:
+    """A picture's window: ``None`` the tissue (:func:`tissue_extent`), ``"box"`` the whole
+    box, else ``extent`` (x0, x1, y0, y1) [l0] as it is."""
+    if extent is None:
+        return tissue_extent(frame)
+    if isinstance(extent, str):
+        if extent != "box":
+            raise ValueError(f"extent={extent!r}: None (the tissue), 'box' or (x0, x1, y0, y1)")
+        return (0.0, float(frame.Lx), 0.0, float(frame.Ly))
+    x0, x1, y0, y1 = (float(v) for v in extent)
+    return (x0, x1, y0, y1)
+
+
+def _figsize(extent, width: float = 7.0, extra: float = 1.2) -> tuple[float, float]:
+    """A figure ``width`` inches wide for a picture of ``extent`` at equal aspect: the picture
+    about ``width`` less 0.8 inches (the y label) wide, ``extra`` inches for the title, the x
+    label and a legend of one or two rows under it."""
+    w, h = extent[1] - extent[0], extent[3] - extent[2]
+    aspect = float(np.clip(h / w if w > 0 else 1.0, 0.2, 2.0))
+    return (width, (width - 0.8) * aspect + extra)
+
+
+# --------------------------------------------------------------------------------------------
 # Voronoi pictures
 
 
@@ -282,14 +330,16 @@ def plot_voronoi(
     color : {"type", "speed", "traction", "g"}
         As :func:`~epifinger.render.movie.voronoi_rgb`; ``type`` gets a legend, the others a
         colour bar with their unit.
-    extent : (x0, x1, y0, y1), optional
-        The window [l0] (default: the box, or the rows of ``vimg``).
+    extent : (x0, x1, y0, y1) or "box", optional
+        The window [l0] (default: the tissue and 2 l0 around it, :func:`tissue_extent`;
+        ``"box"``: the whole box).
     d_max : float
         D_max [l0] of the picture (the run's ``analysis.D_max``).
     resolution : float, optional
         Pixel size [l0] of the picture (default: :func:`picture_resolution` of the window).
     """
-    ax = _ax(ax, (7, 4))
+    extent = resolve_extent(frame, extent)
+    ax = _ax(ax, _figsize(extent))
     handles = _draw_voronoi(ax, frame, vimg, color, extent, d_max, resolution)
     if handles:
         _legend_outside(ax, handles)
@@ -443,17 +493,27 @@ def plot_voronoi_finger(fa: FrontAnalysis, extent=None, ax=None, *,
 # regular cells (the picture's pale colours vanish as dots on white)
 _SNAP_REGULAR = "#a8895c"
 _SNAP_FRONT = "k"
+#: the motile fronts' marks on the snapshot: thin open rings, a little larger than an element's
+#: dot, so the element under a ring keeps its colour (half the elements of a moving sheet are
+#: fronts: filled dots would hide the sheet)
+SNAP_FRONT_SIZE = 7.0
+SNAP_FRONT_LW = 0.3
 
 
-def plot_snapshot(frame: Frame, ax=None):
-    """Every element coloured by its cell's type, motile fronts marked, each cell's link drawn.
+def plot_snapshot(frame: Frame, ax=None, *, extent=None):
+    """Every element coloured by its cell's type, each cell's link drawn, motile fronts ringed.
 
-    The leaders' elements are drawn last and larger (zorder above the front markers), so a
-    leader is seen even where its element is a motile front. Used for ``snapshot.png``.
+    A motile cell's front element gets a thin open ring (:data:`SNAP_FRONT_SIZE`,
+    :data:`SNAP_FRONT_LW`) around its dot, which keeps its colour. The leaders' elements are
+    drawn last and larger (zorder above the front rings), so a leader is seen even where its
+    element is a motile front. ``extent`` (x0, x1, y0, y1) [l0]: the window (default: the
+    tissue and 2 l0 around it, :func:`tissue_extent`; ``"box"``: the whole box); the legend
+    sits under the axes. Used for ``snapshot.png``.
     """
     from matplotlib.collections import LineCollection
 
-    ax = _ax(ax, (8, 8 * frame.Ly / frame.Lx))
+    extent = resolve_extent(frame, extent)
+    ax = _ax(ax, _figsize(extent, 8.0, 1.3))
     p1, p2 = frame.p1, frame.p2
     ax.add_collection(LineCollection(np.stack([p1, p2], axis=1), colors="0.7", lw=0.6,
                                      zorder=1))
@@ -464,7 +524,8 @@ def plot_snapshot(frame: Frame, ax=None):
     bnd = t == TYPE_BOUNDARY
     ax.scatter(x[bnd], y[bnd], s=6, c=[BOUNDARY_RGB / 255.0], lw=0, zorder=2, gid="boundary")
     front = np.asarray(frame.front_element, bool)
-    ax.scatter(x[front], y[front], s=6, c=_SNAP_FRONT, lw=0, zorder=3, gid="front")
+    ax.scatter(x[front], y[front], s=SNAP_FRONT_SIZE, facecolors="none", edgecolors=_SNAP_FRONT,
+               linewidths=SNAP_FRONT_LW, zorder=3, gid="front")
     lead = t == TYPE_LEADER
     ax.scatter(x[lead], y[lead], s=22, c=[LEADER_RGB / 255.0], edgecolors="k", linewidths=0.5,
                zorder=4, gid="leader")
@@ -474,13 +535,12 @@ def plot_snapshot(frame: Frame, ax=None):
                label="boundary cell element"),
         Line2D([], [], ls="", marker="o", ms=5, mfc=LEADER_RGB / 255.0, mec="k", mew=0.5,
                label="leader cell element (drawn on top)"),
-        Line2D([], [], ls="", marker="o", ms=3.5, color=_SNAP_FRONT,
-               label="front element of a motile cell"),
+        Line2D([], [], ls="", marker="o", ms=4, mfc="none", mec=_SNAP_FRONT, mew=0.6,
+               label="front element of a motile cell (ring)"),
         Line2D([], [], color="0.7", lw=0.8, label="cell (its two elements)"),
     ]
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
-    ax.set(xlim=(0, frame.Lx), ylim=(0, frame.Ly), aspect="equal", xlabel="x [l0]",
-           ylabel="y [l0]")
+    _legend_outside(ax, handles)
+    ax.set(xlim=extent[:2], ylim=extent[2:], aspect="equal", xlabel="x [l0]", ylabel="y [l0]")
     ax.set_title(f"{time_label(frame.time)}, {frame.n_cells} cells")
     return ax
 
