@@ -1,5 +1,5 @@
-"""The longest finger of each run over time, as a Markdown table (docs/VALIDATION.md, "Why C3
-fails"): a finger is a bump of the front that holds or held a leader (``analyze_front`` with the
+"""The longest finger of each run over time, as a Markdown table (CHANGELOG.md, the history of
+the validation, "Why C3 fails"): a finger is a bump of the front that holds or held a leader (``analyze_front`` with the
 leader history), measured every ``--every`` t0 and at ``--until``; the last column gives its
 length x width then.
 
