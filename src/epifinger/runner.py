@@ -31,7 +31,7 @@ from . import __version__
 from .engine import Simulation, SimulationError, check_threads, division_probability
 from .io.checkpoint import checkpoint_path, load_state, save_state
 from .io.config import load_toml, to_toml
-from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after
+from .io.trajectory import TrajectoryWriter, make_frame, set_times, truncate_after, wall_log
 from .outdir import OutputRefused, Replacement, check_output
 from .params import Config, ConfigError, check_preparation
 from .protocols import initial_state, remove_overlaps
@@ -207,9 +207,10 @@ class _Driver:
             tags = set(self.meta.get("detached_leaders", []))
             tags |= detached_leaders(s.state, self.cfg)
             self.meta["detached_leaders"] = sorted(tags)
-        b = self.cfg.box
+        b, w = self.cfg.box, self.cfg.wall
+        walls = wall_log(b.width, b.strip_height, b.periodic_x, s.wall_top, w.range, w.stiffness)
         self.writer.write(make_frame(s.state, (b.width, b.height), self.time(),
-                                     s.pop_divisions(), b.periodic_x))
+                                     s.pop_divisions(), b.periodic_x, walls))
 
     def checkpoint(self, reason: str = "running") -> None:
         self.meta["rng"] = _rng_state(self.sim.rng)

@@ -13,6 +13,10 @@ at the origin): simulation coordinates are ``position + box / 2``.  The schema (
   float32 (N, 2) with T = xi v - m, ``log/particles/g`` float32 (1 for a leader's elements);
 - ``log/time`` float64 (t0 since release, negative before), ``log/divisions`` float32 (K, 2),
   ``log/divisions/mother`` and ``log/divisions/daughter`` int32 (K), ``log/periodic_x`` uint8;
+- ``log/walls/sides`` uint8 (4), ``log/walls/position`` float64 (4), ``log/walls/range``,
+  ``log/walls/stiffness`` float64 (1), ``log/walls/pbc`` uint8 (3) (:func:`wall_log`): the walls
+  of the frame, since ``configuration/box`` is periodic in every direction for every GSD reader
+  (HOOMD's convention; OVITO's importer sets its cell periodic in x, y and z);
 - ``bonds/N``, ``bonds/types`` = ["cable"], ``bonds/typeid``, ``bonds/group`` (M, 2) uint32:
   the cable's links as element index pairs (i < k), so OVITO draws them.
 """
@@ -29,11 +33,69 @@ import numpy as np
 from ..params import ConfigError
 from ..state import DL_WIDTH, LEADER, TYPE_NAMES, State
 
-__all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps", "set_times"]
+__all__ = ["make_frame", "TrajectoryWriter", "truncate_after", "frame_steps", "set_times",
+           "wall_log", "read_walls", "WALL_SIDES"]
+
+#: the order of the sides in ``log/walls/sides`` and ``log/walls/position``
+WALL_SIDES = ("left", "right", "bottom", "top")
+
+
+def wall_log(width: float, strip_height: float, periodic_x: bool, wall_top: bool,
+             wall_range: float, wall_stiffness: float) -> dict[str, np.ndarray]:
+    """The ``log/walls/*`` chunks of a frame (docs/OUTPUT.md), in simulation coordinates.
+
+    Parameters
+    ----------
+    width, strip_height : float
+        ``box.width`` and ``box.strip_height`` [l0].
+    periodic_x : bool
+        ``box.periodic_x``: no side walls.
+    wall_top : bool
+        The upper wall stands in this frame (the preparation; it is removed at the release).
+    wall_range, wall_stiffness : float
+        ``wall.range`` [l0] and ``wall.stiffness`` [F0/l0].
+
+    Returns
+    -------
+    dict
+        ``walls/sides`` uint8 (4): 1 where a wall stands, in the order :data:`WALL_SIDES`;
+        ``walls/position`` float64 (4): x of the left and right walls, y of the bottom and upper
+        walls [l0, simulation coordinates: subtract box/2 for the GSD positions], nan where no
+        wall stands; ``walls/range`` and ``walls/stiffness`` float64 (1); ``walls/pbc`` uint8
+        (3): the periodic flags of x, y, z the box really has (x with ``box.periodic_x``
+        only; y never: the bottom is a wall and the run stops when an element leaves through
+        the top; z is not a direction of the 2-D model).
+    """
+    side = 0.0 if periodic_x else 1.0
+    sides = np.array([side, side, 1.0, 1.0 if wall_top else 0.0])
+    pos = np.array([0.0, width, 0.0, strip_height], np.float64)
+    pos[sides == 0] = np.nan
+    return {
+        "walls/sides": sides.astype(np.uint8),
+        "walls/position": pos,
+        "walls/range": np.array([wall_range], np.float64),
+        "walls/stiffness": np.array([wall_stiffness], np.float64),
+        "walls/pbc": np.array([1 if periodic_x else 0, 0, 0], np.uint8),
+    }
+
+
+def read_walls(frame: gsd.hoomd.Frame) -> dict | None:
+    """The walls of a GSD frame as ``{"left": x or None, "right": ..., "bottom": y, "top": y
+    or None, "range": ..., "stiffness": ..., "pbc": (bool, bool, bool)}`` (simulation
+    coordinates [l0]); None for a file written before ``log/walls`` was."""
+    if "walls/sides" not in frame.log:
+        return None
+    sides = np.asarray(frame.log["walls/sides"]).reshape(-1)
+    pos = np.asarray(frame.log["walls/position"], np.float64).reshape(-1)
+    out: dict = {k: (float(pos[i]) if sides[i] else None) for i, k in enumerate(WALL_SIDES)}
+    out["range"] = float(np.asarray(frame.log["walls/range"]).reshape(-1)[0])
+    out["stiffness"] = float(np.asarray(frame.log["walls/stiffness"]).reshape(-1)[0])
+    out["pbc"] = tuple(bool(v) for v in np.asarray(frame.log["walls/pbc"]).reshape(-1))
+    return out
 
 
 def make_frame(state: State, box: tuple[float, float], time: float, divisions: np.ndarray,
-               periodic_x: bool) -> gsd.hoomd.Frame:
+               periodic_x: bool, walls: dict[str, np.ndarray] | None = None) -> gsd.hoomd.Frame:
     """A GSD frame of the live state.
 
     Parameters
@@ -50,6 +112,8 @@ def make_frame(state: State, box: tuple[float, float], time: float, divisions: n
         daughter's tag; with two columns (centres only) the tags are written as -1.
     periodic_x : bool
         Periodic sides.
+    walls : dict, optional
+        The frame's ``log/walls/*`` chunks (:func:`wall_log`); the runner always passes them.
 
     Returns
     -------
@@ -95,6 +159,8 @@ def make_frame(state: State, box: tuple[float, float], time: float, divisions: n
     f.log["divisions/mother"] = tags[:, 0].astype(np.int32)
     f.log["divisions/daughter"] = tags[:, 1].astype(np.int32)
     f.log["periodic_x"] = np.array([1 if periodic_x else 0], np.uint8)
+    for key, value in (walls or {}).items():
+        f.log[key] = value
     bonds = cable_bonds(state)
     f.bonds.N = len(bonds)
     f.bonds.types = ["cable"]
