@@ -476,6 +476,7 @@ def test_kill9_of_a_run_with_phenotypes_resumes_bitwise_after_and_before_its_eve
     assert json.loads((ref / "summary.json").read_text())["phenotype"]["leaders_removed"] >= 1
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 def test_one_thread_equals_two_threads_bitwise_with_every_phenotype_rule():
     from epifinger.engine import SERIAL_BELOW
     from epifinger.state import I_NLINKS, I_SELECTED
