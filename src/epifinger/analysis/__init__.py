@@ -1,8 +1,10 @@
 """Analysis of trajectories: generalized Voronoi picture, front and fingers, profiles, claims.
 
-Reads ``trajectory.gsd`` files (or arrays) only; never imports the engine, but for
-:mod:`.stress`, which evaluates the model's force laws (``step/laws.py``) with the engine's
-type tables (``engine.build_parameters``, imported when a ``ForceModel`` is made).
+What one frame yields is measured in :mod:`.measure` (:class:`FrameMeasures`); the thresholds
+of the claims are :mod:`.criteria`'s.  Reads ``trajectory.gsd`` files (or arrays) only; never
+imports the engine, but for :mod:`.stress`, which evaluates the model's force laws
+(``step/laws.py``) with the engine's type tables (``engine.build_parameters``, imported when a
+``ForceModel`` is made).
 
 ``ANALYSIS_VERSION`` counts changes of what the analysis measures (a definition of the front,
 the fingers or a profile, not a refactoring): measurements cached on disk (the claims report's
@@ -19,6 +21,7 @@ from .frames import (
     write_trajectory,
 )
 from .front import FrontAnalysis, Finger, analyze_front
+from .measure import FrameMeasures
 from .voronoi import VoronoiImage, voronoi, voronoi_arrays
 from .window import DEFAULT_WINDOW, windowed_frame
 
@@ -43,4 +46,5 @@ __all__ = [
     "FrontAnalysis",
     "Finger",
     "analyze_front",
+    "FrameMeasures",
 ]

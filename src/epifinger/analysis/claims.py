@@ -1,14 +1,28 @@
 """Every quantity of ``docs/CLAIMS.md`` as a named function, with the definitions there.
 
 Each function computes one number (or a small dict) for one run or one frame; the thresholds of
-the claims are quoted in the docstrings but not applied here, except by the ``passes_*`` helpers
-for the single-run criteria. Statistics over seeds (median, IQR) belong to the sweep layer.
+the claims live in :mod:`.criteria` (each once) and are applied here only by the ``passes_*``
+helpers for the single-run criteria. Statistics over seeds (median, IQR) belong to the sweep
+layer.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .criteria import (
+    C5_SPEARMAN,
+    C5_TIP_BASE_RATIO,
+    C6_F30,
+    C7_D_MIN,
+    C7_MID,
+    C7_REST_FROM,
+    C7_TIP_OVER_REST,
+    C8_CENTRE_S,
+    C8_EDGE_OVER_CENTRE,
+    C8_EDGE_S,
+    C11_DEPTH,
+)
 from .frame import _typeid_cells
 from .frames import Frame, Trajectory
 from .front import FrontAnalysis, Finger, analyze_front, front_roughness, sheet_front
@@ -54,7 +68,7 @@ __all__ = [
 
 
 def finger_length(finger: Finger) -> float:
-    """L_f = y_tip - y_b [l0] (C1: >= 10 l0 at t = 610)."""
+    """L_f = y_tip - y_b [l0] (C1: >= ``criteria.C1_LENGTH`` at t_main)."""
     return float(finger.length)
 
 
@@ -64,7 +78,7 @@ def finger_width(finger: Finger) -> float:
 
 
 def finger_aspect(finger: Finger) -> float:
-    """L_f / W_f (C1: >= 1.5)."""
+    """L_f / W_f (C1: >= ``criteria.C1_ASPECT``)."""
     return float(finger.aspect)
 
 
@@ -89,7 +103,8 @@ def _nonempty(p: Profile):
 
 
 def speed_spearman(profile: Profile) -> float:
-    """Spearman rho between the binned speed and d (C5: <= -0.7). Uses non-empty bins."""
+    """Spearman rho between the binned speed and d (C5: <= ``criteria.C5_SPEARMAN``). Uses
+    non-empty bins."""
     d, v = _nonempty(profile)
     if d.size < 3 or np.ptp(v) == 0:  # a constant profile has no rank correlation
         return float("nan")
@@ -99,7 +114,7 @@ def speed_spearman(profile: Profile) -> float:
 
 
 def tip_base_speed_ratio(profile: Profile) -> float:
-    """Speed in the tip bin over speed in the base bin (C5: >= 2)."""
+    """Speed in the tip bin over speed in the base bin (C5: >= ``criteria.C5_TIP_BASE_RATIO``)."""
     return float(profile.mean[0] / profile.mean[-1]) if profile.mean[-1] > 0 else float("nan")
 
 
@@ -112,15 +127,15 @@ def T_l_tip_metrics(profile: Profile) -> dict:
     """C7 numbers from a T_l(d) profile.
 
     ``tip`` (the d in [0, 0.1] bin), ``tip_is_max``, ``tip_over_rest`` (tip / max |T_l| over
-    d >= 0.2), ``mid_mean`` (mean over bin centres in [0.3, 0.8]), ``d_min`` (centre of the
-    minimum bin).
+    d >= 0.2, ``criteria.C7_REST_FROM``), ``mid_mean`` (mean over bin centres in [0.3, 0.8],
+    ``criteria.C7_MID``), ``d_min`` (centre of the minimum bin).
     """
     c, m = profile.centres, profile.mean
     tip = float(m[0])
     finite = np.isfinite(m)
-    rest = finite & (c >= 0.2)
+    rest = finite & (c >= C7_REST_FROM)
     rest_max = float(np.max(np.abs(m[rest]))) if rest.any() else float("nan")
-    mid = finite & (c >= 0.3) & (c <= 0.8)
+    mid = finite & (c >= C7_MID[0]) & (c <= C7_MID[1])
     mm = np.where(finite, m, np.inf)
     return {
         "tip": tip,
@@ -143,8 +158,9 @@ def _tin(frame, finger, vimg, n_bins=10):
     return traction_transverse(frame, finger, vimg, n_bins)[1]
 
 
-def T_in_edge(frame: Frame, finger: Finger, vimg: VoronoiImage, s_min: float = 0.4) -> float:
-    """Mean T_in [F0] over elements with |s| >= 0.4 (C4c, C8: > 0)."""
+def T_in_edge(frame: Frame, finger: Finger, vimg: VoronoiImage, s_min: float = C8_EDGE_S
+              ) -> float:
+    """Mean T_in [F0] over elements with |s| >= ``s_min`` (0.4; C4c, C8: > 0)."""
     from .profiles import finger_coordinates
 
     fc = finger_coordinates(frame, finger, vimg)
@@ -153,8 +169,9 @@ def T_in_edge(frame: Frame, finger: Finger, vimg: VoronoiImage, s_min: float = 0
     return float(tin[sel].mean()) if sel.any() else float("nan")
 
 
-def T_in_centre(frame: Frame, finger: Finger, vimg: VoronoiImage, s_max: float = 0.1) -> float:
-    """Mean T_in [F0] over elements with |s| <= 0.1 (C8: edge mean >= 2x this)."""
+def T_in_centre(frame: Frame, finger: Finger, vimg: VoronoiImage, s_max: float = C8_CENTRE_S
+                ) -> float:
+    """Mean T_in [F0] over elements with |s| <= ``s_max`` (0.1; C8: edge mean >= 2x this)."""
     from .profiles import finger_coordinates
 
     fc = finger_coordinates(frame, finger, vimg)
@@ -217,14 +234,16 @@ def leader_divisions(traj: Trajectory, upto: int | None = None) -> int:
 
 
 def leader_demotions(traj: Trajectory, t_range=None) -> int:
-    """Number of leader demotions (C1: <= 2 per finger; C3: rate >= 3x the full model's)."""
+    """Number of leader demotions (C1: at most ``criteria.C1_DEMOTIONS_PER_FINGER`` per finger;
+    C3: a rate >= ``criteria.C3_DEMOTION_RATIO`` x the full model's)."""
     return len(leader_events(traj, t_range)["demotions"])
 
 
 def division_depth_fraction(
-    traj: Trajectory, depth: float = 5.0, every: int = 1, t_range=None, **front_kw
+    traj: Trajectory, depth: float = C11_DEPTH, every: int = 1, t_range=None, **front_kw
 ) -> dict:
-    """Fraction of divisions lying more than ``depth`` (5 l0) below h(x) (C11: >= 0.7).
+    """Fraction of divisions lying more than ``depth`` (5 l0) below h(x) (C11: >=
+    ``criteria.C11_FRACTION``).
 
     Divisions logged with frame k are measured against the front of frame k (per pixel column of
     the sheet body). Returns ``fraction``, ``n`` (divisions with a front above them) and
@@ -248,7 +267,8 @@ def division_depth_fraction(
 def tip_speed_ratio(
     traj: Trajectory, t0: float = 300.0, t1: float = 610.0, link: float = 10.0, **front_kw
 ) -> list[dict]:
-    """Tip speed over the baseline front speed in [t0, t1] for each finger at t1 (C1: >= 1.5).
+    """Tip speed over the baseline front speed in [t0, t1] for each finger at t1 (C1: >=
+    ``criteria.C1_TIP_SPEED_RATIO``).
 
     Each finger at the frame nearest t1 is followed backward, frame by frame, to the finger whose
     tip x is nearest (within ``link`` l0). Speeds are least-squares slopes of y_tip(t) and y_b(t).
@@ -326,12 +346,13 @@ def finger_metrics(frame: Frame, finger: Finger, vimg: VoronoiImage, n_bins: int
 
 def passes_c5(profile: Profile) -> bool:
     """C5: Spearman rho(speed, d) <= -0.7 and tip-bin speed >= 2x base-bin speed."""
-    return bool(speed_spearman(profile) <= -0.7 and tip_base_speed_ratio(profile) >= 2.0)
+    return bool(speed_spearman(profile) <= C5_SPEARMAN
+                and tip_base_speed_ratio(profile) >= C5_TIP_BASE_RATIO)
 
 
 def passes_c6(frame: Frame, finger: Finger) -> bool:
     """C6: f30 >= 0.5 in the finger mask."""
-    return bool(f30(frame, finger) >= 0.5)
+    return bool(f30(frame, finger) >= C6_F30)
 
 
 def passes_c7(profile: Profile) -> bool:
@@ -339,15 +360,15 @@ def passes_c7(profile: Profile) -> bool:
     d in [0.3, 0.8]; 0.3 <= d_min <= 0.7."""
     m = T_l_tip_metrics(profile)
     return bool(
-        m["tip_is_max"] and m["tip"] > 0 and m["tip_over_rest"] >= 3.0
-        and m["mid_mean"] < 0 and 0.3 <= m["d_min"] <= 0.7
+        m["tip_is_max"] and m["tip"] > 0 and m["tip_over_rest"] >= C7_TIP_OVER_REST
+        and m["mid_mean"] < 0 and C7_D_MIN[0] <= m["d_min"] <= C7_D_MIN[1]
     )
 
 
 def passes_c8(frame: Frame, finger: Finger, vimg: VoronoiImage) -> bool:
     """C8: T_in > 0 for |s| >= 0.4 and the edge mean >= 2x the mean over |s| <= 0.1."""
     e, c = T_in_edge(frame, finger, vimg), T_in_centre(frame, finger, vimg)
-    return bool(e > 0 and e >= 2.0 * c)
+    return bool(e > 0 and e >= C8_EDGE_OVER_CENTRE * c)
 
 
 def removal_time(traj: Trajectory) -> float | None:

@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliparse import OneLineParser
-# (both live in .runinfo, below render, which uses them too; run_d_max stays importable here)
-from .runinfo import no_finger_reason, run_d_max
-from .shape import cell_sizes
-from .spectrum import profile_spectrum
-from .window import DEFAULT_WINDOW, check_window, windowed_frame
+from ..cliparse import OneLineParser, note_line, run_command
+from .compare import compare, compare_json, frame_count
+from .frames import open_trajectory
+from .measure import FrameMeasures
+# (it lives in .runinfo, below render, which uses it too; it stays importable here)
+from .runinfo import run_d_max
+from .window import DEFAULT_WINDOW, check_window
 
 __all__ = ["add_parsers", "add_analyze_parser", "add_compare_parser", "main", "analyze_run",
            "run_d_max", "frame_index"]
@@ -46,7 +47,6 @@ def _fail(msg: str, command: str) -> int:
 
 
 def _note(msg: str) -> None:
-    from ..cliparse import note_line
     note_line(msg)  # `epifinger CMD: note: MSG`
 
 
@@ -106,8 +106,6 @@ def _check_window(traj, k: int, window: float | None) -> float:
 
 
 def _open(out: str):
-    from .frames import open_trajectory
-
     p = Path(out)
     if p.is_dir() and not (p / "trajectory.gsd").is_file() and (p / "prepare.gsd").is_file():
         raise _BadInput(f"{p} is a prepare folder: it has no trajectory.gsd; its frames (the "
@@ -148,12 +146,10 @@ def _clean(v, key: str | None = None):
     return v
 
 
-def _spectrum(fa, periodic: bool) -> dict | None:
-    """The front's height spectrum of an analysed frame, as ``analyze --json`` gives it
-    (None: fewer than 4 bins of front)."""
-    try:
-        sp = profile_spectrum(fa.front, periodic)
-    except ValueError:
+def _spectrum(sp) -> dict | None:
+    """The front's height spectrum as ``analyze --json`` gives it (None: fewer than 4 bins of
+    front)."""
+    if sp is None:
         return None
     return {"q": sp.q.tolist(), "power": sp.power.tolist(), "length": sp.length,
             "variance": sp.variance}
@@ -185,44 +181,37 @@ def analyze_run(out: str, time: float | None = None, *, require_leader: bool = T
     negative or reaches before the first frame. ``notes``: say on stderr which frame a time
     between two frames uses.
     """
-    from . import claims
-    from .front import analyze_front
-    from .velcorr import velocity_correlation
-
     traj = _open(out)
     if d_max is None:
         d_max = run_d_max(traj.path)
     with traj:
         k = frame_index(traj, time, notes=notes)
         window = _check_window(traj, k, window)
-        hist = claims.leader_history(traj, k)
-        fr = windowed_frame(traj, k, window)
-        fa = analyze_front(fr, leader_ids=hist, require_leader=require_leader, d_max=d_max)
-        why = (no_finger_reason(traj, k, fa, hist, require_leader)
-               if explain and not fa.fingers else None)
-    fingers = [claims.finger_metrics(fr, f, fa.vimg) for f in fa.fingers]
-    res = {
-        "time": fr.time,
-        "step": fr.step,
-        "fingers": fingers,
-        "front_std": fa.front_std,
-        "baseline": fa.baseline,
-        "n_cells": fr.n_cells,
-        "sheet_cells": int(fa.parts.sheet_cells.size),
-        "detached": {
-            "small": fa.parts.count("small"),
-            "clusters": fa.parts.count("cluster"),
-            "cells": fa.parts.n_detached_cells,
-            "clusters_with_leader": sum(
-                1 for c in fa.parts.components if c.kind == "cluster" and c.has_leader),
-        },
-        "protrusions": len(fa.protrusions),
-        "protrusions_per_100": fa.protrusions_per_100(),
-        "leaders": int(fr.leader_cells.size),
-        "velocity_correlation_length": velocity_correlation(fr).xi,
-        "cell_sizes": cell_sizes(fr),
-        "height_spectrum": _spectrum(fa, fr.periodic_x),
-    }
+        m = FrameMeasures(traj, k, window=window, d_max=d_max, require_leader=require_leader)
+        fr, fa = m.frame, m.front
+        why = m.no_finger if explain else None
+        res = {
+            "time": fr.time,
+            "step": fr.step,
+            "fingers": m.finger_metrics,
+            "front_std": fa.front_std,
+            "baseline": fa.baseline,
+            "n_cells": fr.n_cells,
+            "sheet_cells": int(fa.parts.sheet_cells.size),
+            "detached": {
+                "small": fa.parts.count("small"),
+                "clusters": fa.parts.count("cluster"),
+                "cells": fa.parts.n_detached_cells,
+                "clusters_with_leader": sum(
+                    1 for c in fa.parts.components if c.kind == "cluster" and c.has_leader),
+            },
+            "protrusions": len(fa.protrusions),
+            "protrusions_per_100": fa.protrusions_per_100(),
+            "leaders": int(fr.leader_cells.size),
+            "velocity_correlation_length": m.velocity_correlation.xi,
+            "cell_sizes": m.cell_sizes,
+            "height_spectrum": _spectrum(m.height_spectrum),
+        }
     if why is not None:
         res["no_finger"] = why
     return _clean(res)
@@ -266,8 +255,6 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import compare, compare_json, frame_count
-
     try:
         diff = compare(args.a, args.b)
         n = frame_count(args.a)
@@ -358,8 +345,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Standalone entry point with the analysis subcommands only."""
-    from ..cliparse import run_command
-
     return run_command(build_parser(), argv)
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .criteria import CELL_SIZE_LIMITS
 from .frame import _front_minus_rear, _nematic, _orientation, _wrap
 
 __all__ = ["cell_vectors", "cell_length", "cell_orientation", "nematic_angle", "wrap_angle",
@@ -102,12 +103,10 @@ def shape_grid(frame, x0: float, y0: float, grid: float, nx: int, ny: int
 
 
 # ------------------------------------------------------------------ the cell-size invariant
-#: the cell-size invariant (docs/CLAIMS.md, "Invariants"): at most this fraction of the cells
-#: collapsed, no leader shorter than ``leader_min`` [l0], the leaders' median at least
-#: ``leader_median`` [l0], and the graded followers' median length at least
-#: ``graded_over_bulk`` times the bulk's
-CELL_SIZE_LIMITS = {"collapsed_fraction": 0.02, "leader_min": 0.3, "leader_median": 1.0,
-                    "graded_over_bulk": 0.9}
+# the cell-size invariant's limits, CELL_SIZE_LIMITS (docs/CLAIMS.md, "Invariants"), are
+# those of .criteria: at most ``collapsed_fraction`` of the cells collapsed, no leader shorter
+# than ``leader_min`` [l0], the leaders' median at least ``leader_median`` [l0], and the graded
+# followers' median length at least ``graded_over_bulk`` times the bulk's
 #: a bulk cell has a mean g below this; a graded follower above ``GRADED_G`` (leaders excluded)
 BULK_G = 0.05
 GRADED_G = 0.5

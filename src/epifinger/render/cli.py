@@ -23,7 +23,8 @@ from pathlib import Path
 from ..analysis.cli import (_BadInput, _check_window, _fail, _open, _window_option,
                             add_analyze_parser, add_compare_parser, frame_index)
 from ..analysis.runinfo import run_d_max
-from ..analysis.window import check_window, windowed_frame
+from ..analysis.measure import FrameMeasures
+from ..analysis.window import check_window
 from ..cliparse import OneLineParser
 
 __all__ = ["add_parsers", "add_all_parsers", "main", "fields_name", "fields_run",
@@ -224,7 +225,7 @@ def fields_run(out: str, time: float | None = None, *, window: float | None = No
     with traj:
         k = frame_index(traj, time, notes=notes)
         window = _check_window(traj, k, window)
-        fr = windowed_frame(traj, k, window)
+        fr = FrameMeasures(traj, k, window=window).frame
         d_max = run_d_max(traj.path)
         forces, stress_frames = _stress_inputs(traj, k, window)
         folder = Path(output) if output is not None else traj.path.parent / "fields"

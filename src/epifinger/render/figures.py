@@ -34,20 +34,16 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from ..analysis import claims  # noqa: E402
 from ..analysis.frames import TYPE_BOUNDARY, TYPE_LEADER, Frame, open_trajectory  # noqa: E402
-from ..analysis.front import FrontAnalysis, analyze_front  # noqa: E402
+from ..analysis.front import FrontAnalysis  # noqa: E402
 from ..analysis.profiles import (  # noqa: E402
     Orientation,
     Profile,
     division_depths,
-    orientation,
-    speed_profile,
-    traction_longitudinal,
     traction_pattern,
-    traction_transverse,
     velocity_field,
 )
-from ..analysis.runinfo import no_finger_reason, run_d_max  # noqa: E402
-from ..analysis.window import DEFAULT_WINDOW, windowed_frame  # noqa: E402
+from ..analysis.measure import FrameMeasures  # noqa: E402
+from ..analysis.runinfo import run_d_max  # noqa: E402
 from ..outdir import folder_kind, mark_folder  # noqa: E402
 from ..analysis.voronoi import (  # noqa: E402
     D_MAX_DEFAULT,
@@ -888,11 +884,10 @@ def render_figures(
         k = traj.index_at(time)
         if d_max is None:
             d_max = run_d_max(traj.path)
-        hist = claims.leader_history(traj, k)
-        # velocities as cell displacements over 10 t0, tractions averaged over those frames:
-        # the panels show what the claims measure (analysis/window.py)
-        fr = windowed_frame(traj, k, DEFAULT_WINDOW)
-        fa = analyze_front(fr, leader_ids=hist, d_max=d_max)
+        # velocities as cell displacements over 10 t0, tractions averaged over those frames,
+        # the fingers with the run's leader history: the panels show what the claims measure
+        m = FrameMeasures(traj, k, d_max=d_max, n_bins=n_bins)
+        fr, fa = m.frame, m.front
         vimg = fa.vimg
         rep = FiguresReport(folder, fr.time)
         tag = time_tag(fr.time)
@@ -924,11 +919,11 @@ def render_figures(
                 "x": X[ok], "y": Y[ok], "vx": field["vx"][ok], "vy": field["vy"][ok],
                 "count": field["count"][ok]})
 
-            profs = [speed_profile(fr, f, vimg, n_bins) for f in fingers]
+            profs = m.speed_profiles
             ax = _finger_profiles(profs, t, "speed of the finger's elements along it")
             save(ax, "speed_profile", _profile_rows(profs))
 
-            orients = [orientation(fr, f) for f in fingers]
+            orients = m.orientations
             ax = plot_orientation(orients[0], time=t) if len(orients) == 1 else None
             if ax is None:
                 allo = Orientation(np.concatenate([o.theta for o in orients]), orients[0].edges,
@@ -953,12 +948,12 @@ def render_figures(
             save(ax, "traction_pattern", _concat([
                 dict(finger=np.full(p["x"].size, i), **p) for i, p in enumerate(pats)]))
 
-            tls = [traction_longitudinal(fr, f, vimg, n_bins) for f in fingers]
+            tls = m.T_l_profiles
             ax = _finger_profiles(tls, t, "longitudinal traction along the finger")
             ax.axhline(0, color="0.5", lw=0.5)
             save(ax, "traction_longitudinal", _profile_rows(tls))
 
-            tts = [traction_transverse(fr, f, vimg, n_bins) for f in fingers]
+            tts = m.transverse_profiles
             ax = None
             for i, (pt, pin) in enumerate(tts):
                 ax = plot_profile(pt, ax, ylabel="traction [F0]",
@@ -989,7 +984,7 @@ def render_figures(
         save(ax, "cell_shapes", shape_table(fr, shape_cells(fr, extent=region)))
 
         if not fingers:
-            why = no_finger_reason(traj, k, fa, hist)
+            why = m.no_finger
             rep.skipped.update({name: why for name in FINGER_PANELS})
 
         t_r = t_removal if t_removal is not None else claims.removal_time(traj)

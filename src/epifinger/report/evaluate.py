@@ -14,56 +14,114 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.shape import cell_size_parts, cell_sizes
+from ..analysis import ANALYSIS_VERSION
+from ..analysis import claims as C
+from ..analysis.criteria import (
+    C1_ASPECT,
+    C1_DEMOTIONS_PER_FINGER,
+    C1_LENGTH,
+    C1_TIP_SPEED_RATIO,
+    C2_FRONT_STD,
+    C3_DEMOTION_RATIO,
+    C3_LENGTH_FRACTION,
+    C4_FRONT_STD_RATIO,
+    C4_LENGTH_FRACTION,
+    C4_PROTRUSION_RATIO,
+    C4_T_IN_KEPT,
+    C4_T_L_CORRELATION,
+    C5_SPEARMAN,
+    C5_TIP_BASE_RATIO,
+    C6_F30,
+    C7_D_MIN,
+    C7_MID,
+    C7_REST_FROM,
+    C7_TIP_OVER_REST,
+    C8_CENTRE_S,
+    C8_EDGE_OVER_CENTRE,
+    C8_EDGE_S,
+    C9_F30_KEPT,
+    C9_LENGTH_KEPT,
+    C10_F30,
+    C10_LENGTH_KEPT,
+    C10_SIDEWAYS,
+    C11_DEPTH,
+    C11_FRACTION,
+    C12_VARIATION,
+    PASS_FRACTION,
+    meets_c1_size,
+)
+from ..analysis.criteria import CELL_SIZE_LIMITS as _I1
+from ..analysis.frames import open_trajectory
+from ..analysis.measure import FrameMeasures
+from ..analysis.shape import BULK_G, COLLAPSED_LENGTH, GRADED_G, cell_size_parts
 from .plan import C12_VARIANTS, Scale
 
 __all__ = ["CLAIMS", "run_quantities", "evaluate"]
 
-#: id -> (what the paper finds, in this project's words; the criterion checked)
+
+def _pct(x: float) -> str:
+    """A fraction as a percentage in a criterion's text: 0.8 -> ``80 %``."""
+    return f"{100 * x:g} %"
+
+#: id -> (what the paper finds, in this project's words; the criterion checked), the numbers
+#: of each criterion those of epifinger.analysis.criteria
 CLAIMS = {
     "C1": ("With a leader, graded followers and the cable, a stable finger grows and stays "
            "attached to the sheet.",
-           "at t_main, in >= 80 % of seeds: a finger with L_f >= 10 l0, L_f/W_f >= 1.5, its tip "
-           "at >= 1.5x the baseline front speed over the tip window, <= 2 leader demotions per "
-           "finger, no detachment"),
+           f"at t_main, in >= {_pct(PASS_FRACTION)} of seeds: a finger with L_f >= "
+           f"{C1_LENGTH:g} l0, L_f/W_f >= {C1_ASPECT:g}, its tip at >= {C1_TIP_SPEED_RATIO:g}x "
+           f"the baseline front speed over the tip window, <= {C1_DEMOTIONS_PER_FINGER} leader "
+           "demotions per finger, no detachment"),
     "C2": ("Without leaders the front stays flat.",
            "at t_main: no bump of the front meets C1's size criterion (leaders or not) and "
-           "std(h) <= 3 l0"),
+           f"std(h) <= {C2_FRONT_STD:g} l0"),
     "C3": ("Without the graded behaviour of followers no finger forms.",
-           "L_f <= 0.3 x the median L_f of S1; leader demotions >= 3x those of S1"),
+           f"L_f <= {C3_LENGTH_FRACTION:g} x the median L_f of S1; leader demotions >= "
+           f"{C3_DEMOTION_RATIO:g}x those of S1"),
     "C4": ("Without the cable a finger still forms with a similar longitudinal traction, but "
            "the inward transverse traction is lost and the boundary is rougher.",
-           "at t_c4, against S1: (a) L_f >= 0.5 L_f(S1); (b) Pearson >= 0.7 between the 10-bin "
-           "T_l(d) profiles; (c) mean T_in over |s| >= 0.4 drops by >= 50 %; (d) std(h) >= 1.5x "
-           "and one-cell protrusions >= 2x per 100 l0"),
+           f"at t_c4, against S1: (a) L_f >= {C4_LENGTH_FRACTION:g} L_f(S1); (b) Pearson >= "
+           f"{C4_T_L_CORRELATION:g} between the 10-bin T_l(d) profiles; (c) mean T_in over "
+           f"|s| >= {C8_EDGE_S:g} drops by >= {_pct(1 - C4_T_IN_KEPT)}; (d) std(h) >= "
+           f"{C4_FRONT_STD_RATIO:g}x and one-cell protrusions >= {C4_PROTRUSION_RATIO:g}x per "
+           "100 l0"),
     "C5": ("Cells move fastest at the tip; speed falls toward the base.",
-           "Spearman rho(speed, d) <= -0.7 and tip-bin speed >= 2x base-bin speed"),
+           f"Spearman rho(speed, d) <= {C5_SPEARMAN:g} and tip-bin speed >= "
+           f"{C5_TIP_BASE_RATIO:g}x base-bin speed"),
     "C6": ("Velocities inside the finger point along it.",
-           "f30 >= 0.5 in the finger at t_main (isotropic: 1/6)"),
+           f"f30 >= {C6_F30:g} in the finger at t_main (isotropic: 1/6)"),
     "C7": ("Longitudinal traction is large and positive at the tip, slightly negative further "
            "back with a minimum mid-finger.",
-           "the d in [0, 0.1] bin is the maximum, > 0 and >= 3x max |T_l| over d >= 0.2; mean "
-           "T_l < 0 over d in [0.3, 0.8]; 0.3 <= d_min <= 0.7"),
+           f"the d in [0, 0.1] bin is the maximum, > 0 and >= {C7_TIP_OVER_REST:g}x max |T_l| "
+           f"over d >= {C7_REST_FROM:g}; mean T_l < 0 over d in [{C7_MID[0]:g}, {C7_MID[1]:g}]; "
+           f"{C7_D_MIN[0]:g} <= d_min <= {C7_D_MIN[1]:g}"),
     "C8": ("Transverse traction is largest at the sides and points inward.",
-           "T_in > 0 for |s| >= 0.4 and its edge mean >= 2x the mean over |s| <= 0.1"),
+           f"T_in > 0 for |s| >= {C8_EDGE_S:g} and its edge mean >= {C8_EDGE_OVER_CENTRE:g}x "
+           f"the mean over |s| <= {C8_CENTRE_S:g}"),
     "C9": ("Removing the leader but keeping the cable keeps the shape in part and loses the "
            "polarity.",
-           "L_f(t_r + 100) >= 0.7 L_f(t_r) and f30(t_r + 100) <= 0.6 f30(t_r)"),
+           f"L_f(t_r + 100) >= {C9_LENGTH_KEPT:g} L_f(t_r) and f30(t_r + 100) <= "
+           f"{C9_F30_KEPT:g} f30(t_r)"),
     "C10": ("Removing the leader and the cable dissolves the finger, its cells move sideways.",
-            "L_f(t_r + 200) <= 0.5 L_f(t_r); at t_r + 100 f30 <= 0.25 and the 60-120 deg "
-            "fraction >= 0.4; f30 at t_r + 50 and t_r + 100 below S4's"),
+            f"L_f(t_r + 200) <= {C10_LENGTH_KEPT:g} L_f(t_r); at t_r + 100 f30 <= {C10_F30:g} "
+            f"and the 60-120 deg fraction >= {C10_SIDEWAYS:g}; f30 at t_r + 50 and t_r + 100 "
+            "below S4's"),
     "C11": ("Cells divide mostly away from the front.",
-            ">= 70 % of divisions lie more than 5 l0 below h(x) (soft)"),
+            f">= {_pct(C11_FRACTION)} of divisions lie more than {C11_DEPTH:g} l0 below h(x) "
+            "(soft)"),
     "C12": ("The results do not hinge on the exact parameters.",
-            "C1 still passes (>= 80 % of seeds) with m_max, R_LC, D, the cable contraction and "
-            "the leader adhesion each varied by -30 % and +30 %"),
+            f"C1 still passes (>= {_pct(PASS_FRACTION)} of seeds) with m_max, R_LC, D, the cable "
+            f"contraction and the leader adhesion each varied by -{_pct(C12_VARIATION)} and "
+            f"+{_pct(C12_VARIATION)}"),
     # an invariant of the model, not a claim of the paper: the SI's cells have a hard core
     # and the leader is the larger cell (docs/CLAIMS.md, "Invariants")
     "I1": ("Cells keep their size: no cell collapses onto one point, the leader is the larger "
            "cell and the graded followers are not smaller than the bulk.",
-           "S1 at t_main: <= 2 % of cells shorter than 0.1 l0, no leader shorter than 0.3 l0, "
-           "the leaders' median length >= 1 l0, the graded followers' (g > 0.5) median length "
-           ">= 0.9x the bulk's (g < 0.05); leader divisions counted"),
+           f"S1 at t_main: <= {_pct(_I1['collapsed_fraction'])} of cells shorter than "
+           f"{COLLAPSED_LENGTH:g} l0, no leader shorter than {_I1['leader_min']:g} l0, the "
+           f"leaders' median length >= {_I1['leader_median']:g} l0, the graded followers' "
+           f"(g > {GRADED_G:g}) median length >= {_I1['graded_over_bulk']:g}x the bulk's "
+           f"(g < {BULK_G:g}); leader divisions counted"),
 }
 
 
@@ -77,38 +135,30 @@ def _profile(p) -> list:
 
 
 def _main_quantities(run: Path, traj, scale: Scale) -> dict:
-    from ..analysis import claims as C
-    from ..analysis.front import analyze_front
-    from ..analysis.window import DEFAULT_WINDOW, windowed_frame
-
     q: dict = {}
+    at: dict[int, FrameMeasures] = {}  # one measurement per frame (t_main and t_c4 may share)
     for label, t in (("main", scale.t_main), ("c4", scale.t_c4)):
         k = traj.index_at(t)
         # velocities as displacements over 10 t0, tractions averaged over the same frames
-        fr = windowed_frame(traj, k, DEFAULT_WINDOW)
-        fa = analyze_front(fr, leader_ids=C.leader_history(traj, k))
-        bumps = analyze_front(fr, require_leader=False)
-        rec = {"time": _f(fr.time), "front_std": _f(fa.front_std),
+        m = at.setdefault(k, FrameMeasures(traj, k))
+        fa = m.front
+        rec = {"time": _f(m.frame.time), "front_std": _f(fa.front_std),
                "protrusions_per_100": _f(fa.protrusions_per_100()),
                "fingers": [{"L": _f(f.length), "W": _f(f.width), "aspect": _f(f.aspect)}
                            for f in fa.fingers],
-               "big_bumps": sum(1 for f in bumps.fingers
-                                if f.length >= 10.0 and f.aspect >= 1.5),
-               "longest_bump": _f(max((f.length for f in bumps.fingers), default=0.0))}
+               "big_bumps": m.big_bumps,
+               "longest_bump": _f(m.longest_bump)}
         if fa.fingers:
-            f = max(fa.fingers, key=lambda g: g.length)
-            m = C.finger_metrics(fr, f, fa.vimg)
-            tl = C.T_l_profile(fr, f, fa.vimg)
-            from ..analysis.profiles import speed_profile
-            sp = speed_profile(fr, f, fa.vimg, 10)
+            f, i, fm = m.longest, m.longest_index, m.longest_metrics
+            tl, sp = m.T_l_profiles[i], m.speed_profiles[i]
             rec["longest"] = {
-                "L": _f(f.length), "f30": _f(m["f30"]),
-                "speed_spearman": _f(m["speed_spearman"]),
-                "tip_base_speed_ratio": _f(m["tip_base_speed_ratio"]),
-                "T_l": _profile(tl), "T_in_edge": _f(m["T_in_edge"]),
-                "T_in_centre": _f(m["T_in_centre"]),
+                "L": _f(f.length), "f30": _f(fm["f30"]),
+                "speed_spearman": _f(fm["speed_spearman"]),
+                "tip_base_speed_ratio": _f(fm["tip_base_speed_ratio"]),
+                "T_l": _profile(tl), "T_in_edge": _f(fm["T_in_edge"]),
+                "T_in_centre": _f(fm["T_in_centre"]),
                 "c5": C.passes_c5(sp), "c7": C.passes_c7(tl),
-                "c8": C.passes_c8(fr, f, fa.vimg)}
+                "c8": C.passes_c8(m.frame, f, fa.vimg)}
         q[label] = rec
     tips = C.tip_speed_ratio(traj, *scale.tip_window)
     for i, f in enumerate(q["main"]["fingers"]):
@@ -119,14 +169,12 @@ def _main_quantities(run: Path, traj, scale: Scale) -> dict:
         f["tip_speed"] = _f(tip.get("tip_speed", math.nan))
         f["front_speed"] = _f(tip.get("front_speed", math.nan))
     q["demotions"] = C.leader_demotions(traj, (0.0, scale.t_main))
-    k = traj.index_at(scale.t_main)
-    q["cell_size"] = cell_sizes(traj[k])  # positions of the frame itself (no window)
+    # the positions of the frame itself (the window changes velocities and tractions only)
+    q["cell_size"] = dict(at[traj.index_at(scale.t_main)].cell_sizes)
     return q
 
 
 def _ablation_quantities(traj, scale: Scale) -> dict:
-    from ..analysis import claims as C
-
     t_r = C.removal_time(traj)
     q: dict = {"t_r": t_r, "fingers": {}}
     if t_r is None:
@@ -150,10 +198,6 @@ def run_quantities(run: str | Path, experiment: str, scale: Scale, *,
     the numbers of the same run at that cadence; None: every frame.  ``divisions``: also C11's
     division depths, over every frame (None: for S7 only).
     """
-    from ..analysis import ANALYSIS_VERSION
-    from ..analysis import claims as C
-    from ..analysis.frames import open_trajectory
-
     run = Path(run)
     if divisions is None:
         divisions = experiment == "s7"
@@ -208,16 +252,17 @@ def _tip_outruns_front(f: dict) -> bool:
     infinite), else on the stored ratio."""
     vt, vb = f.get("tip_speed", math.nan), f.get("front_speed", math.nan)
     if math.isfinite(vt) and math.isfinite(vb):
-        return vt > 0.0 and vt >= 1.5 * vb
-    return f.get("tip_speed_ratio", math.nan) >= 1.5
+        return vt > 0.0 and vt >= C1_TIP_SPEED_RATIO * vb
+    return f.get("tip_speed_ratio", math.nan) >= C1_TIP_SPEED_RATIO
 
 
 def _c1_seed(q) -> dict:
     if not _ok(q):
         return {"pass": False, "failed_run": True}
     fs = q["main"]["fingers"]
-    good = [f for f in fs if f["L"] >= 10.0 and f["aspect"] >= 1.5 and _tip_outruns_front(f)]
-    ok = bool(good) and q["demotions"] <= 2 * max(1, len(fs)) and q["detachments"] == 0
+    good = [f for f in fs if meets_c1_size(f["L"], f["aspect"]) and _tip_outruns_front(f)]
+    ok = (bool(good) and q["demotions"] <= C1_DEMOTIONS_PER_FINGER * max(1, len(fs))
+          and q["detachments"] == 0)
     return {"pass": ok, "fingers": fs, "demotions": q["demotions"],
             "detachments": q["detachments"]}
 
@@ -244,7 +289,7 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
         pf = _frac(values) if pass_fraction is None else pass_fraction
         rec = {"id": cid, "claim": CLAIMS[cid][0], "criterion": CLAIMS[cid][1],
                "values": {str(s): v for s, v in values.items()}, "pass_fraction": pf,
-               "verdict": "pass" if pf >= 0.8 else "fail"}
+               "verdict": "pass" if pf >= PASS_FRACTION else "fail"}
         rec.update(extra)
         out.append(rec)
 
@@ -254,7 +299,7 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
     v = {}
     for s in seeds:
         r = q["s2"].get(s)
-        v[s] = ({"pass": r["main"]["big_bumps"] == 0 and r["main"]["front_std"] <= 3.0,
+        v[s] = ({"pass": r["main"]["big_bumps"] == 0 and r["main"]["front_std"] <= C2_FRONT_STD,
                  "front_std": r["main"]["front_std"], "longest_bump": r["main"]["longest_bump"]}
                 if _ok(r) else {"pass": False, "failed_run": True})
     claim("C2", v)
@@ -265,13 +310,14 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
     for s in seeds:
         r = q["s6"].get(s)
         # without an S1 finger to compare with, "no finger" says nothing: the seed fails
-        v[s] = ({"pass": L_full > 0 and _longest(r) <= 0.3 * L_full, "L_f": _longest(r),
+        v[s] = ({"pass": L_full > 0 and _longest(r) <= C3_LENGTH_FRACTION * L_full,
+                 "L_f": _longest(r),
                  "demotions": r["demotions"]} if _ok(r) else {"pass": False, "failed_run": True})
     dem6 = float(np.mean([x["demotions"] for x in v.values() if "demotions" in x] or [np.nan]))
     ratio = dem6 / dem_full if dem_full > 0 else (math.inf if dem6 > 0 else math.nan)
     # the second half of C3 is one ratio of demotion rates over all seeds: when it fails, the
     # claim fails for every seed
-    ratio_ok = bool(ratio >= 3.0)
+    ratio_ok = bool(ratio >= C3_DEMOTION_RATIO)
     claim("C3", v, pass_fraction=_frac(v) if ratio_ok else 0.0, L_f_s1_median=L_full,
           demotions_s1_mean=dem_full, demotions_s6_mean=dem6, demotion_ratio=ratio,
           demotion_ratio_ok=ratio_ok)
@@ -298,10 +344,10 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
             if ok.sum() >= 3:
                 corr = float(np.corrcoef(a[ok], b[ok])[0, 1])
         tin = lg["T_in_edge"] if lg else math.nan
-        parts = {"a": L >= 0.5 * L4, "b": corr >= 0.7,
-                 "c": tin <= 0.5 * tin4 if math.isfinite(tin4) else False,
-                 "d": c["front_std"] >= 1.5 * std4
-                 and c["protrusions_per_100"] >= 2.0 * pro4}
+        parts = {"a": L >= C4_LENGTH_FRACTION * L4, "b": corr >= C4_T_L_CORRELATION,
+                 "c": tin <= C4_T_IN_KEPT * tin4 if math.isfinite(tin4) else False,
+                 "d": c["front_std"] >= C4_FRONT_STD_RATIO * std4
+                 and c["protrusions_per_100"] >= C4_PROTRUSION_RATIO * pro4}
         v[s] = {"pass": all(parts.values()), "parts": parts, "L_f": L, "T_l_correlation": corr,
                 "T_in_edge": tin, "front_std": c["front_std"],
                 "protrusions_per_100": c["protrusions_per_100"]}
@@ -318,7 +364,7 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
             if lg is None:
                 v[s] = {"pass": False, "no_finger": True}
                 continue
-            ok = lg["f30"] >= 0.5 if key is None else bool(lg[key])
+            ok = lg["f30"] >= C6_F30 if key is None else bool(lg[key])
             v[s] = {"pass": ok, **{k: lg[k] for k in extra}}
         claim(cid, v)
 
@@ -340,7 +386,8 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
             continue
         L0, f0 = f["0"]["length_at_removal"], f["0"]["f30"]
         L1, f1 = f[d100]["length"], f[d100]["f30"]
-        v[s] = {"pass": bool(L1 >= 0.7 * L0 and f1 <= 0.6 * f0), "L_at_removal": L0,
+        v[s] = {"pass": bool(L1 >= C9_LENGTH_KEPT * L0 and f1 <= C9_F30_KEPT * f0),
+                "L_at_removal": L0,
                 "L_after": L1, "f30_at_removal": f0, "f30_after": f1}
     claim("C9", v)
 
@@ -354,8 +401,8 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
         L2 = 0.0 if not math.isfinite(L2) else L2  # no finger left near the old one: dissolved
         below = (g is not None and all(d in g and f[d]["f30"] < g[d]["f30"]
                                        for d in (d50, d100)))
-        parts = {"dissolved": L2 <= 0.5 * L0, "f30": f[d100]["f30"] <= 0.25,
-                 "sideways": f[d100]["sideways"] >= 0.4, "below_C9": below}
+        parts = {"dissolved": L2 <= C10_LENGTH_KEPT * L0, "f30": f[d100]["f30"] <= C10_F30,
+                 "sideways": f[d100]["sideways"] >= C10_SIDEWAYS, "below_C9": below}
         v[s] = {"pass": all(parts.values()), "parts": parts, "L_at_removal": L0,
                 "L_after": L2, "f30_after": f[d100]["f30"], "sideways_after": f[d100]["sideways"]}
     claim("C10", v)
@@ -364,7 +411,8 @@ def evaluate(q: dict, seeds: list[int], scale: Scale) -> list[dict]:
     for s in seeds:
         r = q["s7"].get(s)
         dv = r.get("divisions") if r else None
-        v[s] = ({"pass": dv["fraction"] >= 0.7, "fraction": dv["fraction"], "n": dv["n"]}
+        v[s] = ({"pass": dv["fraction"] >= C11_FRACTION, "fraction": dv["fraction"],
+                 "n": dv["n"]}
                 if dv and dv["n"] > 0 else {"pass": False, "no_divisions": True})
     claim("C11", v)
 

@@ -5,9 +5,9 @@ naming the run in legends: ``"seed 7"``) and the time(s) of the panel, measures 
 its trajectory through the analysis layer, and returns a matplotlib Figure of the pooled panel:
 the median per bin over all the fingers of all the runs and their interquartile range (a band
 for profiles, whiskers for histograms), with the number of runs and fingers in the title and
-what the band is in the legend.  Velocities and tractions are measured on
-``windowed_frame(traj, k, DEFAULT_WINDOW)`` (cell displacements over 10 t0, tractions averaged
-over the same frames), the fingers by ``analyze_front`` with the run's leader history: as
+what the band is in the legend.  Each frame is measured by
+:class:`epifinger.analysis.measure.FrameMeasures` (velocities as cell displacements over 10 t0,
+tractions averaged over the same frames, the fingers with the run's leader history): as
 :mod:`.evaluate` measures the claims.  Every finger of a run counts (the claims use the longest).
 
 ==============================  =====================  ==================================
@@ -44,11 +44,15 @@ import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from ..analysis.claims import ablation_orientations, removal_time  # noqa: E402
+from ..analysis.frames import open_trajectory  # noqa: E402
+from ..analysis.measure import FrameMeasures  # noqa: E402
 from ..analysis.profiles import Orientation, Profile  # noqa: E402
 from ..analysis.window import DEFAULT_WINDOW  # noqa: E402
 from ..render.figures import (  # noqa: E402
     D_LABEL,
     S_LABEL,
+    division_histogram,
     plot_division_map,
     plot_profiles,
     pool_profiles,
@@ -115,18 +119,12 @@ def measure_fingers(run: str | os.PathLike, time: float, label: str = "",
                     n_bins: int = 10, interval: float | None = None) -> RunFingers:
     """Speed, orientation and traction profiles of every finger of ``run`` at ``time``.
 
-    Measured as the claims are: on ``windowed_frame(traj, k, DEFAULT_WINDOW)``, the fingers of
-    ``analyze_front`` with the leader history up to that frame.  A run that cannot be read, or
-    holds no frame at ``time``, or has no finger there, comes back with no fingers and ``why``.
+    Measured as the claims are (:class:`~epifinger.analysis.measure.FrameMeasures`: the
+    windowed frame, the fingers with the leader history up to that frame).  A run that cannot
+    be read, or holds no frame at ``time``, or has no finger there, comes back with no fingers
+    and ``why``.
     ``interval``: measured on the run's frames at multiples of it only (None: every frame).
     """
-    from ..analysis.claims import T_l_profile, leader_history
-    from ..analysis.frames import open_trajectory
-    from ..analysis.front import analyze_front
-    from ..analysis.profiles import orientation, speed_profile, traction_transverse
-    from ..analysis.runinfo import no_finger_reason
-    from ..analysis.window import windowed_frame
-
     run = Path(run)
     try:
         traj = open_trajectory(run, interval=interval)
@@ -137,19 +135,12 @@ def measure_fingers(run: str | os.PathLike, time: float, label: str = "",
             k = traj.index_at(time)
         except ValueError as e:
             return RunFingers(label, run, None, why=f"no frame at that time ({e})")
-        hist = leader_history(traj, k)
-        fr = windowed_frame(traj, k, DEFAULT_WINDOW)
-        fa = analyze_front(fr, leader_ids=hist)
-        rf = RunFingers(label, run, float(fr.time))
-        if not fa.fingers:
-            rf.why = no_finger_reason(traj, k, fa, hist)
-        for f in fa.fingers:
-            rf.speed.append(speed_profile(fr, f, fa.vimg, n_bins))
-            rf.T_l.append(T_l_profile(fr, f, fa.vimg, n_bins))
-            tt, tin = traction_transverse(fr, f, fa.vimg, n_bins)
-            rf.T_t.append(tt)
-            rf.T_in.append(tin)
-            rf.orientation.append(orientation(fr, f))
+        m = FrameMeasures(traj, k, n_bins=n_bins)
+        rf = RunFingers(label, run, float(m.frame.time), speed=list(m.speed_profiles),
+                        T_l=list(m.T_l_profiles),
+                        T_t=[tt for tt, _ in m.transverse_profiles],
+                        T_in=[tin for _, tin in m.transverse_profiles],
+                        orientation=list(m.orientations), why=m.no_finger or "")
     return rf
 
 
@@ -430,9 +421,6 @@ def pooled_orientation(runs, time: float, *, condition: str = "S1",
 def _ablation_run(label: str, run: Path, delays, interval: float | None = None) -> dict:
     """``{"t_r", "by_delay": {delay: [(time, Orientation)]}, "why"}`` of one ablation run
     (measured on its frames at multiples of ``interval`` only; None: every frame)."""
-    from ..analysis.claims import ablation_orientations, removal_time
-    from ..analysis.frames import open_trajectory
-
     try:
         traj = open_trajectory(run, interval=interval)
     except Exception as e:
@@ -510,11 +498,6 @@ def pooled_divisions(runs, time: float, *, condition: str = "S7", bin_size: floa
 
     :class:`MissingPanel` when no run can be read up to ``time``.
     """
-    from ..analysis.claims import leader_history
-    from ..analysis.frames import open_trajectory
-    from ..analysis.front import analyze_front
-    from ..render.figures import division_histogram
-
     pts, ts, whys = [], [], []
     front = None
     n_runs = 0
@@ -534,7 +517,6 @@ def pooled_divisions(runs, time: float, *, condition: str = "S7", bin_size: floa
                 whys.append(f"{lab}: {e}")
                 continue
             dh = division_histogram(traj, bin_size, upto=k)
-            fr = traj[k]
             n_runs += 1
             pts.append(np.c_[dh["x"], dh["y"]])
             ts.append(dh["t"])
@@ -542,9 +524,9 @@ def pooled_divisions(runs, time: float, *, condition: str = "S7", bin_size: floa
             ytop = max(ytop, dh["extent"][3])
             t_range = dh["t_range"] if t_range is None else (
                 min(t_range[0], dh["t_range"][0]), max(t_range[1], dh["t_range"][1]))
-            if front is None:
-                fa = analyze_front(fr, leader_ids=leader_history(traj, k))
-                front = (lab, fa, fr.time)
+            if front is None:  # the front of the positions (the window changes no position)
+                m = FrameMeasures(traj, k)
+                front = (lab, m.front, m.frame.time)
     if not n_runs:
         raise MissingPanel(f"no run of {condition} reaches {time_label(time)}"
                            + (f" ({'; '.join(whys)})" if whys else ""))

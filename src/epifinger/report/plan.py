@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ..analysis.criteria import C12_VARIATION
 from ..io.config import toml_value
 from ..params import ConfigError
 from ..sweep.spec import parse_spec
@@ -227,7 +228,8 @@ def sweep_specs(report: Path, scale: Scale, seeds: int, configs: dict[str, Path]
     for key in C12_VARIANTS:
         sec, k = key.split(".")
         v0 = getattr(getattr(base, sec), k)
-        points += [{key: round(v0 * 0.7, 12)}, {key: round(v0 * 1.3, 12)}]
+        points += [{key: round(v0 * (1 - C12_VARIATION), 12)},
+                   {key: round(v0 * (1 + C12_VARIATION), 12)}]
     d = {"base": str(configs["s1"]), "from": strip, "until": scale.t_main, "replicates": seeds,
          "root_seed": ROOT_SEED, "metrics": METRICS, "times": [scale.t_main],
          "points": points, "name": "c12"}

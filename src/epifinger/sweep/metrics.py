@@ -5,87 +5,50 @@ has nothing to measure (no finger at that time) is NaN, never an error.  Finger 
 those of the longest finger; fingers are regions of the sheet that hold or held a leader,
 unless the run never had one (then ``any_bump`` metrics use the leaderless search).
 
-``epifinger sweep --metrics`` lists them with the line of :data:`METRICS`.
+Each frame is measured by :class:`epifinger.analysis.measure.FrameMeasures` (the windowed frame,
+the fingers with the run's leader history, the leaderless bumps), as ``epifinger analyze``, the
+figures and the claims report measure it.  ``epifinger sweep --metrics`` lists them with the
+line of :data:`METRICS`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+import tomllib
+from functools import cached_property
 from pathlib import Path
 from typing import Callable, NamedTuple
 
 import numpy as np
 
+from ..analysis.claims import tip_speed_ratio
+from ..analysis.criteria import C1_ASPECT, C1_LENGTH
+from ..analysis.frames import TYPE_LEADER, open_trajectory
+from ..analysis.measure import FrameMeasures
+
 __all__ = ["METRICS", "Metric", "measure", "MetricContext"]
 
 
-@dataclass
-class MetricContext:
-    """The analysis of one run at one time, computed once and shared by the metrics."""
+class MetricContext(FrameMeasures):
+    """The analysis of one run at one time, computed once and shared by the metrics: the
+    measurements of the frame nearest ``time`` (:class:`epifinger.analysis.measure.
+    FrameMeasures`, the windowed frame, the fingers with the leader history, the bumps, ...)
+    and the run's ``summary`` and ``strip_height``."""
 
-    run: Path
-    traj: object
-    time: float
-    _cache: dict = field(default_factory=dict)
+    def __init__(self, run: str | Path, traj, time: float):
+        super().__init__(traj, traj.index_at(time))
+        self.run = Path(run)
+        self.time = float(time)
 
-    def _get(self, name, make):
-        if name not in self._cache:
-            self._cache[name] = make()
-        return self._cache[name]
-
-    @property
-    def index(self) -> int:
-        return self._get("index", lambda: self.traj.index_at(self.time))
-
-    @property
-    def frame(self):
-        # velocities as displacements over the window, tractions averaged (analysis/window.py)
-        from ..analysis.window import DEFAULT_WINDOW, windowed_frame
-        return self._get("frame", lambda: windowed_frame(self.traj, self.index, DEFAULT_WINDOW))
-
-    @property
-    def history(self) -> set:
-        from ..analysis.claims import leader_history
-        return self._get("history", lambda: leader_history(self.traj, self.index))
-
-    @property
-    def front(self):
-        from ..analysis.front import analyze_front
-        return self._get("front", lambda: analyze_front(self.frame, leader_ids=self.history))
-
-    @property
-    def bumps(self):
-        from ..analysis.front import analyze_front
-        return self._get("bumps", lambda: analyze_front(self.frame, require_leader=False))
-
-    @property
-    def finger(self):
-        fs = self.front.fingers
-        return max(fs, key=lambda f: f.length) if fs else None
-
-    @property
-    def finger_metrics(self) -> dict:
-        from ..analysis.claims import finger_metrics
-
-        def make():
-            f = self.finger
-            return finger_metrics(self.frame, f, self.front.vimg) if f is not None else {}
-        return self._get("finger_metrics", make)
-
-    @property
+    @cached_property
     def summary(self) -> dict:
-        return self._get("summary", lambda: json.loads((self.run / "summary.json").read_text()))
+        return json.loads((self.run / "summary.json").read_text())
 
-    @property
+    @cached_property
     def strip_height(self) -> float:
-        import tomllib
-
-        def make():
-            cfg = tomllib.loads((self.run / "config.toml").read_text())
-            return float(cfg["box"]["strip_height"])
-        return self._get("strip_height", make)
+        cfg = tomllib.loads((self.run / "config.toml").read_text())
+        return float(cfg["box"]["strip_height"])
 
 
 class Metric(NamedTuple):
@@ -112,7 +75,7 @@ class Metric(NamedTuple):
 
 def _finger(key):
     def f(c: MetricContext) -> float:
-        return float(c.finger_metrics.get(key, math.nan))
+        return float(c.longest_metrics.get(key, math.nan))
     return f
 
 
@@ -126,7 +89,7 @@ def _fingers_per_100(c):
 
 
 def _finger_length(c):
-    return float(c.finger.length) if c.finger is not None else 0.0
+    return float(c.longest.length) if c.longest is not None else 0.0
 
 
 def _mean_finger_length(c):
@@ -135,31 +98,27 @@ def _mean_finger_length(c):
 
 
 def _longest_bump(c):
-    return float(max((f.length for f in c.bumps.fingers), default=0.0))
+    return float(c.longest_bump)
 
 
 def _bumps(c):
-    return float(sum(1 for f in c.bumps.fingers if f.length >= 10.0 and f.aspect >= 1.5))
+    return float(c.big_bumps)
 
 
 def _mean_speed(c):
-    v = c.frame.vel
-    return float(np.hypot(v[:, 0], v[:, 1]).mean()) if v.size else math.nan
+    return c.mean_speed
 
 
 def _leaders(c):
-    from ..analysis.frames import TYPE_LEADER
     return float(np.sum(c.frame.cell_type == TYPE_LEADER))
 
 
 def _demotions(c):
-    from ..analysis.claims import leader_demotions
-    return float(leader_demotions(c.traj, (0.0, c.frame.time)))
+    return float(c.demotions)
 
 
 def _tip_speed_ratio(c):
-    from ..analysis.claims import tip_speed_ratio
-    if c.finger is None:
+    if c.longest is None:
         return math.nan
     t1 = float(c.frame.time)
     rows = tip_speed_ratio(c.traj, 0.49 * t1, t1)
@@ -209,8 +168,8 @@ METRICS: dict[str, Metric] = {
                               "[0.49 t, t]", _tip_speed_ratio, "1"),
     "longest_bump": Metric("L_f of the longest bump of the front, leaders or not [l0]",
                            _longest_bump, "l0"),
-    "bumps": Metric("bumps of the front with L_f >= 10 l0 and L_f/W_f >= 1.5, leaders or not",
-                    _bumps, "1", integer=True),
+    "bumps": Metric(f"bumps of the front with L_f >= {C1_LENGTH:g} l0 and L_f/W_f >= "
+                    f"{C1_ASPECT:g}, leaders or not", _bumps, "1", integer=True),
     "mean_speed": Metric("mean element speed [l0/t0]", _mean_speed, "l0/t0"),
     "cells": Metric("number of cells", _cells, "1", integer=True),
     "leaders": Metric("number of leader cells in the frame", _leaders, "1", integer=True),
@@ -224,8 +183,6 @@ METRICS: dict[str, Metric] = {
 def measure(run: str | Path, metrics, times) -> list[dict]:
     """One dict per time: ``time``, ``frame_time`` (of the frame nearest to it, within half an
     output interval) and one value per metric, for the run folder ``run``."""
-    from ..analysis.frames import open_trajectory
-
     run = Path(run)
     rows = []
     with open_trajectory(run) as traj:
