@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.stats import ks_2samp
 
+from epifinger.analysis.criteria import C1_ASPECT, C1_LENGTH
 from epifinger.analysis.frames import open_trajectory
 from epifinger.analysis.front import analyze_front
 from epifinger.io.checkpoint import load_state
@@ -57,7 +58,8 @@ def test_C2_no_leader_gives_a_flat_front(tmp_path):
         traj = open_trajectory(d)
         fr = traj.at(610.0)
         front = analyze_front(fr, require_leader=False)
-        big = [f for f in front.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
+        big = [f for f in front.fingers
+               if f.length >= C1_LENGTH and f.length >= C1_ASPECT * f.width]
         print(f"\nC2 seed {seed}: std(h) {front.front_std:.2f}, longest bump "
               f"{max((f.length for f in front.fingers), default=0.0):.1f} l0")
         assert not big, [(f.length, f.width) for f in big]

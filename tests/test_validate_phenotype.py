@@ -23,6 +23,8 @@ import pytest
 
 from epifinger.analysis.claims import (ablation_orientations, leader_demotions, leader_history,
                                        removal_time, tip_speed_ratio)
+from epifinger.analysis.criteria import (C1_ASPECT, C1_DEMOTIONS_PER_FINGER, C1_LENGTH,
+                                         C1_TIP_SPEED_RATIO, C2_FRONT_STD, meets_c1_size)
 from epifinger.analysis.frames import open_trajectory
 from epifinger.analysis.front import analyze_front
 from epifinger.engine import SimulationError
@@ -140,10 +142,11 @@ def test_C1_leader_graded_and_cable_give_a_stable_attached_finger(vdir, strip):
                     "tip_speed": tips[i]["tip_speed"] if i < len(tips) else float("nan"),
                     "front_speed": tips[i]["front_speed"] if i < len(tips) else float("nan")}
                    for i, f in enumerate(fa.fingers)]
-        good = [f for f in fingers if f["L"] >= 10.0 and f["aspect"] >= 1.5
-                and f["tip_speed_ratio"] >= 1.5]
+        good = [f for f in fingers if meets_c1_size(f["L"], f["aspect"])
+                and f["tip_speed_ratio"] >= C1_TIP_SPEED_RATIO]
         dem = leader_demotions(traj)
-        ok = bool(good) and dem <= 2 * max(1, len(fa.fingers)) and sm["detachments"] == 0
+        ok = (bool(good) and dem <= C1_DEMOTIONS_PER_FINGER * max(1, len(fa.fingers))
+              and sm["detachments"] == 0)
         rows[seed] = {"fingers": fingers, "demotions": dem, "detachments": sm["detachments"],
                       "leaders_selected": sm["leaders_selected"], "front_std": fa.front_std,
                       "pass": ok}
@@ -164,10 +167,10 @@ def test_C2_no_leader_gives_a_flat_front(vdir, strip):
         traj = open_trajectory(out)
         k = int(np.argmin(np.abs(traj.times - 610.0)))
         fa = analyze_front(traj[k], require_leader=False)
-        big = [f for f in fa.fingers if f.length >= 10.0 and f.length >= 1.5 * f.width]
+        big = [f for f in fa.fingers if f.length >= C1_LENGTH and f.length >= C1_ASPECT * f.width]
         rows[seed] = {"front_std": fa.front_std, "longest_bump":
                       max((f.length for f in fa.fingers), default=0.0), "fingers": len(big),
-                      "pass": not big and fa.front_std <= 3.0}
+                      "pass": not big and fa.front_std <= C2_FRONT_STD}
         print(f"\nC2 seed {seed}: {rows[seed]}")
     RESULTS["C2"] = {"values": rows,
                      "pass_fraction": np.mean([r["pass"] for r in rows.values()])}
