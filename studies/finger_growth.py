@@ -1,7 +1,7 @@
 """The longest finger of each run over time, as a Markdown table (CHANGELOG.md, the history of
-the validation, "Why C3 fails"): a finger is a bump of the front that holds or held a leader (``analyze_front`` with the
-leader history), measured every ``--every`` t0 and at ``--until``; the last column gives its
-length x width then.
+the validation, "Why C3 fails"): a finger is a bump of the front that holds or held a leader
+(``analyze_front`` with the leader history), measured every ``--every`` t0 and at
+``--until``; the last column gives its length x width then.
 
     python studies/finger_growth.py RUN [RUN ...] [--every 50] [--until 610]
 
