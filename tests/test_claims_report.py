@@ -289,3 +289,62 @@ def test_tiny_verdicts_are_grey_in_the_html_and_real_ones_green_or_red():
     assert grey.count("meaningless (pass)") >= 2 * len(IDS) and "class='warning'" in grey
     green = _html(records, {}, dict(meta, scale="demo", warning=""), meaningful=True)
     assert "class='ok'" in green and "meaningless" not in green and "class='void'" not in green
+
+
+CORE_SETS = ["cell.core=linear", "cell.division_min_radius=0.3", "cell.division_radius=0.4",
+             "run.dt=0.005"]
+
+
+def test_claims_set_reaches_every_experiment_after_the_scales_keys(tmp_path):
+    from epifinger.report.plan import EXPERIMENTS, write_configs
+
+    configs = write_configs(tmp_path / "configs", SCALES["tiny"], tuple(CORE_SETS))
+    for name in EXPERIMENTS:
+        cfg = load(configs[name])
+        assert cfg.cell.core == "linear" and cfg.cell.division_min_radius == 0.3
+        assert cfg.run.dt == 0.005  # the tiny scale's own run.dt = 0.01 is overridden
+    assert load(write_configs(tmp_path / "plain", SCALES["tiny"])["s1"]).run.dt == 0.01
+    # a key that is no parameter is refused by name, before any file is written
+    from epifinger.params import ConfigError
+
+    with pytest.raises(ConfigError, match="cell.l_kore"):
+        write_configs(tmp_path / "bad", SCALES["tiny"], ("cell.l_kore=0.3",))
+    assert not (tmp_path / "bad").exists()
+
+
+def test_claims_set_is_kept_with_the_report_and_another_set_refused(tmp_path, capsys,
+                                                                     monkeypatch):
+    from epifinger.report import report as R
+    from epifinger.report.cli import rerun_command
+
+    class Stop(Exception):
+        pass
+
+    def stop(*a, **k):
+        raise Stop
+
+    monkeypatch.setattr(R, "_prepare_strip", stop)  # only the folder's set-up is checked here
+    out = tmp_path / "rep"
+    with pytest.raises(Stop):
+        R.claims_report(out, seeds=1, scale="tiny", quiet=True, sets=CORE_SETS)
+    assert json.loads((out / "report.json").read_text())["sets"] == CORE_SETS
+    assert "core = \"linear\"" in (out / "configs" / "s5.toml").read_text()
+    # the same keys go on; others (or none) are refused with one line naming what it holds
+    with pytest.raises(Stop):
+        R.claims_report(out, seeds=1, scale="tiny", quiet=True, sets=CORE_SETS)
+    capsys.readouterr()
+    assert main(["claims", "--scale", "tiny", "--seeds", "1", "-o", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--set cell.core=linear" in err and len(err.strip().splitlines()) == 1
+    # a bad key on the command line: one line, and no folder
+    assert main(["claims", "--scale", "tiny", "-o", str(tmp_path / "r2"),
+                 "--set", "cell.l_kore=0.3"]) == 2
+    assert "cell.l_kore" in capsys.readouterr().err and not (tmp_path / "r2").exists()
+    # the command that goes on keeps the keys, and the page names them
+    import argparse
+
+    args = argparse.Namespace(output=out, scale="tiny", seeds=1, workers=None, scheduler=None,
+                              in_process=False, quiet=True, set=CORE_SETS[:1])
+    assert rerun_command(args).endswith("--quiet --set cell.core=linear")
+    assert "<code>cell.core=linear</code>" in R._sets_html({"sets": CORE_SETS})
+    assert R._sets_html({"sets": []}) == ""

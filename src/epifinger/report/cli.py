@@ -48,6 +48,8 @@ def rerun_command(args) -> str:
         words.append("--in-process")
     if args.quiet:
         words.append("--quiet")
+    for x in args.set or ():
+        words += ["--set", x]
     return shlex.join(words)
 
 
@@ -61,7 +63,8 @@ def _cmd_claims(args) -> int:
         try:
             records = claims_report(args.output, seeds=args.seeds, scale=args.scale,
                                     workers=args.workers, scheduler=args.scheduler,
-                                    quiet=args.quiet, processes=not args.in_process)
+                                    quiet=args.quiet, processes=not args.in_process,
+                                    sets=args.set or ())
             guard.check()  # a signal whose KeyboardInterrupt a library swallowed
         except KeyboardInterrupt:
             guard.say()
@@ -96,5 +99,10 @@ def add_parser(subparsers) -> None:
                    help="the LocalCluster's workers are threads of this process, not processes "
                         "(one run steps at a time: slower; for debugging)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use a running Dask scheduler")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override one parameter in every experiment's config, after the "
+                        "scale's own keys (repeatable): the whole report under one model "
+                        "reading, e.g. --set cell.core=linear; a report folder keeps its "
+                        "own --set keys (report.json), other keys need another folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_claims)

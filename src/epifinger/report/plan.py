@@ -29,7 +29,7 @@ from ..params import ConfigError
 from ..sweep.spec import parse_spec
 
 __all__ = ["Scale", "SCALES", "EXPERIMENTS", "C12_VARIANTS", "ROOT_SEED", "experiment_config",
-           "write_configs", "sweep_specs", "measure_intervals"]
+           "write_configs", "check_sets", "sweep_specs", "measure_intervals"]
 
 ROOT_SEED = 20010211  # the replicate seeds of every claims report (arXiv:2001.11663)
 METRICS = ["finger_length", "finger_width", "f30", "front_std", "n_fingers", "leader_demotions"]
@@ -147,14 +147,15 @@ def _toml(d: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def experiment_config(name: str, scale: Scale) -> str:
-    """The TOML of one experiment at one scale (a preset name plus the scale's keys; S4 and S5
-    with S7's output interval)."""
+def experiment_config(name: str, scale: Scale, sets: tuple = ()) -> str:
+    """The TOML of one experiment at one scale (a preset name plus the scale's keys, then the
+    report's own ``sets``, ``section.key=value`` each as ``epifinger claims --set`` gives them:
+    a model reading applied to every experiment; S4 and S5 with S7's output interval)."""
     from ..io.config import parse_override, preset_dict
 
     preset = EXPERIMENTS[name][0]
     d: dict = {"preset": preset}
-    for s in scale.base_sets:
+    for s in (*scale.base_sets, *sets):
         sec, k, v = parse_override(s)
         d.setdefault(sec, {})[k] = v
     until = scale.t_ablation_end if name in ("s4", "s5") else scale.t_main
@@ -171,12 +172,32 @@ def experiment_config(name: str, scale: Scale) -> str:
     return _toml(d)
 
 
-def write_configs(folder: Path, scale: Scale) -> dict[str, Path]:
+def check_sets(scale: Scale, sets: tuple) -> None:
+    """Refuse ``sets`` (a :class:`~epifinger.params.ConfigError` naming the key) when one is
+    not a parameter or its value is out of range in any experiment's config at ``scale``."""
+    import tempfile
+
+    from ..io.config import load
+
+    if not sets:
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in EXPERIMENTS:
+            p = Path(tmp) / f"{name}.toml"
+            p.write_text(experiment_config(name, scale, sets))
+            load(p, warn=False)
+
+
+def write_configs(folder: Path, scale: Scale, sets: tuple = ()) -> dict[str, Path]:
+    """Every experiment's config (:func:`experiment_config`, with the report's ``sets``) as
+    ``folder/NAME.toml``, each checked first (:func:`check_sets`)."""
+    check_sets(scale, sets)
+    texts = {name: experiment_config(name, scale, sets) for name in EXPERIMENTS}
     folder.mkdir(parents=True, exist_ok=True)
     out = {}
     for name in EXPERIMENTS:
         p = folder / f"{name}.toml"
-        text = experiment_config(name, scale)
+        text = texts[name]
         if not p.is_file() or p.read_text() != text:
             p.write_text(text)
         out[name] = p

@@ -19,7 +19,7 @@ from pathlib import Path
 from ..holdpoint import hold
 from ..params import ConfigError
 from .evaluate import evaluate, run_quantities
-from .plan import ROOT_SEED, SCALES, measure_intervals, sweep_specs, write_configs
+from .plan import ROOT_SEED, SCALES, check_sets, measure_intervals, sweep_specs, write_configs
 
 __all__ = ["claims_report"]
 
@@ -211,7 +211,7 @@ figure.pooled img {{ max-width: 100%; }}
 <h1>epifinger claims report</h1>
 <p>Scale <b>{html.escape(meta['scale'])}</b> ({html.escape(meta['scale_description'])}),
 {meta['seeds']} seeds (SeedSequence root {meta['root_seed']}), epifinger {meta['version']},
-{meta['runs']} runs, written {html.escape(meta['written'])}.
+{meta['runs']} runs, written {html.escape(meta['written'])}.{_sets_html(meta)}
 Criteria: docs/CLAIMS.md. A claim passes when at least 80 % of seeds pass.
 Each section shows first the paper's panel reproduced from the runs of all seeds, pooled
 (<code>figures/pooled_*.png</code>: median and interquartile range over the fingers of all
@@ -225,7 +225,8 @@ seeds, velocities over 10 t0), then the panels of the first seed's run.</p>
 
 def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *,
                   workers: int | None = None, scheduler: str | None = None,
-                  quiet: bool = False, processes: bool = True) -> list[dict]:
+                  quiet: bool = False, processes: bool = True,
+                  sets: tuple | list = ()) -> list[dict]:
     """Run (or take up) every experiment of the claims at ``scale`` and write the report.
 
     Parameters
@@ -239,6 +240,10 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
         or a plumbing check whose verdicts mean nothing.
     processes : bool
         False: the LocalCluster's workers are threads of this process (``--in-process``).
+    sets : sequence of str
+        ``section.key=value`` overrides applied to every experiment's config after the scale's
+        own keys (``--set``: a model reading, e.g. ``cell.core=linear``); kept in
+        ``report.json``, so a report folder holds one set of them (another is refused).
 
     ``out`` must be new, empty or a claims report folder (:func:`epifinger.outdir.check_output`):
     a folder of other files is refused before anything is written.  A KeyboardInterrupt
@@ -265,6 +270,8 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
     if why:
         raise ConfigError(why)
     sc = SCALES[scale]
+    sets = [str(x).strip() for x in sets]
+    check_sets(sc, tuple(sets))  # a key that is no parameter: refused before anything is written
     from ..outdir import OutputRefused, check_output
 
     try:
@@ -291,8 +298,13 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
             if old.get("scale") != scale:
                 raise ConfigError(f"{report} holds a report at scale {old.get('scale')!r}; "
                                   "give another folder for scale " + repr(scale))
-        marker.write_text(json.dumps({"scale": scale, "seeds": seeds}) + "\n")
-        configs = write_configs(report / "configs", sc)
+            if old.get("sets", []) != sets:
+                had = " ".join(f"--set {x}" for x in old.get("sets", [])) or "no --set"
+                raise ConfigError(f"{report} holds a report made with {had}; give another "
+                                  "folder for other --set keys (its strip and runs are "
+                                  "those of its own)")
+        configs = write_configs(report / "configs", sc, tuple(sets))
+        marker.write_text(json.dumps({"scale": scale, "seeds": seeds, "sets": sets}) + "\n")
         _prepare_strip(report, configs["s1"], quiet)
         specs = sweep_specs(report, sc, seeds, configs, workers)
         if client is None:
@@ -358,7 +370,7 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
                               default=_json_default) + "\n")
     os.replace(tmp, report / "claims.json")
     meta = {"scale": scale, "scale_description": sc.description, "warning": sc.warning,
-            "seeds": seeds,
+            "seeds": seeds, "sets": sets,
             "root_seed": ROOT_SEED, "version": __version__,
             "runs": sum(r.tasks for r in results.values()),
             "written": time.strftime("%Y-%m-%d %H:%M")}
@@ -366,6 +378,15 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
     tmp.write_text(_html(records, figs, meta, meaningful=not sc.warning))
     os.replace(tmp, report / "index.html")
     return records
+
+
+def _sets_html(meta: dict) -> str:
+    """The report's --set keys, as a sentence of index.html (empty without any)."""
+    sets = meta.get("sets") or []
+    if not sets:
+        return ""
+    keys = ", ".join(f"<code>{html.escape(x)}</code>" for x in sets)
+    return f"\nEvery experiment with {keys} (<code>--set</code>)."
 
 
 def _finite(v):
