@@ -57,6 +57,8 @@ def _run(folder):
         vel=rng.normal(0.0, 1.0, base.vel.shape)) for k, t in enumerate((600.0, 605.0, T))]
     folder.mkdir(parents=True)
     write_trajectory(folder / "trajectory.gsd", frames)
+    # a D_max of its own: every consumer must read it (the Voronoi picture, so the front)
+    (folder / "config.toml").write_text("[analysis]\nD_max = 0.6\n")
     (folder / "summary.json").write_text(json.dumps(
         {"exit_reason": "completed", "detachments": 0, "leaders_selected": 1}))
     return folder
@@ -102,7 +104,11 @@ def test_the_run_has_a_finger_only_with_the_leader_history_and_the_window_matter
     with open_trajectory(measured["run"]) as traj:
         k = traj.index_at(T)
         m = FrameMeasures(traj, k)
+        assert m.d_max == 0.6  # the run's own D_max
         assert len(m.front.fingers) == 1 and m.frame.leader_cells.size == 0
+        # and it matters: the front with Table S1's D_max is another
+        other = FrameMeasures(traj, k, d_max=0.75)
+        assert other.longest_metrics["width"] != m.longest_metrics["width"]
         # without the history there is no finger; with the stored velocities another f30
         assert analyze_front(m.frame).fingers == []
         stored = FrameMeasures(traj, k, window=0.0)

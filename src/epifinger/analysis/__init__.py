@@ -26,9 +26,11 @@ from .voronoi import VoronoiImage, voronoi, voronoi_arrays
 from .window import DEFAULT_WINDOW, windowed_frame
 
 #: bumped whenever a measured quantity's definition changes (see the module docstring)
-ANALYSIS_VERSION = 5  # 3: velocities from displacements over 10 t0, tractions averaged;
+ANALYSIS_VERSION = 6  # 3: velocities from displacements over 10 t0, tractions averaged;
 #                        4: the finger axis through the row centroids (front.AXIS = "midline"),
-#                        C1's speed test on the speeds; 5: the cell sizes of S1 (invariant I1)
+#                        C1's speed test on the speeds; 5: the cell sizes of S1 (invariant I1);
+#                        6: the claims and sweeps measure with the run's own analysis.D_max
+#                        (0.75 before, whatever the run's), as analyze and figures do
 
 __all__ = [
     "ANALYSIS_VERSION",

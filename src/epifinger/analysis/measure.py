@@ -33,11 +33,10 @@ from .criteria import meets_c1_size
 from .frames import Frame, Trajectory
 from .front import analyze_front
 from .profiles import orientation, speed_profile, traction_longitudinal, traction_transverse
-from .runinfo import no_finger_reason
+from .runinfo import no_finger_reason, run_d_max
 from .shape import cell_sizes
 from .spectrum import profile_spectrum
 from .velcorr import velocity_correlation
-from .voronoi import D_MAX_DEFAULT
 from .window import DEFAULT_WINDOW, windowed_frame
 
 __all__ = ["FrameMeasures", "Quantity", "QUANTITIES", "quantity"]
@@ -80,9 +79,10 @@ class FrameMeasures:
     window : float
         Velocities as displacements over ``window`` t0 before the frame, tractions averaged
         over those frames (default 10 t0, docs/CLAIMS.md; 0: the stored values).
-    d_max : float
-        D_max of the Voronoi picture [l0] (default 0.75, Table S1; a run's own is
-        :func:`~.runinfo.run_d_max`).
+    d_max : float, optional
+        D_max of the Voronoi picture [l0]; default the run's own ``analysis.D_max``
+        (:func:`~.runinfo.run_d_max`: 0.75, Table S1, where the run has no config), so that
+        every consumer measures a run with the same D_max.
     require_leader : bool
         Whether a finger must hold or have held a leader (False: every bump, ``--any-bump``).
     n_bins : int
@@ -92,11 +92,11 @@ class FrameMeasures:
     """
 
     def __init__(self, traj: Trajectory, index: int, *, window: float = DEFAULT_WINDOW,
-                 d_max: float = D_MAX_DEFAULT, require_leader: bool = True, n_bins: int = 10):
+                 d_max: float | None = None, require_leader: bool = True, n_bins: int = 10):
         self.traj = traj
         self.index = int(index)
         self.window = window
-        self.d_max = d_max
+        self.d_max = run_d_max(traj.path) if d_max is None else d_max
         self.require_leader = require_leader
         self.n_bins = n_bins
 
