@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import gsd.hoomd
+import numba
 import numpy as np
 import pytest
 
@@ -351,6 +352,7 @@ def test_the_early_exit_scan_agrees_with_the_full_quadrant_count(periodic):
     assert seen[True] > 100 and seen[False] > 100
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 @pytest.mark.parametrize("periodic", [False, True])
 @pytest.mark.parametrize("exit_rule", ["entry_lost", "balanced"])
 def test_the_binned_detection_gives_the_flags_of_the_full_count(periodic, exit_rule):
@@ -437,6 +439,7 @@ def _enters_reference(q, f, e1, e2, md, mdo, ratio, factor):
     return False
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 @pytest.mark.parametrize("guard", [1, -1])
 @pytest.mark.parametrize("periodic", [False, True])
 def test_loose_cells_over_open_space_do_not_keep_an_edge_out_of_the_boundary(periodic, guard):
