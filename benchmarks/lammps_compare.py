@@ -7,7 +7,7 @@ harmonic bond per cell, overdamped (``fix brownian`` at a negligible temperature
 one MPI rank, neighbour list with skin 0.3 rebuilt when needed.  epifinger runs its full step
 (all forces and rules of the regular-cell model) on the same packing.
 
-    python benchmarks/lammps_compare.py [--n 50000] [--steps 2000] [--rounds 3]
+    python benchmarks/lammps_compare.py [--n 50000] [--steps 2000] [--rounds 3] [--pair-list half]
     python benchmarks/lammps_compare.py --scaling [--rules] [--n 200000] [--rounds 5]
 
 Runs the two codes alternately ``--rounds`` times (the shared VM's speed drifts by tens of per
@@ -116,11 +116,13 @@ def lammps_rate_ranks(n_particles: int, steps: int, ranks: int) -> float:
     return float(out.stdout.split()[-1])
 
 
-def epifinger_rate(n: int, threads: int, rules: bool, seconds: float = 3.0) -> float:
+def epifinger_rate(n: int, threads: int, rules: bool, seconds: float = 3.0,
+                   pair_list: str = "full") -> float:
     """epifinger's whole step: regular cells (``epifinger.bench``) or every phenotype rule."""
     if not rules:
         from epifinger.bench import bench
-        return bench(n, threads=threads, seconds=seconds)["particle_steps_per_s"]
+        return bench(n, threads=threads, seconds=seconds,
+                     pair_list=pair_list)["particle_steps_per_s"]
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_phenotypes import sheet, timed
     sim = sheet(n, threads, True)
@@ -134,8 +136,8 @@ def scaling(args) -> None:
     for n in args.n:
         per = []
         for _ in range(args.rounds):
-            r = {"ours_1": epifinger_rate(n, 1, args.rules),
-                 "ours_2": epifinger_rate(n, 2, args.rules),
+            r = {"ours_1": epifinger_rate(n, 1, args.rules, pair_list=args.pair_list),
+                 "ours_2": epifinger_rate(n, 2, args.rules, pair_list=args.pair_list),
                  "lammps_1": lammps_rate_ranks(n, args.steps, 1),
                  "lammps_2": lammps_rate_ranks(n, args.steps, 2)}
             r["speedup_ours"] = r["ours_2"] / r["ours_1"]
@@ -170,6 +172,8 @@ def main(argv=None):
                     help="1 vs 2 threads against 1 vs 2 MPI ranks, in the same rounds")
     ap.add_argument("--rules", action="store_true",
                     help="with --scaling: epifinger with every phenotype rule active")
+    ap.add_argument("--pair-list", choices=("full", "half"), default="full",
+                    help="epifinger's engine.pair_list (regular cells; default full)")
     args = ap.parse_args(argv)
     if args.scaling:
         return scaling(args)
@@ -178,7 +182,8 @@ def main(argv=None):
     for n in args.n:
         ours, ref = [], []
         for _ in range(args.rounds):
-            ours.append(bench(n, threads=1, seconds=3.0)["particle_steps_per_s"])
+            ours.append(bench(n, threads=1, seconds=3.0,
+                              pair_list=args.pair_list)["particle_steps_per_s"])
             try:
                 ref.append(lammps_rate(n, args.steps))
             except (ImportError, OSError) as e:
