@@ -281,6 +281,12 @@ def _nonnegative_float(s):
     return v
 
 
+def _time_option(p) -> None:
+    p.add_argument("--time", type=float, default=None, metavar="T",
+                   help="time since release [t0], within the run's frames; between two frames the "
+                   "nearest is used and a note says which (default: the last frame)")
+
+
 def _window_option(p) -> None:
     p.add_argument("--window", type=_nonnegative_float, default=None, metavar="W",
                    help="velocities as cell displacements over the W t0 before the time, "
@@ -299,9 +305,7 @@ def add_analyze_parser(subparsers) -> None:
         "F0. A finger is a bump of the front rising 3 l0 above the baseline that holds, or "
         "held, a leader (docs/ANALYSIS.md); the table says why when there is none.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd) or a .gsd file")
-    p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0], within the run's frames; between two frames the "
-                   "nearest is used and a note says which (default: the last frame)")
+    _time_option(p)
     p.add_argument("--json", action="store_true",
                    help="print JSON instead of a table (floats rounded: lengths to 0.001 l0, "
                    "the rest to 4 significant digits; null where undefined)")

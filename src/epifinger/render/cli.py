@@ -20,7 +20,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..analysis.cli import (_BadInput, _check_window, _fail, _open, _window_option,
+from ..analysis.cli import (_BadInput, _check_window, _fail, _open, _time_option, _window_option,
                             add_analyze_parser, add_compare_parser, frame_index)
 from ..analysis.runinfo import run_d_max
 from ..analysis.measure import FrameMeasures
@@ -318,9 +318,7 @@ def add_parsers(subparsers) -> None:
         "windows never overwrite them. Lengths in l0, speeds in l0/t0, tractions in F0/l0^2, "
         "stresses in F0/l0.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
-    p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0], within the run's frames; between two frames the "
-                   "nearest is used and a note says which (default: the last frame)")
+    _time_option(p)
     _window_option(p)
     p.add_argument("--grid", type=_positive_float, default=2.0, metavar="L",
                    help="box side [l0], > 0 and at most the box's shorter side (default 2)")
@@ -344,9 +342,7 @@ def add_parsers(subparsers) -> None:
         "different times do not overwrite each other. Prints which panels were written and "
         "which were skipped, and why.")
     p.add_argument("out", metavar="OUT", help="run folder (holding trajectory.gsd)")
-    p.add_argument("--time", type=float, default=None, metavar="T",
-                   help="time since release [t0], within the run's frames; between two frames "
-                   "the nearest is used and a note says which (default: the last frame)")
+    _time_option(p)
     p.add_argument("--t-removal", type=float, default=None, metavar="TR",
                    help="leader-removal time [t0] of an ablation run, within the run's frames "
                    "(default: detected)")
