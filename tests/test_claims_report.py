@@ -310,6 +310,10 @@ def test_claims_set_reaches_every_experiment_after_the_scales_keys(tmp_path):
     with pytest.raises(ConfigError, match="cell.l_kore"):
         write_configs(tmp_path / "bad", SCALES["tiny"], ("cell.l_kore=0.3",))
     assert not (tmp_path / "bad").exists()
+    # a key that acts in no experiment (the paper's strip grows by proliferation) is refused
+    with pytest.raises(ConfigError, match="prepare.density=0.8: it has no effect.*every"):
+        write_configs(tmp_path / "idle", SCALES["paper"], ("prepare.density=0.8",))
+    assert not (tmp_path / "idle").exists()
 
 
 def test_claims_set_is_kept_with_the_report_and_another_set_refused(tmp_path, capsys,

@@ -174,18 +174,27 @@ def experiment_config(name: str, scale: Scale, sets: tuple = ()) -> str:
 
 def check_sets(scale: Scale, sets: tuple) -> None:
     """Refuse ``sets`` (a :class:`~epifinger.params.ConfigError` naming the key) when one is
-    not a parameter or its value is out of range in any experiment's config at ``scale``."""
+    not a parameter, its value is out of range in any experiment's config at ``scale``, or it
+    acts in none of them (``io.config.ineffective_key`` in every experiment: a key of a
+    mechanism no experiment switches on)."""
     import tempfile
 
-    from ..io.config import load
+    from ..io.config import ineffective_key, load, parse_override
 
     if not sets:
         return
+    why: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in EXPERIMENTS:
             p = Path(tmp) / f"{name}.toml"
             p.write_text(experiment_config(name, scale, sets))
-            load(p, warn=False)
+            cfg = load(p, warn=False)
+            for x in sets:
+                sec, key, _ = parse_override(x)
+                why.setdefault(x, []).append(ineffective_key(cfg, sec, key))
+    for x, reasons in why.items():
+        if all(reasons):
+            raise ConfigError(f"--set {x}: {reasons[0]} in every experiment of the report")
 
 
 def write_configs(folder: Path, scale: Scale, sets: tuple = ()) -> dict[str, Path]:
