@@ -29,6 +29,31 @@ from ..step.terms import Rule
 
 
 @njit(cache=True, inline="always")
+def interacting(row, n, xi, yi, rc_i, rcc, xf, periodic, lx, hit_j, hd):
+    """The first part of the neighbour loop (the module's docstring): the ``n`` entries of
+    ``row`` (an element's neighbour list), their (dx, dy, r^2, R_cc of the pair) into the flat
+    scratch ``hd`` and their index into ``hit_j``, compacted to those with r < R_cc; returns
+    how many.  Shared by the full list's term and the half list's pairs stage."""
+    nhit = 0
+    for k in range(n):
+        j = np.uint64(row[k])
+        dx = xi - xf[2 * j]
+        if periodic:
+            dx -= lx * np.rint(dx / lx)
+        dy = yi - xf[2 * j + 1]
+        r2 = dx * dx + dy * dy
+        rc = max(rc_i, rcc[j >> 1])  # R_cc of the pair: of the longer cell
+        hit_j[nhit] = j
+        q = 4 * np.uint64(nhit)
+        hd[q] = dx
+        hd[q + 1] = dy
+        hd[q + 2] = r2
+        hd[q + 3] = rc
+        nhit += r2 < rc * rc
+    return nhit
+
+
+@njit(cache=True, inline="always")
 def pair_term(i, P, tab, st, own, sc, acc):
     fx, fy, mx, my, rx, ry, n, ncap = acc
     hit_j, hd, xf = sc[0], sc[1], sc[2]
@@ -49,24 +74,9 @@ def pair_term(i, P, tab, st, own, sc, acc):
     gi = g[i]
     rc_i = rcc[c]
     ir_i = invrcc[c]
-    nhit = 0
     fa_row = tab.f_adh[t]
     ga_row = tab.f_adh_g[t]
-    for k in range(st.nn[i]):
-        j = np.uint64(nbr[i, k])
-        dx = xi - xf[2 * j]
-        if periodic:
-            dx -= lx * np.rint(dx / lx)
-        dy = yi - xf[2 * j + 1]
-        r2 = dx * dx + dy * dy
-        rc = max(rc_i, rcc[j >> 1])  # R_cc of the pair: of the longer cell
-        hit_j[nhit] = j
-        q = 4 * np.uint64(nhit)
-        hd[q] = dx
-        hd[q + 1] = dy
-        hd[q + 2] = r2
-        hd[q + 3] = rc
-        nhit += r2 < rc * rc
+    nhit = interacting(nbr[i], st.nn[i], xi, yi, rc_i, rcc, xf, periodic, lx, hit_j, hd)
     for k in range(nhit):
         j = np.uint64(hit_j[k])
         cj = j >> 1
@@ -130,22 +140,7 @@ def pair_range_half(lo, hi, lim, P, tab, st, scr, ch, hit_j, hd):
         ir_i = invrcc[c]
         fa_row = tab.f_adh[t]
         ga_row = tab.f_adh_g[t]
-        nhit = 0
-        for k in range(nn[i]):
-            j = np.uint64(nbr[i, k])
-            dx = xi - xf[2 * j]
-            if periodic:
-                dx -= lx * np.rint(dx / lx)
-            dy = yi - xf[2 * j + 1]
-            r2 = dx * dx + dy * dy
-            rc = max(rc_i, rcc[j >> 1])
-            hit_j[nhit] = j
-            q = 4 * np.uint64(nhit)
-            hf[q] = dx
-            hf[q + 1] = dy
-            hf[q + 2] = r2
-            hf[q + 3] = rc
-            nhit += r2 < rc * rc
+        nhit = interacting(nbr[i], nn[i], xi, yi, rc_i, rcc, xf, periodic, lx, hit_j, hf)
         fx = -0.0
         fy = -0.0
         rx = -0.0

@@ -55,8 +55,10 @@ def core_term(i, P, tab, st, own, sc, acc):
         return acc
     c = i >> 1
     l = st.clen[c]
-    r_div = tab.R_div[st.ctype[c]] + P.R_div_ext * 0.5 * (st.g[2 * c] + st.g[2 * c + 1])
-    l_c = core_length(own.l_core, own.scaled > 0.5, r_div, tab.R_div[REGULAR])
+    l_c = own.l_core
+    if own.scaled > 0.5:  # the cell's division threshold, as the cell pass reads it
+        r_div = tab.R_div[st.ctype[c]] + P.R_div_ext * 0.5 * (st.g[2 * c] + st.g[2 * c + 1])
+        l_c = core_length(own.l_core, True, r_div, tab.R_div[REGULAR])
     if l >= l_c:
         return acc
     fx, fy, mx, my, rx, ry, n, ncap = acc
