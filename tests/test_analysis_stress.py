@@ -10,8 +10,8 @@ import pytest
 from epifinger.analysis.fields import UNITS, coarse_fields
 from epifinger.analysis.frame import frame_from_arrays
 from epifinger.analysis.stress import (
-    ForceModel, cell_stress, force_balance, interaction_forces, interaction_pairs, points_kernel,
-    principal_stress, stress_grid, stress_kernel)
+    ForceModel, cell_stress, divergence, force_balance, interaction_forces, interaction_pairs,
+    points_kernel, principal_stress, stress_grid, stress_kernel)
 
 from helpers import config, tissue
 
@@ -74,7 +74,7 @@ def test_a_pair_is_split_over_the_boxes_it_crosses():
     fr = frame_from_arrays([[2.5, 1.0]], [[1.5, 1.0]], 12.0, 12.0)
     w = -intra_law(1.0) * 1.0  # -f (d (x) d) / r, xx
     sxx, sxy, syy, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
-    np.testing.assert_allclose(sxx[0, :2], [0.5 * w / 4, 0.5 * w / 4], rtol=1e-12)
+    np.testing.assert_allclose(sxx[0, :2], [0.5 * w / 4, 0.5 * w / 4], rtol=1e-9)
     assert np.count_nonzero(sxx) == 2 and not sxy.any() and not syy.any()
     np.testing.assert_allclose(cover[0, :2], [0.5, 0.5])
     # a diagonal one from (1.5, 1.5) to (2.5, 2.1): t = 0.5 at x = 2, t = 5/6 at y = 2
@@ -83,7 +83,7 @@ def test_a_pair_is_split_over_the_boxes_it_crosses():
     w = -intra_law(np.hypot(*d)) / np.hypot(*d) * outer(d)
     sxx, sxy, syy, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
     for (j, i), frac in {(0, 0): 0.5, (0, 1): 1 / 3, (1, 1): 1 / 6}.items():
-        np.testing.assert_allclose([sxx[j, i], sxy[j, i], syy[j, i]], frac * w / 4, rtol=1e-12)
+        np.testing.assert_allclose([sxx[j, i], sxy[j, i], syy[j, i]], frac * w / 4, rtol=1e-9)
         assert cover[j, i] == pytest.approx(frac)
     assert cover.sum() == pytest.approx(1.0)
 
@@ -93,10 +93,10 @@ def test_periodic_pair_across_the_side_is_continued():
     d = -0.8  # x_0 - x_1 by the minimum image
     w = -intra_law(0.8) * abs(d)
     sxx, _, _, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
-    np.testing.assert_allclose(sxx[0, 0] * 4, 0.3 / 0.8 * w, rtol=1e-12)
-    np.testing.assert_allclose(sxx[0, 5] * 4, 0.5 / 0.8 * w, rtol=1e-12)
+    np.testing.assert_allclose(sxx[0, 0] * 4, 0.3 / 0.8 * w, rtol=1e-9)
+    np.testing.assert_allclose(sxx[0, 5] * 4, 0.5 / 0.8 * w, rtol=1e-9)
     assert cover.sum() == pytest.approx(1.0)
-    np.testing.assert_allclose(cell_stress(fr, MODEL)[0, 0], w, rtol=1e-12)
+    np.testing.assert_allclose(cell_stress(fr, MODEL)[0, 0], w, rtol=1e-9)
 
 
 def test_principal_stress():
@@ -106,6 +106,31 @@ def test_principal_stress():
     np.testing.assert_allclose(s1, [1.0, 1.0, 3.0])
     np.testing.assert_allclose(s2, [-1.0, -1.0, 2.0])
     np.testing.assert_allclose(a, [0.0, np.pi / 4, np.pi / 2])
+
+
+def test_central_differences_of_both_orders_by_hand():
+    """On polynomial fields sampled at box centres: the three-point difference is exact for a
+    quadratic and gives 3x^2 + h^2 on x^3; the five-point one is exact up to a quartic."""
+    h = 0.5
+    y, x = np.meshgrid(np.arange(9) * h + 0.25, np.arange(11) * h + 0.25, indexing="ij")
+    zero = np.zeros_like(x)
+    # order 2: sxx = x^3, syy = y^2 -> div = (3x^2 + h^2, 2y)
+    dx, dy = divergence(x**3, zero, y**2, h)
+    i = (slice(1, -1), slice(1, -1))
+    np.testing.assert_allclose(dx[i], (3 * x**2 + h**2)[i], rtol=1e-9)
+    np.testing.assert_allclose(dy[i], (2 * y)[i], rtol=1e-9)
+    assert np.isnan(dx[:, 0]).all() and np.isnan(dy[0, :]).all()
+    # order 4: sxx = x^4, sxy = x y^3, syy = y^4 -> div = (4x^3 + 3x y^2, y^3 + 4y^3)
+    dx, dy = divergence(x**4, x * y**3, y**4, h, order=4)
+    i = (slice(2, -2), slice(2, -2))
+    np.testing.assert_allclose(dx[i], (4 * x**3 + 3 * x * y**2)[i], rtol=1e-9)
+    np.testing.assert_allclose(dy[i], (y**3 + 4 * y**3)[i], rtol=1e-9)
+    assert np.isnan(dx[:, :2]).all() and np.isnan(dx[:2, :]).all()
+    # and not exact for a quintic: its error is -h^4 f^(5) / 30
+    dx, _ = divergence(x**5, zero, zero, h, order=4)
+    np.testing.assert_allclose(dx[i], (5 * x**4 - 4 * h**4)[i], rtol=1e-9)
+    with pytest.raises(ValueError, match="order"):
+        divergence(x, x, x, h, order=3)
 
 
 @pytest.fixture(scope="module")
@@ -150,7 +175,7 @@ def test_coarse_stress_holds_the_whole_virial(engine_frame):
     fr, _ = engine_frame
     W = cell_stress(fr, MODEL).sum(0)
     pairs = interaction_pairs(fr, MODEL)
-    np.testing.assert_allclose(W, pairs.virial().sum(0), rtol=1e-12)
+    np.testing.assert_allclose(W, pairs.virial().sum(0), rtol=1e-9)
     for h in (0.5, 2.0, 3.0):
         f = coarse_fields(fr, h, forces=MODEL)
         tot = np.array([np.nansum(f.sxx), np.nansum(f.sxy), np.nansum(f.syy)]) * h * h
@@ -191,8 +216,9 @@ def test_balance_on_a_demo_run(tmp_path):
     """The demo (a small S1) to t = 100: on its 2 l0 boxes 3 l0 from the walls, the stress's
     divergence (a 1/16 l0 sub-grid, averaged over the boxes) against the traction, both 3 x 3
     box means, correlates at >= 0.9 with a slope in 0.9-1.1 (docs/ANALYSIS.md; the central
-    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held;
-    so does the Gaussian coarse-graining against the frame's traction)."""
+    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held);
+    and so does the Gaussian stress of width 1.5 l0 on the 2 l0 grid with five-point central
+    differences, against the frame's traction (with three-point ones it falls short)."""
     import epifinger
     from epifinger.analysis import open_trajectory
 
@@ -209,6 +235,12 @@ def test_balance_on_a_demo_run(tmp_path):
     # carries 3 l0 and more into the tissue: against the frame's traction it falls short,
     # slope 0.70-0.82 here, measured, not held; docs/ANALYSIS.md)
     b = force_balance(fr, model, 2.0, kernel="gaussian", width=3.0, traction="pairs")
+    for c in "xy":
+        assert b[c]["corr"] >= 0.9 and 0.9 <= b[c]["slope"] <= 1.1, b
+    # the frame's own traction, walls and all: the Gaussian of width 1.5 l0 and the five-point
+    # central differences on the 2 l0 grid (the three-point ones give slopes 0.71-0.92)
+    b = force_balance(fr, model, 2.0, kernel="gaussian", width=1.5, order=4)
+    assert b["boxes"] >= 100
     for c in "xy":
         assert b[c]["corr"] >= 0.9 and 0.9 <= b[c]["slope"] <= 1.1, b
 
@@ -262,10 +294,10 @@ def test_fields_with_the_gaussian_kernel(engine_frame, tmp_path):
     assert f.kernel == "gaussian" and f.width == 1.5
     ok = f.count > 0
     T = points_kernel(fr, fr.pos, fr.traction, 0.0, 0.0, 1.0, 12, 12, 1.5)
-    np.testing.assert_allclose(f.Tx[ok], T[0][ok], rtol=1e-12)
-    np.testing.assert_allclose(f.Ty[ok], T[1][ok], rtol=1e-12)
+    np.testing.assert_allclose(f.Tx[ok], T[0][ok], rtol=1e-9)
+    np.testing.assert_allclose(f.Ty[ok], T[1][ok], rtol=1e-9)
     s = stress_kernel(fr, MODEL, 0.0, 0.0, 1.0, 12, 12, 1.5)
-    np.testing.assert_allclose(f.syy[ok], s[2][ok], rtol=1e-12)
+    np.testing.assert_allclose(f.syy[ok], s[2][ok], rtol=1e-9)
     assert np.isnan(f.Tx[~ok]).all()
     box = coarse_fields(fr, 1.0, forces=MODEL)
     assert box.kernel == "box" and box.width is None

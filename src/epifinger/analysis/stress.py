@@ -528,20 +528,29 @@ def principal_stress(sxx, sxy, syy):
     return mean, mean + rad, mean - rad, ang
 
 
-def divergence(sxx, sxy, syy, grid: float):
+def divergence(sxx, sxy, syy, grid: float, order: int = 2):
     """(div_x, div_y) = (d sxx/dx + d sxy/dy, d sxy/dx + d syy/dy) by central differences on
-    boxes of side ``grid`` [F0/l0^2]; ``nan`` on the outer boxes (and next to ``nan``)."""
-    def dx(a):
-        out = np.full(a.shape, np.nan)
-        out[:, 1:-1] = (a[:, 2:] - a[:, :-2]) / (2.0 * grid)
-        return out
+    boxes of side ``grid`` [F0/l0^2]; ``nan`` on the outer boxes (and next to ``nan``).
 
-    def dy(a):
-        out = np.full(a.shape, np.nan)
-        out[1:-1, :] = (a[2:, :] - a[:-2, :]) / (2.0 * grid)
-        return out
+    ``order = 2``: the three-point difference (a(i+1) - a(i-1)) / 2h, exact for a quadratic
+    field; on a Fourier mode of wave number k it gives sin(kh)/(kh) of the derivative.
+    ``order = 4``: the five-point difference (-a(i+2) + 8 a(i+1) - 8 a(i-1) + a(i-2)) / 12h,
+    exact for a quartic field, (8 sin(kh) - sin(2kh)) / (6kh) on a mode (0.97 at kh = 1,
+    against 0.84); the two outer boxes of each side are ``nan``.
+    """
+    if order not in (2, 4):
+        raise ValueError(f"order = {order!r}: the central differences are of order 2 or 4")
 
-    return dx(sxx) + dy(sxy), dx(sxy) + dy(syy)
+    def d(a, axis):
+        a = np.moveaxis(np.asarray(a, np.float64), axis, 0)
+        out = np.full(a.shape, np.nan)
+        if order == 2:
+            out[1:-1] = (a[2:] - a[:-2]) / (2.0 * grid)
+        elif a.shape[0] >= 5:
+            out[2:-2] = (8.0 * (a[3:-1] - a[1:-3]) - (a[4:] - a[:-4])) / (12.0 * grid)
+        return np.moveaxis(out, 0, axis)
+
+    return d(sxx, 1) + d(sxy, 0), d(sxy, 1) + d(syy, 0)
 
 
 def box_mean3(a):
@@ -562,16 +571,16 @@ def box_mean3(a):
 
 def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid: int = 1,
                   margin: float = 3.0, kernel: str = "box", width: float | None = None,
-                  traction: str = "frame") -> dict:
+                  traction: str = "frame", order: int = 2) -> dict:
     """How well the divergence of the coarse stress balances the traction field of ``frame``.
 
     On the boxes of side ``grid`` [l0] from (0, 0) (those of ``coarse_fields``; the traction
     field is its ``Tx, Ty``, the sum of the elements' T per box area)
     whose every point is at least ``margin`` [l0] from the walls (bottom; the sides unless
-    periodic; the top wall before the release) and whose neighbourhood is full (the 5 x 5 boxes
-    around it hold elements, so that the central differences and the 3 x 3 means are made of
-    occupied boxes): ``div sigma`` (central differences) against the traction ``(Tx, Ty)``,
-    both smoothed by the same 3 x 3 box mean.
+    periodic; the top wall before the release) and whose neighbourhood is full (the boxes the
+    central differences and the 3 x 3 means reach hold elements: 5 x 5 for ``order`` 2, 7 x 7
+    for 4): ``div sigma`` (central differences of ``order`` 2 or 4, :func:`divergence`)
+    against the traction ``(Tx, Ty)``, both smoothed by the same 3 x 3 box mean.
 
     ``subgrid = 1``: the central differences of the coarse stress of the ``grid`` boxes
     themselves (the fields' ``sxx, sxy, syy``).  ``subgrid = m > 1``: the stress on boxes of
@@ -581,6 +590,11 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     ``kernel = "gaussian"``, ``width`` w [l0]: the smooth coarse-graining instead of the boxes
     (:func:`stress_kernel` and the traction ``sum_i T_i phi(X - x_i)``, :func:`points_kernel`,
     both at the box centres), central differences on the ``grid`` (``subgrid`` 1 only).
+
+    ``order = 4``: the five-point central differences, whose error on a field smooth at the
+    kernel's scale is a tenth of the three-point one's (:func:`divergence`); with the Gaussian
+    of width 1.5-2 l0 on the 2 l0 grid it is what balances the frame's traction
+    (docs/ANALYSIS.md, "The force balance").
 
     ``traction = "pairs"``: a diagnosis, not the test: the pair forces on the elements
     (:func:`interaction_forces`, the traction less the walls' force) instead of the frame's
@@ -613,7 +627,7 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
         if subgrid != 1:
             raise ValueError("subgrid applies to the box kernel only")
         sxx, sxy, syy = stress_kernel(frame, model, 0.0, 0.0, h, nx, ny, width)
-        dvx, dvy = divergence(sxx, sxy, syy, h)
+        dvx, dvy = divergence(sxx, sxy, syy, h, order)
         good = inside & np.isfinite(frame.vel).all(axis=1)
         Tx, Ty = points_kernel(frame, p[good], T[good], 0.0, 0.0, h, nx, ny, width)
         Tx, Ty = (np.where(count > 0, a, np.nan) for a in (Tx, Ty))
@@ -621,13 +635,13 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
         raise ValueError(f"kernel = {kernel!r}: 'box' or 'gaussian'")
     elif subgrid == 1:
         sxx, sxy, syy, _ = stress_grid(frame, model, 0.0, 0.0, h, nx, ny)
-        dvx, dvy = divergence(sxx, sxy, syy, h)
+        dvx, dvy = divergence(sxx, sxy, syy, h, order)
     else:
         m = int(subgrid)
         if m < 1:
             raise ValueError(f"subgrid = {subgrid}: must be an integer >= 1")
         sxx, sxy, syy, _ = stress_grid(frame, model, 0.0, 0.0, h / m, nx * m, ny * m)
-        dx, dy = divergence(sxx, sxy, syy, h / m)
+        dx, dy = divergence(sxx, sxy, syy, h / m, order)
         with np.errstate(invalid="ignore"):
             dvx, dvy = (a.reshape(ny, m, nx, m).mean(axis=(1, 3)) for a in (dx, dy))
     ok = count > 0
@@ -640,12 +654,14 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     if frame.time < 0:
         far &= Y + 0.5 * h <= model.strip_height - margin
     full = np.zeros(ok.shape, bool)
-    if ny >= 5 and nx >= 5:
-        blk = np.ones((ny - 4, nx - 4), bool)
-        for u in range(5):
-            for v in range(5):
-                blk &= ok[u:ny - 4 + u, v:nx - 4 + v]
-        full[2:-2, 2:-2] = blk
+    r = order // 2 + 1  # the reach of the differences and the 3 x 3 mean, in boxes
+    n = 2 * r + 1
+    if ny >= n and nx >= n:
+        blk = np.ones((ny - 2 * r, nx - 2 * r), bool)
+        for u in range(n):
+            for v in range(n):
+                blk &= ok[u:ny - 2 * r + u, v:nx - 2 * r + v]
+        full[r:-r, r:-r] = blk
     sel = far & full & np.isfinite(sx) & np.isfinite(sy) & np.isfinite(tx) & np.isfinite(ty)
     out = {"boxes": int(sel.sum())}
     for name, d, t in (("x", sx, tx), ("y", sy, ty)):
