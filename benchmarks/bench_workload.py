@@ -440,7 +440,7 @@ def passes(source, snap, reps):
                 run("cable", lambda k: kern.late_pass(P, t, sim.R, st, 2 * size(k)),
                     (s.v, s.T))
         # 4. the cell pass
-        nbad, _, _ = run("cell", lambda k: kern.cell_pass(
+        nbad, _, _, _ = run("cell", lambda k: kern.cell_pass(
             P, t.R_div, size(k), s.x, s.v, s.xref, s.vm, s.ctype, s.motile, s.front, s.g,
             s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status, s.divflag, s.rng_buf,
             s.ints[I_CURSOR]), (s.x, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc, s.status,

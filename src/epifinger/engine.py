@@ -164,7 +164,8 @@ def build_parameters(cfg: Config, wall_top: bool = True):
         range_grow=cfg.engine.range_grow, division_min_radius=c.division_min_radius,
         # (without the graded field nothing would relax it back: the daughter copies g = 0)
         leader_daughter_g=(1.0 if cfg.graded.enabled and cfg.graded.leader_daughter_g == "one"
-                           else -1.0))
+                           else -1.0),
+        step_limit=cfg.engine.step_limit)
     P = lay.StepParams(*(float(v) for v in P))
 
     types = (REGULAR, BOUNDARY, LEADER)

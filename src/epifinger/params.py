@@ -547,6 +547,13 @@ class EngineParams(_Section):
     max_displacement: float = param(0.1, "largest displacement of an element in one step; more "
                                     "stops the run (reduce run.dt)", "l0", lo=0.0, lo_open=True,
                                     hi=0.5)
+    step_limit: float = param(0.0, "0 (off) or the longest move of an element in one step: "
+                              "a longer one is shortened to it along its velocity (as "
+                              "LAMMPS's fix nve/limit), so that a deep overlap whose forces "
+                              "explicit Euler cannot follow at this dt opens over a few "
+                              "steps instead of stopping the run; counted (summary.json "
+                              "limited_steps); must be below max_displacement", "l0", lo=0.0,
+                              hi=0.5)
     max_divisions_per_step: int = param(256, "division slots reserved per step", lo=1)
     sort_interval: int = param(1000, "steps between spatial sorts of the cells (memory "
                                "locality; the row order of frames changes, cell tags do not)",
@@ -558,6 +565,11 @@ class EngineParams(_Section):
                            "count, but summed in another order, so the trajectories differ in "
                            "the last bits from the first step: docs/PERFORMANCE.md)",
                            choices=("full", "half"))
+
+    def _check(self):
+        if self.step_limit > 0.0 and self.step_limit >= self.max_displacement:
+            raise ConfigError(f"engine.step_limit = {self.step_limit} must be 0 (off) or below "
+                              f"engine.max_displacement = {self.max_displacement}")
 
 
 @section("analysis")

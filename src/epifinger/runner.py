@@ -36,8 +36,8 @@ from .outdir import OutputRefused, Replacement, check_output
 from .params import Config, ConfigError, check_preparation
 from .protocols import initial_state, remove_overlaps
 from .state import (BOUNDARY, I_CAB_BROKEN, I_DEFERRED, I_DEM_BEHIND, I_DEM_FRONT, I_DEMOTED,
-                    I_NBUILDS, I_NCAP, I_NDIVLOG, I_NLINKS, I_REBUILD, I_REMOVED, I_SELECTED,
-                    I_STEP, I_WALL_TOP, LEADER)
+                    I_NBUILDS, I_NCAP, I_NDIVLOG, I_NLIMIT, I_NLINKS, I_REBUILD, I_REMOVED,
+                    I_SELECTED, I_STEP, I_WALL_TOP, LEADER)
 
 __all__ = ["prepare", "run", "resume", "branch", "RunResult", "OutputExists", "PHASE_PREPARE",
            "PHASE_RUN"]
@@ -237,6 +237,7 @@ class _Driver:
             # (neighbour builds: this folder's own, from its start; the state's counter also
             # holds the preparation's, in neighbour_builds_since_preparation)
             "diagnostics": {"capped_steps": int(self.sim.state.ints[I_NCAP]),
+                            "limited_steps": int(self.sim.state.ints[I_NLIMIT]),
                             "deferred_divisions": int(self.sim.state.ints[I_DEFERRED]),
                             "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])
                             - int(m.get("nbuilds_start", 0)),

@@ -20,13 +20,17 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
     of cells lo..hi-1.
 
     Cell c reads uniforms rng_buf[cursor + 2c] (switching) and rng_buf[cursor + 2c + 1]
-    (division).  Returns (faults, divisions flagged, elements past half the skin).
+    (division).  With ``P.step_limit`` > 0 a move v dt longer than it is shortened to it
+    along v, and v with it (v dt stays the move; T, the force, is kept).  Returns (faults,
+    divisions flagged, elements past half the skin, elements whose move was shortened).
     """
     dt = P.dt
     lx = P.width
     ly = P.height
     periodic = P.periodic_x > 0.5
     maxd2 = P.max_displacement * P.max_displacement
+    limit = P.step_limit
+    limit2 = limit * limit
     half_skin2 = 0.25 * P.skin * P.skin
     grow = P.range_grow
     r_contr = P.R_contr
@@ -45,12 +49,21 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
     nbad = 0
     ndiv = 0
     nfar = 0
+    nlim = 0
     for c in range(lo, hi):
         code = 0
         far = 0
         for e in range(2 * c, 2 * c + 2):
             ddx = v[e, 0] * dt
             ddy = v[e, 1] * dt
+            d2 = ddx * ddx + ddy * ddy
+            if limit > 0.0 and d2 > limit2:
+                s = limit / math.sqrt(d2)
+                ddx *= s
+                ddy *= s
+                v[e, 0] *= s
+                v[e, 1] *= s
+                nlim += 1
             if ddx * ddx + ddy * ddy > maxd2:
                 code = ERR_DISP
             x[e, 0] += ddx
@@ -112,21 +125,24 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
         if code != 0:
             nbad += 1
         nfar += far
-    return nbad, ndiv, nfar
+    return nbad, ndiv, nfar, nlim
 
 
 def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
                rcc_ref, status, divflag, rng_buf, cursor):
-    """The cell pass over all cells in chunks; returns (faults, divisions, far elements)."""
+    """The cell pass over all cells in chunks; returns (faults, divisions, far elements,
+    shortened moves)."""
     nch = chunks(n_cells)
     nbad = 0
     ndiv = 0
     nfar = 0
+    nlim = 0
     for ch in prange(nch):
-        b, d, f = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x, v,
+        b, d, f, s = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x, v,
                              xref, vm, ctype, motile, front, g, clen, rcc, invrcc, rcc_ref,
                              status, divflag, rng_buf, cursor)
         nbad += b
         ndiv += d
         nfar += f
-    return nbad, ndiv, nfar
+        nlim += s
+    return nbad, ndiv, nfar, nlim

@@ -52,6 +52,7 @@ class StepParams(NamedTuple):
     range_grow: float              # engine.range_grow
     division_min_radius: float     # cell.division_min_radius
     leader_daughter_g: float       # g of a leader's regular daughter (-1: copy the leader's)
+    step_limit: float              # engine.step_limit (0: off)
 
 
 class Tables(NamedTuple):
@@ -165,6 +166,7 @@ I_CAB_BROKEN = 24   # link-steps skipped because a link was longer than cable.br
 I_PHENO_STEP = 25   # step at which the phenotype rules started (the release)
 I_BOUNDARY_OFF = 26  # 1 after a remove_boundary event
 I_PAIR_NEED = 27    # pair slots needed when the half list's slots overflowed
+I_NLIMIT = 28       # steps at which some element's move was shortened to engine.step_limit
 N_INTS = 32
 MAX_ZONES = 64
 MAX_LINKS = 3  # cable links per element (the unhidden-neighbour rule allows at most three)

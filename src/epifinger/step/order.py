@@ -16,8 +16,8 @@ from numba import njit
 from . import cells, forces, neighbours, terms
 from .division import _divide
 from .layout import (I_BOUNDARY_OFF, I_CAB_BROKEN, I_CABLE_OFF, I_CURSOR, I_ERR_CELL,
-                     I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NLINKS,
-                     I_PAIR_NEED, I_PHENO, I_PHENO_STEP, I_REBUILD, I_STEP, NEED_CAPACITY,
+                     I_ERR_CODE, I_NBR_NEED, I_NBUILDS, I_NCAP, I_NCELLS, I_NDIVLOG, I_NLIMIT,
+                     I_NLINKS, I_PAIR_NEED, I_PHENO, I_PHENO_STEP, I_REBUILD, I_STEP, NEED_CAPACITY,
                      NEED_DIVLOG, NEED_NBR, NEED_PAIRS, NEED_RNG, OK)
 from .neighbours import grid_shape
 
@@ -51,7 +51,8 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
          boundary.interval the boundary stage and, right after, the cable's links stage
          (parallel), then the late pass (parallel): the late terms (the cable force) added
          to T and, divided by xi, to v;
-      4. cell pass (parallel over cells): Euler update, fault checks, lengths, R_cc, velocity
+      4. cell pass (parallel over cells): Euler update (a move longer than
+         engine.step_limit shortened to it, when set), fault checks, lengths, R_cc, velocity
          memory, motility switching, division flags;
       5. a fault stops here with ERR_* (the state of this step is not to be saved);
       6. divisions (serial, in cell order);
@@ -111,7 +112,7 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
                         nlead, scr.sel, st.links, scr.cj, scr.cx, scr.cy, scr.cd)
             if NLATE > 0 and (ints[I_NLINKS] > 0 or NLATE > 1):  # noqa: F821
                 ints[I_CAB_BROKEN] += late_pass(P, tab, R, st, 2 * n)  # noqa: F821
-        nbad, ndiv, nfar = cell_pass(P, tab.R_div, n, x, v, st.xref, st.vm,  # noqa: F821
+        nbad, ndiv, nfar, nlim = cell_pass(P, tab.R_div, n, x, v, st.xref, st.vm,  # noqa: F821
                                      ctype, st.motile, st.front, st.g, st.clen, st.rcc,
                                      st.invrcc, st.rcc_ref, st.status, st.divflag, rng_buf,
                                      ints[I_CURSOR])
@@ -123,6 +124,8 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
                     ints[I_ERR_CODE] = status[c]
                     return status[c]
         ints[I_CURSOR] += 2 * n
+        if nlim > 0:
+            ints[I_NLIMIT] += 1
         if ndiv > 0:
             _divide(P, ints, n, x, v, st.m, st.T, st.g, st.mext, st.links, st.vm, ctype,
                     st.motile, st.front, st.tag, st.parent, st.clen, st.rcc, st.invrcc,

@@ -1,0 +1,72 @@
+"""engine.step_limit: a move longer than the limit is shortened to it along the velocity, so a
+deep overlap opens over a few steps instead of stopping the run (issue 31)."""
+
+import numpy as np
+import pytest
+
+from epifinger.engine import SimulationError
+from epifinger.params import ConfigError
+from epifinger.state import I_NLIMIT
+
+from helpers import config, make_sim
+
+BOX = {"width": 10.0, "height": 10.0, "strip_height": 9.0}
+
+
+def pressed(dt, **engine):
+    """Two cells pressed deep into each other (the stiff repulsive branch of the pair law)."""
+    f = np.array([[5.0, 5.0], [5.15, 5.0]])
+    r = np.array([[4.4, 5.0], [5.75, 5.0]])
+    cfg = config(run={"dt": dt}, box=BOX, adhesion={"f_adh_rr": 4.2}, engine=engine)
+    return make_sim(cfg, f, r)
+
+
+def test_a_long_move_is_shortened_along_the_velocity():
+    dt = 0.0025
+    sim = pressed(dt, step_limit=0.01)
+    x0 = sim.state.x[:4].copy()
+    sim.advance(1)
+    s = sim.state
+    d = s.x[:4] - x0
+    step = np.hypot(d[:, 0], d[:, 1])
+    # the front elements (0 and 2), 0.15 l0 apart, repel with 331 F0: 0.27 l0 in one step
+    # unlimited, so theirs are exactly the limit, along their velocity, and v dt is the move
+    np.testing.assert_allclose(step[[0, 2]], 0.01, rtol=1e-12)
+    np.testing.assert_allclose(s.v[:4] * dt, d, atol=1e-15)
+    assert d[0, 0] < 0 < d[2, 0] and abs(d[0, 1]) < 1e-12
+    # the rear elements' moves (5e-4 l0) are the plain Euler ones, (T + m) / xi dt
+    xi = sim.cfg.cell.xi
+    np.testing.assert_allclose(d[[1, 3]], (s.T + s.m)[[1, 3]] / xi * dt, rtol=1e-12)
+    # T stays the force the pass computed (xi v would be the shortened one)
+    np.testing.assert_allclose(np.abs(s.T[[0, 2], 0]), 331.33, rtol=1e-4)
+    assert s.ints[I_NLIMIT] == 1
+    # the overlap opens over a few steps (16), then nothing is shortened any more
+    sim.advance(50)
+    n = int(s.ints[I_NLIMIT])
+    assert 5 < n < 40 and abs(s.x[0, 0] - s.x[2, 0]) > 0.5
+    sim.advance(250)
+    assert s.ints[I_NLIMIT] == n
+
+
+def test_without_the_limit_the_same_pair_stops_the_run():
+    sim = pressed(0.0025)
+    with pytest.raises(SimulationError, match="max_displacement"):
+        sim.advance(10)
+    assert sim.state.ints[I_NLIMIT] == 0
+
+
+def test_off_moves_are_untouched():
+    """Moves below the limit are the plain Euler ones, bitwise."""
+    a, b = pressed(0.0005), pressed(0.0005, step_limit=0.09)
+    a.advance(50)
+    b.advance(50)
+    assert np.array_equal(a.state.x, b.state.x) and np.array_equal(a.state.v, b.state.v)
+    assert b.state.ints[I_NLIMIT] == 0
+
+
+def test_the_limit_must_be_below_max_displacement():
+    with pytest.raises(ConfigError, match=r"engine.step_limit = 0.1 must be 0 \(off\) or "
+                                          r"below engine.max_displacement = 0.1"):
+        config(engine={"step_limit": 0.1})
+    with pytest.raises(ConfigError, match="engine.step_limit"):
+        config(engine={"step_limit": -0.01})
