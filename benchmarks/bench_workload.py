@@ -443,8 +443,8 @@ def passes(source, snap, reps):
         nbad, _, _, _ = run("cell", lambda k: kern.cell_pass(
             P, t.R_div, size(k), s.x, s.v, s.xref, s.vm, s.ctype, s.motile, s.front, s.g,
             s.clen, s.rcc, s.invrcc, s.rcc_ref, s.status, s.divflag, s.rng_buf,
-            s.ints[I_CURSOR]), (s.x, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc, s.status,
-                                s.divflag))
+            s.ints[I_CURSOR]), (s.x, s.v, s.vm, s.motile, s.front, s.clen, s.rcc, s.invrcc,
+                                s.status, s.divflag))
         if nbad:
             raise RuntimeError("a fault in the breakdown's cell pass")
         s.ints[I_CURSOR] += 2 * n

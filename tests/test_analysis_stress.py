@@ -74,7 +74,7 @@ def test_a_pair_is_split_over_the_boxes_it_crosses():
     fr = frame_from_arrays([[2.5, 1.0]], [[1.5, 1.0]], 12.0, 12.0)
     w = -intra_law(1.0) * 1.0  # -f (d (x) d) / r, xx
     sxx, sxy, syy, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
-    np.testing.assert_allclose(sxx[0, :2], [0.5 * w / 4, 0.5 * w / 4], rtol=1e-9)
+    np.testing.assert_allclose(sxx[0, :2], [0.5 * w / 4, 0.5 * w / 4], rtol=1e-12)
     assert np.count_nonzero(sxx) == 2 and not sxy.any() and not syy.any()
     np.testing.assert_allclose(cover[0, :2], [0.5, 0.5])
     # a diagonal one from (1.5, 1.5) to (2.5, 2.1): t = 0.5 at x = 2, t = 5/6 at y = 2
@@ -83,7 +83,7 @@ def test_a_pair_is_split_over_the_boxes_it_crosses():
     w = -intra_law(np.hypot(*d)) / np.hypot(*d) * outer(d)
     sxx, sxy, syy, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
     for (j, i), frac in {(0, 0): 0.5, (0, 1): 1 / 3, (1, 1): 1 / 6}.items():
-        np.testing.assert_allclose([sxx[j, i], sxy[j, i], syy[j, i]], frac * w / 4, rtol=1e-9)
+        np.testing.assert_allclose([sxx[j, i], sxy[j, i], syy[j, i]], frac * w / 4, rtol=1e-12)
         assert cover[j, i] == pytest.approx(frac)
     assert cover.sum() == pytest.approx(1.0)
 
@@ -93,10 +93,10 @@ def test_periodic_pair_across_the_side_is_continued():
     d = -0.8  # x_0 - x_1 by the minimum image
     w = -intra_law(0.8) * abs(d)
     sxx, _, _, cover = stress_grid(fr, MODEL, 0.0, 0.0, 2.0, 6, 6)
-    np.testing.assert_allclose(sxx[0, 0] * 4, 0.3 / 0.8 * w, rtol=1e-9)
-    np.testing.assert_allclose(sxx[0, 5] * 4, 0.5 / 0.8 * w, rtol=1e-9)
+    np.testing.assert_allclose(sxx[0, 0] * 4, 0.3 / 0.8 * w, rtol=1e-12)
+    np.testing.assert_allclose(sxx[0, 5] * 4, 0.5 / 0.8 * w, rtol=1e-12)
     assert cover.sum() == pytest.approx(1.0)
-    np.testing.assert_allclose(cell_stress(fr, MODEL)[0, 0], w, rtol=1e-9)
+    np.testing.assert_allclose(cell_stress(fr, MODEL)[0, 0], w, rtol=1e-12)
 
 
 def test_principal_stress():
@@ -175,7 +175,7 @@ def test_coarse_stress_holds_the_whole_virial(engine_frame):
     fr, _ = engine_frame
     W = cell_stress(fr, MODEL).sum(0)
     pairs = interaction_pairs(fr, MODEL)
-    np.testing.assert_allclose(W, pairs.virial().sum(0), rtol=1e-9)
+    np.testing.assert_allclose(W, pairs.virial().sum(0), rtol=1e-12)
     for h in (0.5, 2.0, 3.0):
         f = coarse_fields(fr, h, forces=MODEL)
         tot = np.array([np.nansum(f.sxx), np.nansum(f.sxy), np.nansum(f.syy)]) * h * h
@@ -211,14 +211,31 @@ def test_balance_of_a_tissue_box_by_box(engine_frame):
         assert b[c]["corr"] > 0.9, b
 
 
+def test_the_neighbourhood_of_each_order(engine_frame):
+    """Order 4 reads boxes 3 away (its stencil and the 3 x 3 mean): it takes the boxes whose
+    7 x 7 square is occupied, as order 2 does with reach = 3; order 2 alone takes 5 x 5."""
+    fr, _ = engine_frame
+    kw = dict(margin=0.0, kernel="gaussian", width=1.0)
+    n2 = force_balance(fr, MODEL, 1.0, **kw)["boxes"]
+    n2r3 = force_balance(fr, MODEL, 1.0, reach=3, **kw)["boxes"]
+    n4 = force_balance(fr, MODEL, 1.0, order=4, **kw)["boxes"]
+    # the 12 x 8 tissue fills the boxes of rows 0-7: 5 x 5 squares fit (12 - 4) x (8 - 4),
+    # 7 x 7 ones (12 - 6) x (8 - 6), if every box is occupied
+    assert n4 == n2r3 and 0 < n4 < n2
+    assert n2 <= 8 * 4 and n4 <= 6 * 2
+    for bad in (dict(order=4, reach=2), dict(order=3), dict(order=4.0)):
+        with pytest.raises(ValueError):
+            force_balance(fr, MODEL, 1.0, **kw, **bad)
+
+
 @pytest.mark.validate
 def test_balance_on_a_demo_run(tmp_path):
     """The demo (a small S1) to t = 100: on its 2 l0 boxes 3 l0 from the walls, the stress's
     divergence (a 1/16 l0 sub-grid, averaged over the boxes) against the traction, both 3 x 3
     box means, correlates at >= 0.9 with a slope in 0.9-1.1 (docs/ANALYSIS.md; the central
-    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held);
-    and so does the Gaussian stress of width 1.5 l0 on the 2 l0 grid with five-point central
-    differences, against the frame's traction (with three-point ones it falls short)."""
+    differences on the 2 l0 boxes themselves, subgrid = 1, fall short: measured, not held).
+    The Gaussian stress of width 1.5 l0 on the 2 l0 grid with five-point central differences
+    meets the same numbers against the frame's traction (three-point ones fall short)."""
     import epifinger
     from epifinger.analysis import open_trajectory
 
@@ -294,10 +311,10 @@ def test_fields_with_the_gaussian_kernel(engine_frame, tmp_path):
     assert f.kernel == "gaussian" and f.width == 1.5
     ok = f.count > 0
     T = points_kernel(fr, fr.pos, fr.traction, 0.0, 0.0, 1.0, 12, 12, 1.5)
-    np.testing.assert_allclose(f.Tx[ok], T[0][ok], rtol=1e-9)
-    np.testing.assert_allclose(f.Ty[ok], T[1][ok], rtol=1e-9)
+    np.testing.assert_allclose(f.Tx[ok], T[0][ok], rtol=1e-12)
+    np.testing.assert_allclose(f.Ty[ok], T[1][ok], rtol=1e-12)
     s = stress_kernel(fr, MODEL, 0.0, 0.0, 1.0, 12, 12, 1.5)
-    np.testing.assert_allclose(f.syy[ok], s[2][ok], rtol=1e-9)
+    np.testing.assert_allclose(f.syy[ok], s[2][ok], rtol=1e-12)
     assert np.isnan(f.Tx[~ok]).all()
     box = coarse_fields(fr, 1.0, forces=MODEL)
     assert box.kernel == "box" and box.width is None

@@ -115,6 +115,7 @@ def test_existing_output_is_not_overwritten_without_force(tmp_path):
     assert s["exit_reason"] == "completed" and s["steps"] == round(0.5 / 0.005)
     d = s["diagnostics"]
     assert d["neighbour_builds"] >= 1 and d["deferred_divisions"] == 0 and d["capped_steps"] == 0
+    assert d["limited_steps"] == 0  # engine.step_limit is off by default
 
 
 def test_resolved_config_is_written_to_the_output_folder(tmp_path):
@@ -147,7 +148,8 @@ FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields_
                                  ("cell", "core"),  # needs the daughters outside the core
                                  ("prepare", "density"), ("prepare", "start_density"),
                                  ("cable", "link_max"), ("cable", "break_length"),
-                                 ("cable", "R")}]
+                                 ("cable", "R"),
+                                 ("engine", "step_limit")}]  # below max_displacement
 
 
 @settings(max_examples=150, deadline=None)

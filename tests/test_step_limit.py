@@ -1,6 +1,11 @@
 """engine.step_limit: a move longer than the limit is shortened to it along the velocity, so a
 deep overlap opens over a few steps instead of stopping the run (issue 31)."""
 
+import json
+import subprocess
+import sys
+
+import numba
 import numpy as np
 import pytest
 
@@ -8,7 +13,7 @@ from epifinger.engine import SimulationError
 from epifinger.params import ConfigError
 from epifinger.state import I_NLIMIT
 
-from helpers import config, make_sim
+from helpers import config, make_sim, tissue
 
 BOX = {"width": 10.0, "height": 10.0, "strip_height": 9.0}
 
@@ -70,3 +75,33 @@ def test_the_limit_must_be_below_max_displacement():
         config(engine={"step_limit": 0.1})
     with pytest.raises(ConfigError, match="engine.step_limit"):
         config(engine={"step_limit": -0.01})
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_the_limit_is_the_same_on_one_and_two_threads():
+    cfg = config(run={"dt": 0.005}, box={"width": 24.0, "height": 20.0, "strip_height": 12.0},
+                 engine={"step_limit": 0.0005})
+    sims = [tissue(cfg, 0.0, 0.0, 24.0, 12.0, seed=4, threads=k) for k in (1, 2)]
+    for s in sims:
+        s.advance(60)
+    a, b = (s.state for s in sims)
+    assert a.ints[I_NLIMIT] > 0
+    assert a.ints[I_NLIMIT] == b.ints[I_NLIMIT]
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)
+
+
+def test_a_run_counts_and_notes_its_limited_steps(tmp_path):
+    def prepare(out, *sets):
+        return subprocess.run([sys.executable, "-m", "epifinger.cli", "prepare", "demo", "-o",
+                               str(out), "--set", "prepare.relax_time=0.5", "--quiet",
+                               *[a for s in sets for a in ("--set", s)]],
+                              capture_output=True, text=True)
+
+    r = prepare(tmp_path / "on", "engine.step_limit=0.0005")
+    assert r.returncode == 0, r.stderr
+    n = json.loads((tmp_path / "on" / "summary.json").read_text())["diagnostics"][
+        "limited_steps"]
+    assert n > 0  # (the preparation removes overlaps first: more steps than its 100 of relaxing)
+    assert f"note: {n} steps had an element's move shortened to engine.step_limit" in r.stderr
+    r = prepare(tmp_path / "off")
+    assert r.returncode == 0 and "step_limit" not in r.stderr

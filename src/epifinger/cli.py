@@ -58,6 +58,11 @@ def _config(args):
 
 
 def _report(res, quiet: bool) -> int:
+    limited = _limited_steps(res.path)
+    if limited:
+        note_line(f"{limited} steps had an element's move shortened to engine.step_limit "
+                  "(summary.json limited_steps): those moves are not the model's; if they are "
+                  "many, the step is unstable at this run.dt")
     if not quiet:
         print(f"{res.path}: {res.exit_reason} after {res.steps} steps, {res.cells_start} -> "
               f"{res.cells_end} cells, {res.wall_time_s:.1f} s stepping"
@@ -67,6 +72,14 @@ def _report(res, quiet: bool) -> int:
     if res.exit_reason == "interrupted":
         return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+def _limited_steps(path) -> int:
+    try:
+        d = json.loads((Path(path) / "summary.json").read_text())
+        return int(d.get("diagnostics", {}).get("limited_steps", 0))
+    except (OSError, ValueError, TypeError):
+        return 0
 
 
 def cmd_run(args) -> int:

@@ -537,7 +537,8 @@ class OutputParams(_Section):
 
 @section("engine")
 class EngineParams(_Section):
-    """Numerical settings of the engine that do not change the model."""
+    """Numerical settings of the engine that do not change the model (``step_limit``, off by
+    default, changes the moves it shortens)."""
 
     skin: float = param(0.2, "Verlet skin: the neighbour list holds pairs within their R_cc + "
                         "range_grow + skin and is rebuilt when an element moved more than "
@@ -545,14 +546,18 @@ class EngineParams(_Section):
     range_grow: float = param(0.1, "growth of a cell's R_cc allowed before the neighbour list "
                               "is rebuilt", "l0", lo=0.0, hi=1.0)
     max_displacement: float = param(0.1, "largest displacement of an element in one step; more "
-                                    "stops the run (reduce run.dt)", "l0", lo=0.0, lo_open=True,
+                                    "stops the run (reduce run.dt), unless step_limit "
+                                    "shortens the move first", "l0", lo=0.0, lo_open=True,
                                     hi=0.5)
     step_limit: float = param(0.0, "0 (off) or the longest move of an element in one step: "
                               "a longer one is shortened to it along its velocity (as "
                               "LAMMPS's fix nve/limit), so that a deep overlap whose forces "
                               "explicit Euler cannot follow at this dt opens over a few "
-                              "steps instead of stopping the run; counted (summary.json "
-                              "limited_steps); must be below max_displacement", "l0", lo=0.0,
+                              "steps instead of stopping the run; a move it shortens is not "
+                              "the model's, and an unstable step then oscillates at the "
+                              "limit instead of stopping: counted (summary.json "
+                              "limited_steps) and noted at the run's end; must be below "
+                              "max_displacement", "l0", lo=0.0,
                               hi=0.5)
     max_divisions_per_step: int = param(256, "division slots reserved per step", lo=1)
     sort_interval: int = param(1000, "steps between spatial sorts of the cells (memory "

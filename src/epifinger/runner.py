@@ -237,7 +237,8 @@ class _Driver:
             # (neighbour builds: this folder's own, from its start; the state's counter also
             # holds the preparation's, in neighbour_builds_since_preparation)
             "diagnostics": {"capped_steps": int(self.sim.state.ints[I_NCAP]),
-                            "limited_steps": int(self.sim.state.ints[I_NLIMIT]),
+                            "limited_steps": int(self.sim.state.ints[I_NLIMIT])
+                            - int(m.get("nlimit_start", 0)),
                             "deferred_divisions": int(self.sim.state.ints[I_DEFERRED]),
                             "neighbour_builds": int(self.sim.state.ints[I_NBUILDS])
                             - int(m.get("nbuilds_start", 0)),
@@ -581,7 +582,8 @@ def _start_run(out: Path, cfg: Config, quiet: bool, threads: int | None) -> RunR
                 frame_every=max(1, _steps(cfg.output.interval, cfg.run.dt)),
                 checkpoint_every=max(1, _steps(cfg.output.checkpoint_interval, cfg.run.dt)),
                 wall_time_s=0.0, particle_steps=0, cells_start=sim.n_cells,
-                nbuilds_start=int(state.ints[I_NBUILDS]))
+                nbuilds_start=int(state.ints[I_NBUILDS]),
+                nlimit_start=int(state.ints[I_NLIMIT]))
     drv = _Driver(out, sim, PHASE_RUN, meta, "trajectory.gsd", append=False, quiet=quiet)
     drv.write_frame()
     drv.checkpoint()

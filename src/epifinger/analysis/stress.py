@@ -528,6 +528,12 @@ def principal_stress(sxx, sxy, syy):
     return mean, mean + rad, mean - rad, ang
 
 
+def _check_order(order) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in (2, 4):
+        raise ValueError(f"order = {order!r}: the central differences are of order 2 or 4")
+    return int(order)
+
+
 def divergence(sxx, sxy, syy, grid: float, order: int = 2):
     """(div_x, div_y) = (d sxx/dx + d sxy/dy, d sxy/dx + d syy/dy) by central differences on
     boxes of side ``grid`` [F0/l0^2]; ``nan`` on the outer boxes (and next to ``nan``).
@@ -538,8 +544,7 @@ def divergence(sxx, sxy, syy, grid: float, order: int = 2):
     exact for a quartic field, (8 sin(kh) - sin(2kh)) / (6kh) on a mode (0.97 at kh = 1,
     against 0.84); the two outer boxes of each side are ``nan``.
     """
-    if order not in (2, 4):
-        raise ValueError(f"order = {order!r}: the central differences are of order 2 or 4")
+    order = _check_order(order)
 
     def d(a, axis):
         a = np.moveaxis(np.asarray(a, np.float64), axis, 0)
@@ -571,16 +576,18 @@ def box_mean3(a):
 
 def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid: int = 1,
                   margin: float = 3.0, kernel: str = "box", width: float | None = None,
-                  traction: str = "frame", order: int = 2) -> dict:
+                  traction: str = "frame", order: int = 2, reach: int | None = None) -> dict:
     """How well the divergence of the coarse stress balances the traction field of ``frame``.
 
     On the boxes of side ``grid`` [l0] from (0, 0) (those of ``coarse_fields``; the traction
     field is its ``Tx, Ty``, the sum of the elements' T per box area)
     whose every point is at least ``margin`` [l0] from the walls (bottom; the sides unless
-    periodic; the top wall before the release) and whose neighbourhood is full (the boxes the
-    central differences and the 3 x 3 means reach hold elements: 5 x 5 for ``order`` 2, 7 x 7
-    for 4): ``div sigma`` (central differences of ``order`` 2 or 4, :func:`divergence`)
-    against the traction ``(Tx, Ty)``, both smoothed by the same 3 x 3 box mean.
+    periodic; the top wall before the release) and whose neighbourhood is full (every box of
+    the square of half-width ``reach`` around it holds elements; by default the square that
+    holds all the boxes the central differences and the 3 x 3 mean reach, ``order // 2 + 1``:
+    5 x 5 for ``order`` 2, 7 x 7 for 4): ``div sigma`` (central differences of ``order`` 2 or
+    4, :func:`divergence`) against the traction ``(Tx, Ty)``, both smoothed by the same 3 x 3
+    box mean.  A larger ``reach`` compares two orders on the same boxes.
 
     ``subgrid = 1``: the central differences of the coarse stress of the ``grid`` boxes
     themselves (the fields' ``sxx, sxy, syy``).  ``subgrid = m > 1``: the stress on boxes of
@@ -591,10 +598,10 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     (:func:`stress_kernel` and the traction ``sum_i T_i phi(X - x_i)``, :func:`points_kernel`,
     both at the box centres), central differences on the ``grid`` (``subgrid`` 1 only).
 
-    ``order = 4``: the five-point central differences, whose error on a field smooth at the
-    kernel's scale is a tenth of the three-point one's (:func:`divergence`); with the Gaussian
-    of width 1.5-2 l0 on the 2 l0 grid it is what balances the frame's traction
-    (docs/ANALYSIS.md, "The force balance").
+    ``order = 4``: the five-point central differences, whose error on a mode of wave number k
+    is (kh)^2 / 5 of the three-point one's (0.03 against 0.16 at kh = 1; :func:`divergence`);
+    with the Gaussian of width 1.5 l0 on the 2 l0 grid it is what balances the frame's
+    traction (docs/ANALYSIS.md, "The force balance").
 
     ``traction = "pairs"``: a diagnosis, not the test: the pair forces on the elements
     (:func:`interaction_forces`, the traction less the walls' force) instead of the frame's
@@ -604,6 +611,11 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     component: the Pearson correlation, the least-squares slope of the divergence on the
     traction (with an intercept) and that of the fit through the origin.
     """
+    order = _check_order(order)
+    r = order // 2 + 1 if reach is None else reach
+    if not isinstance(r, (int, np.integer)) or r < order // 2 + 1:
+        raise ValueError(f"reach = {reach!r}: an integer >= {order // 2 + 1} (the boxes "
+                         f"order {order} and the 3 x 3 mean reach)")
     h = float(grid)
     nx = max(1, int(np.ceil(frame.Lx / h - 1e-9)))
     ny = max(1, int(np.ceil(frame.Ly / h - 1e-9)))
@@ -654,8 +666,7 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
     if frame.time < 0:
         far &= Y + 0.5 * h <= model.strip_height - margin
     full = np.zeros(ok.shape, bool)
-    r = order // 2 + 1  # the reach of the differences and the 3 x 3 mean, in boxes
-    n = 2 * r + 1
+    n = 2 * r + 1  # the full square around a box (it holds every box the balance reads)
     if ny >= n and nx >= n:
         blk = np.ones((ny - 2 * r, nx - 2 * r), bool)
         for u in range(n):

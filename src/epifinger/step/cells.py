@@ -58,7 +58,7 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
             ddy = v[e, 1] * dt
             d2 = ddx * ddx + ddy * ddy
             if limit > 0.0 and d2 > limit2:
-                s = limit / math.sqrt(d2)
+                s = limit / math.hypot(ddx, ddy)  # (d2 may overflow where v is finite)
                 ddx *= s
                 ddy *= s
                 v[e, 0] *= s
