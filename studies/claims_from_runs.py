@@ -5,7 +5,9 @@
 VALIDATION_DIR holds ``sN_seedK`` run folders (``tests/test_validate_phenotype.py``,
 ``$EPIFINGER_VALIDATION_DIR``); every completed one is measured as the claims report measures
 its runs (``report.evaluate.run_quantities`` at the paper scale, not cached) and the claims
-are evaluated with ``report.evaluate.evaluate``.  An experiment without runs makes its claims
+are evaluated with ``report.evaluate.evaluate``; S1, S4 and S5 runs written more often than
+the S1 preset's ``output.interval`` (a claims report's, every t0) are measured at that interval,
+as the report measures them.  An experiment without runs makes its claims
 fail with "failed_run" for every seed: read only the claims whose runs exist.
 """
 
@@ -17,7 +19,9 @@ import re
 from pathlib import Path
 
 from epifinger.report.evaluate import evaluate, run_quantities
+from epifinger.io.config import load
 from epifinger.report.plan import SCALES
+from epifinger.runner import load_config
 
 EXPERIMENTS = ("s1", "s2", "s3", "s4", "s5", "s6", "s7")
 
@@ -30,6 +34,7 @@ def main(argv=None):
                     help="measure only these experiments' runs (default: all found)")
     args = ap.parse_args(argv)
     scale = SCALES["paper"]
+    own = load("s1").output.interval  # S1's own cadence (the report's measure_intervals)
     q: dict = {e: {} for e in EXPERIMENTS}
     q["c12"] = {}
     seeds = set()
@@ -40,7 +45,12 @@ def main(argv=None):
         exp, seed = m.group(1), int(m.group(2))
         if exp not in args.experiments:
             continue
-        q[exp][seed] = run_quantities(p, exp, scale, cache=False)
+        # a report's S1, S4 and S5 runs are written every t0 (S7's cadence) and measured at
+        # S1's own: measure them so here too, or their windowed numbers are not the report's
+        iv = None
+        if exp in ("s1", "s4", "s5") and abs(load_config(p).output.interval - own) > 1e-12:
+            iv = own
+        q[exp][seed] = run_quantities(p, exp, scale, cache=False, interval=iv)
         seeds.add(seed)
     records = evaluate(q, sorted(seeds), scale)
     present = {e for e in EXPERIMENTS if q[e]}
