@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
 from ..step.laws import (KA, cable_force, core_force, core_length, intracellular_force_inv,
                          pair_force_scaled, rcc_of_length)
@@ -665,14 +666,8 @@ def force_balance(frame: Frame, model: ForceModel, grid: float = 2.0, *, subgrid
         far &= (X - 0.5 * h >= margin) & (X + 0.5 * h <= model.width - margin)
     if frame.time < 0:
         far &= Y + 0.5 * h <= model.strip_height - margin
-    full = np.zeros(ok.shape, bool)
-    n = 2 * r + 1  # the full square around a box (it holds every box the balance reads)
-    if ny >= n and nx >= n:
-        blk = np.ones((ny - 2 * r, nx - 2 * r), bool)
-        for u in range(n):
-            for v in range(n):
-                blk &= ok[u:ny - 2 * r + u, v:nx - 2 * r + v]
-        full[r:-r, r:-r] = blk
+    # every box of the square of half-width r around it occupied (outside the grid: empty)
+    full = ndimage.binary_erosion(ok, np.ones((2 * r + 1, 2 * r + 1), bool), border_value=0)
     sel = far & full & np.isfinite(sx) & np.isfinite(sy) & np.isfinite(tx) & np.isfinite(ty)
     out = {"boxes": int(sel.sum())}
     for name, d, t in (("x", sx, tx), ("y", sy, ty)):

@@ -57,14 +57,14 @@ def cell_range(lo, hi, P, rdiv_t, x, v, xref, vm, ctype, motile, front, g, clen,
             ddx = v[e, 0] * dt
             ddy = v[e, 1] * dt
             d2 = ddx * ddx + ddy * ddy
-            if limit > 0.0 and d2 > limit2:
+            if limit > 0.0 and d2 > limit2:  # (limit < max_displacement: no fault then)
                 s = limit / math.hypot(ddx, ddy)  # (d2 may overflow where v is finite)
                 ddx *= s
                 ddy *= s
                 v[e, 0] *= s
                 v[e, 1] *= s
                 nlim += 1
-            if ddx * ddx + ddy * ddy > maxd2:
+            elif d2 > maxd2:
                 code = ERR_DISP
             x[e, 0] += ddx
             x[e, 1] += ddy
@@ -138,9 +138,9 @@ def _cell_pass(P, rdiv_t, n_cells, x, v, xref, vm, ctype, motile, front, g, clen
     nfar = 0
     nlim = 0
     for ch in prange(nch):
-        b, d, f, s = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x, v,
-                             xref, vm, ctype, motile, front, g, clen, rcc, invrcc, rcc_ref,
-                             status, divflag, rng_buf, cursor)
+        b, d, f, s = cell_range(ch * n_cells // nch, (ch + 1) * n_cells // nch, P, rdiv_t, x,
+                                v, xref, vm, ctype, motile, front, g, clen, rcc, invrcc,
+                                rcc_ref, status, divflag, rng_buf, cursor)
         nbad += b
         ndiv += d
         nfar += f

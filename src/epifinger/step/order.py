@@ -112,10 +112,9 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
                         nlead, scr.sel, st.links, scr.cj, scr.cx, scr.cy, scr.cd)
             if NLATE > 0 and (ints[I_NLINKS] > 0 or NLATE > 1):  # noqa: F821
                 ints[I_CAB_BROKEN] += late_pass(P, tab, R, st, 2 * n)  # noqa: F821
-        nbad, ndiv, nfar, nlim = cell_pass(P, tab.R_div, n, x, v, st.xref, st.vm,  # noqa: F821
-                                     ctype, st.motile, st.front, st.g, st.clen, st.rcc,
-                                     st.invrcc, st.rcc_ref, st.status, st.divflag, rng_buf,
-                                     ints[I_CURSOR])
+        nbad, ndiv, nfar, nlim = cell_pass(  # noqa: F821
+            P, tab.R_div, n, x, v, st.xref, st.vm, ctype, st.motile, st.front, st.g, st.clen,
+            st.rcc, st.invrcc, st.rcc_ref, st.status, st.divflag, rng_buf, ints[I_CURSOR])
         if nbad > 0:
             status = st.status
             for c in range(n):
