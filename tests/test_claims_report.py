@@ -138,11 +138,11 @@ def test_c12_fails_when_one_variant_loses_the_finger():
 def test_ablation_configs_move_the_events_to_the_scale():
     text = experiment_config("s5", SCALES["demo"])
     assert 'preset = "s5"' in text and text.count("[[events]]") == 3
-    # the demo scale runs to the demo preset's end (420), where its finger has grown
-    assert SCALES["demo"].t_main == SCALES["demo"].t_r == load("demo").run.until == 420.0
-    assert "at = 420.0" in text and "until = 520.0" in text
+    # the demo scale runs to the demo preset's end (520), where its finger has grown
+    assert SCALES["demo"].t_main == SCALES["demo"].t_r == load("demo").run.until == 520.0
+    assert "at = 520.0" in text and "until = 620.0" in text
     s1 = experiment_config("s1", SCALES["demo"])
-    assert "until = 420.0" in s1
+    assert "until = 520.0" in s1
     assert "forbid_radius = 10.0" in text
     paper = experiment_config("s4", SCALES["paper"])
     assert "at = 610.0" in paper and "until = 810.0" in paper
@@ -291,7 +291,8 @@ def test_tiny_verdicts_are_grey_in_the_html_and_real_ones_green_or_red():
     assert "class='ok'" in green and "meaningless" not in green and "class='void'" not in green
 
 
-CORE_SETS = ["cell.core=linear", "cell.division_min_radius=0.3", "cell.division_radius=0.4",
+# the SI's literal intracellular law (no hard core), the reading before the core's default
+CORE_SETS = ["cell.core=none", "cell.division_min_radius=0.02", "cell.division_radius=0.1",
              "run.dt=0.005"]
 
 
@@ -301,7 +302,7 @@ def test_claims_set_reaches_every_experiment_after_the_scales_keys(tmp_path):
     configs = write_configs(tmp_path / "configs", SCALES["tiny"], tuple(CORE_SETS))
     for name in EXPERIMENTS:
         cfg = load(configs[name])
-        assert cfg.cell.core == "linear" and cfg.cell.division_min_radius == 0.3
+        assert cfg.cell.core == "none" and cfg.cell.division_min_radius == 0.02
         assert cfg.run.dt == 0.005  # the tiny scale's own run.dt = 0.01 is overridden
     assert load(write_configs(tmp_path / "plain", SCALES["tiny"])["s1"]).run.dt == 0.01
     # a key that is no parameter is refused by name, before any file is written
@@ -332,14 +333,14 @@ def test_claims_set_is_kept_with_the_report_and_another_set_refused(tmp_path, ca
     with pytest.raises(Stop):
         R.claims_report(out, seeds=1, scale="tiny", quiet=True, sets=CORE_SETS)
     assert json.loads((out / "report.json").read_text())["sets"] == CORE_SETS
-    assert "core = \"linear\"" in (out / "configs" / "s5.toml").read_text()
+    assert "core = \"none\"" in (out / "configs" / "s5.toml").read_text()
     # the same keys go on; others (or none) are refused with one line naming what it holds
     with pytest.raises(Stop):
         R.claims_report(out, seeds=1, scale="tiny", quiet=True, sets=CORE_SETS)
     capsys.readouterr()
     assert main(["claims", "--scale", "tiny", "--seeds", "1", "-o", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "--set cell.core=linear" in err and len(err.strip().splitlines()) == 1
+    assert "--set cell.core=none" in err and len(err.strip().splitlines()) == 1
     # a bad key on the command line: one line, and no folder
     assert main(["claims", "--scale", "tiny", "-o", str(tmp_path / "r2"),
                  "--set", "cell.l_kore=0.3"]) == 2
@@ -349,6 +350,6 @@ def test_claims_set_is_kept_with_the_report_and_another_set_refused(tmp_path, ca
 
     args = argparse.Namespace(output=out, scale="tiny", seeds=1, workers=None, scheduler=None,
                               in_process=False, quiet=True, set=CORE_SETS[:1])
-    assert rerun_command(args).endswith("--quiet --set cell.core=linear")
-    assert "<code>cell.core=linear</code>" in R._sets_html({"sets": CORE_SETS})
+    assert rerun_command(args).endswith("--quiet --set cell.core=none")
+    assert "<code>cell.core=none</code>" in R._sets_html({"sets": CORE_SETS})
     assert R._sets_html({"sets": []}) == ""

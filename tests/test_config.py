@@ -111,8 +111,9 @@ def test_existing_output_is_not_overwritten_without_force(tmp_path):
     for key in ("seed", "version", "steps", "wall_time_s", "particle_steps_per_s", "cells_start",
                 "cells_end", "exit_reason"):
         assert key in s
-    # the demo preset fills at the steady density (no growth) and relaxes for 0.5 t0
-    assert s["exit_reason"] == "completed" and s["steps"] == round(0.5 / 0.005)
+    # the demo preset fills at the steady density (no growth) and relaxes for 0.5 t0, at the
+    # presets' prepare.dt = 0.0025
+    assert s["exit_reason"] == "completed" and s["steps"] == round(0.5 / 0.0025)
     d = s["diagnostics"]
     assert d["neighbour_builds"] >= 1 and d["deferred_divisions"] == 0 and d["capped_steps"] == 0
     assert d["limited_steps"] == 0  # engine.step_limit is off by default
@@ -145,7 +146,8 @@ FIELDS = [(s, f) for s, cls in SECTIONS.items() for f in cls.__dataclass_fields_
           if (s, f.name) not in {("box", "strip_height"), ("box", "height"), ("box", "width"),
                                  ("adhesion", "R_cc_min"), ("adhesion", "R_cc_max"),
                                  ("cell", "division_radius"), ("cell", "division_min_radius"),
-                                 ("cell", "core"),  # needs the daughters outside the core
+                                 ("cell", "core"), ("cell", "l_core"),  # daughters outside
+                                 ("engine", "max_displacement"),  # above step_limit
                                  ("prepare", "density"), ("prepare", "start_density"),
                                  ("cable", "link_max"), ("cable", "break_length"),
                                  ("cable", "R"),
@@ -233,9 +235,9 @@ def test_presets_name_their_base_and_sN_share_the_paper_strip():
         same = {k: v for k, v in c.prepare.to_dict().items() if k != "dt"}
         assert c.box == paper.box and same == {k: v for k, v in paper.prepare.to_dict().items()
                                                if k != "dt"}
-        # the preparation runs with the paper's step (prepare.dt), the run with a smaller one
-        assert preparation_config(c).run.dt == preparation_config(paper).run.dt == 0.005
-        assert c.run.dt == 0.0025
+        # with the hard core every preset prepares and runs at dt = 0.0025 (docs/TIMESTEP.md)
+        assert preparation_config(c).run.dt == preparation_config(paper).run.dt == 0.0025
+        assert c.run.dt == paper.run.dt == 0.0025
     assert load("s1").leader.enabled and load("s1").cable.enabled
     assert not load("s2").leader.enabled and not load("s3").cable.enabled
     assert not load("s6").graded.enabled and load("s6").leader.enabled

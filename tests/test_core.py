@@ -1,6 +1,6 @@
 """The hard core (rules/core.py): its law against its energy, the step against an independent
-reference, an isolated cell's steady length against theory, off by default bit for bit, and
-the Config's guard on daughters born inside it."""
+reference, an isolated cell's steady length against theory, on by default and bit for bit the
+SI's law when off, and the Config's guard on daughters born inside it."""
 
 import copy
 
@@ -14,8 +14,10 @@ from epifinger.step import laws, terms
 
 from helpers import config, isolated_cells, make_sim, reference_forces, tissue
 
-CORE = {"core": "linear", "l_core": 0.3, "k_core": 300.0, "division_min_radius": 0.3,
-        "division_radius": 0.4}
+CORE = {"core": "linear", "core_scale": "fixed", "l_core": 0.3, "k_core": 300.0,
+        "division_min_radius": 0.3, "division_radius": 0.4}
+#: the SI's literal intracellular law, with its daughters 0.02-0.1 l0 apart
+SI = {"core": "none", "division_min_radius": 0.02, "division_radius": 0.1}
 
 
 @pytest.mark.parametrize("l", [0.01, 0.1, 0.2, 0.29, 0.31, 0.8])
@@ -59,7 +61,7 @@ def test_the_step_with_the_core_matches_the_reference_forces():
     np.testing.assert_allclose(F, Fr, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(v, vr, rtol=1e-9, atol=1e-9)
     # the core acts: without it the same tissue has other forces on the squeezed cells
-    off = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0})
+    off = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0}, cell=SI)
     sim_off = _squeezed(off)
     F0, _, _ = _forces(sim_off)
     el = np.repeat(short, 2)
@@ -70,9 +72,13 @@ def test_the_step_with_the_core_matches_the_reference_forces():
     np.testing.assert_allclose(dF[:, 0], -dF[:, 1], rtol=1e-12, atol=1e-12)
 
 
-def test_the_core_is_off_by_default_and_changes_no_bit():
-    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0})
-    assert cfg.cell.core == "none"
+def test_the_core_is_on_by_default_and_off_changes_no_bit():
+    d = config()
+    assert (d.cell.core, d.cell.core_scale, d.cell.l_core, d.cell.k_core) == \
+        ("linear", "division", 0.4, 100.0)
+    assert (d.cell.division_min_radius, d.cell.division_radius, d.engine.step_limit) == \
+        (0.4, 0.5, 0.02)
+    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0}, cell=SI)
     a = _squeezed(cfg)
     assert "core" in [r.name for r in a.rules]
     without = tuple(r for r in terms.registered() if r.name != "core")
@@ -93,7 +99,7 @@ def test_an_isolated_contracted_cell_rests_at_the_core_length_theory_gives():
     with it where F(l) + k_core (l_core - l) + m_rear = 0."""
     box, f, r = isolated_cells(1, 0.6)
     cell = {"k_plus": 0.0, "k_div": 0.0, "f_contr": 60.0}
-    c = config(box=box, cell=cell).cell
+    c = config(box=box, cell={**cell, **SI}).cell
 
     def F(l):
         return -c.f_contr * l / (c.R_contr - l) + c.f_exp / l
@@ -106,14 +112,16 @@ def test_an_isolated_contracted_cell_rests_at_the_core_length_theory_gives():
     sim.advance(int(50 / cfg.run.dt))
     assert sim.state.clen[0] == pytest.approx(cored, rel=1e-6)
     assert 0.2 < cored < 0.3
-    sim_free = make_sim(config(box=box, cell=cell), f, r)
+    sim_free = make_sim(config(box=box, cell={**cell, **SI}), f, r)
     sim_free.advance(int(50 / cfg.run.dt))
     assert sim_free.state.clen[0] == pytest.approx(free, rel=1e-6)
 
 
 def test_a_core_with_daughters_born_inside_it_is_refused():
     with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
-        config(cell={"core": "linear"})
+        config(cell={"core": "linear", "division_min_radius": 0.3})
+    with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
+        config(cell={"l_core": 0.45})  # the default daughters (0.4-0.5 l0) inside it
     with pytest.raises(ConfigError, match="cell.core"):
         config(cell={"core": "hard"})
     assert config(cell=CORE).cell.core == "linear"
@@ -166,4 +174,4 @@ def test_the_core_scaled_by_the_division_threshold():
     Ga = interaction_forces(fr, ForceModel.from_config(fixed))
     Gb = interaction_forces(fr, ForceModel.from_config(scaled))
     np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
-    assert scaled.cell.core_scale == "division" and config().cell.core_scale == "fixed"
+    assert scaled.cell.core_scale == "division" and config().cell.core_scale == "division"

@@ -19,9 +19,9 @@ def test_demo_grows_an_attached_finger_with_its_leader(tmp_path, capsys):
     assert 0 < diag["neighbour_builds"] < diag["neighbour_builds_since_preparation"]
     assert main(["analyze", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["time"] == 420.0
+    assert d["time"] == 520.0
     fingers = [f for f in d["fingers"] if f["leaders"] >= 1]
     assert fingers, d
-    # a finger that looks like one (14.9 x 9.1 l0 when measured): longer than wide by half
+    # a finger that looks like one (18.9 x 11.5 l0 when measured): longer than wide by half
     longest = max(fingers, key=lambda f: f["length"])
     assert longest["length"] >= 14.0 and longest["aspect"] >= 1.5, fingers

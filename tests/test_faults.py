@@ -20,7 +20,7 @@ def test_too_large_time_step_is_refused_with_the_cell_and_step():
     f = np.array([[5.0, 5.0], [5.15, 5.0]])
     r = np.array([[4.4, 5.0], [5.75, 5.0]])
     cfg = config(run={"dt": 0.05}, box={"width": 10.0, "height": 10.0, "strip_height": 9.0},
-                 adhesion={"f_adh_rr": 4.2})
+                 adhesion={"f_adh_rr": 4.2}, engine={"step_limit": 0.0})  # the fault itself
     sim = make_sim(cfg, f, r)
     with pytest.raises(SimulationError, match=r"step 1 .*cell [01] .*max_displacement.*run.dt"):
         sim.advance(10)
@@ -76,7 +76,9 @@ def test_blowup_in_a_run_keeps_the_last_good_checkpoint(tmp_path):
 
 # ------------------------------------------------------------------ the likely cause (issue 20)
 def _pressed_pair(**sections):
-    """Two cells pressed deep into each other (the stiff repulsive branch)."""
+    """Two cells pressed deep into each other (the stiff repulsive branch), with the step
+    limit off (with it the pair opens over a few steps: tests/test_step_limit.py)."""
+    sections.setdefault("engine", {}).setdefault("step_limit", 0.0)
     f = np.array([[5.0, 5.0], [5.15, 5.0]])
     r = np.array([[4.4, 5.0], [5.75, 5.0]])
     cfg = config(box={"width": 10.0, "height": 10.0, "strip_height": 9.0}, **sections)

@@ -52,7 +52,9 @@ def test_intracellular_force_is_minus_gradient_and_capped():
 @pytest.mark.parametrize("periodic", [False, True])
 def test_force_pass_matches_brute_force(periodic):
     """The compiled pass (neighbour list, hoisted divisions) equals all-pairs numpy."""
-    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0, "periodic_x": periodic})
+    # the step limit off: on this unrelaxed tissue it would shorten the fastest moves (v)
+    cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0, "periodic_x": periodic},
+                 engine={"step_limit": 0.0})
     sim = tissue(cfg, 0.0, 0.0, 12.0, 8.0, seed=3)
     sim.sort_cells()  # the sort due at step 0, done before the reference sees the order
     sim.state.motile[: sim.n_cells : 3] = 1  # a mix of motile and non-motile cells

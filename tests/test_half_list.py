@@ -23,7 +23,8 @@ def _pair(periodic=False, **sections):
     out = []
     for pl in ("full", "half"):
         box = dict(DENSE["box"], periodic_x=periodic)
-        cfg = config(box=box, engine={"pair_list": pl}, **sections)
+        # the step limit off: on this unrelaxed tissue it would shorten the fastest moves
+        cfg = config(box=box, engine={"pair_list": pl, "step_limit": 0.0}, **sections)
         sim = tissue(cfg, 0.0, 0.0, 14.0, 10.0, seed=7)
         sim.sort_cells()
         s = sim.state

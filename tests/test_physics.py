@@ -120,7 +120,7 @@ def test_division_geometry_and_inheritance():
     """c = (a, a') and d = (b, b'), new elements within division_radius of the old ones."""
     f, r = np.array([[10.0, 10.0]]), np.array([[11.2, 10.0]])
     cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
-                 cell={"k_div": 1e6, "k_plus": 0.0, "division_radius": 0.1})
+                 cell={"k_div": 1e6, "k_plus": 0.0})
     sim = make_sim(cfg, f, r, seed=2)
     sim.state.vm[0] = [0.01, 0.02]
     sim.state.motile[0] = 1
@@ -129,8 +129,10 @@ def test_division_geometry_and_inheritance():
     assert sim.n_cells == 2
     a, a2, b, b2 = s.x[0], s.x[1], s.x[2], s.x[3]
     assert np.hypot(*(a - [10.0, 10.0])) < 0.05 and np.hypot(*(b - [11.2, 10.0])) < 0.05
-    # new partners in the annulus 0.02 < r < 0.1 (never born with l ~ 0)
-    assert 0.02 <= np.hypot(*(a2 - a)) <= 0.1 and 0.02 <= np.hypot(*(b2 - b)) <= 0.1
+    # new partners in the annulus 0.4 <= r <= 0.5 (the defaults: outside the hard core)
+    lo, hi = cfg.cell.division_min_radius, cfg.cell.division_radius
+    assert (lo, hi) == (0.4, 0.5) and cfg.cell.l_core <= lo
+    assert lo <= np.hypot(*(a2 - a)) <= hi and lo <= np.hypot(*(b2 - b)) <= hi
     # the new elements had no force pass yet: zero v, m, T, so the total traction is kept
     for e in (1, 3):
         assert not s.v[e].any() and not s.m[e].any() and not s.T[e].any()
@@ -148,7 +150,7 @@ def test_a_division_records_the_mother_in_the_state_the_log_and_the_frame():
 
     f, r = np.array([[10.0, 10.0], [5.0, 5.0]]), np.array([[11.2, 10.0], [5.5, 5.0]])
     cfg = config(box={"width": 20.0, "height": 20.0, "strip_height": 19.0},
-                 cell={"k_div": 1e6, "k_plus": 0.0, "division_radius": 0.1})
+                 cell={"k_div": 1e6, "k_plus": 0.0})
     sim = make_sim(cfg, f, r, seed=2)
     sim.state.tag[:2] = [7, 3]  # the first cell (tag 7) is long enough to divide
     sim.state.ints[2] = 8  # I_NEXT_TAG

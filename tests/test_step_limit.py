@@ -19,7 +19,9 @@ BOX = {"width": 10.0, "height": 10.0, "strip_height": 9.0}
 
 
 def pressed(dt, **engine):
-    """Two cells pressed deep into each other (the stiff repulsive branch of the pair law)."""
+    """Two cells pressed deep into each other (the stiff repulsive branch of the pair law);
+    the limit off unless ``engine`` sets it."""
+    engine = {"step_limit": 0.0, **engine}
     f = np.array([[5.0, 5.0], [5.15, 5.0]])
     r = np.array([[4.4, 5.0], [5.75, 5.0]])
     cfg = config(run={"dt": dt}, box=BOX, adhesion={"f_adh_rr": 4.2}, engine=engine)

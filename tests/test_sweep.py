@@ -203,7 +203,9 @@ def test_a_failed_point_is_a_row_with_its_error(strip, cluster, tmp_path):
 
     d = spec_dict(strip, until=2.0, times=[2.0], replicates=1)
     del d["grid"]  # with boundary cells, dt = 0.1 blows up within a few steps
-    d["points"] = [{"run.dt": 0.01}, {"run.dt": 0.1, "boundary.enabled": True}]
+    # (the step limit off there: with it the blow-up is a run of shortened moves)
+    d["points"] = [{"run.dt": 0.01},
+                   {"run.dt": 0.1, "boundary.enabled": True, "engine.step_limit": 0.0}]
     res = run_sweep(parse_spec(d), tmp_path / "sw", client=cluster, quiet=True)
     df = res.table
     assert len(df) == 2 and res.failed == 1
@@ -388,7 +390,9 @@ def test_the_tables_have_integer_counts_units_and_documented_columns(strip, clus
     d = spec_dict(strip, until=2.0, times=[2.0], replicates=1,
                   metrics=["front_std", "cells", "leaders", "mean_speed"])
     del d["grid"]  # with boundary cells, dt = 0.1 blows up within a few steps
-    d["points"] = [{"run.dt": 0.01}, {"run.dt": 0.1, "boundary.enabled": True}]
+    # (the step limit off there: with it the blow-up is a run of shortened moves)
+    d["points"] = [{"run.dt": 0.01},
+                   {"run.dt": 0.1, "boundary.enabled": True, "engine.step_limit": 0.0}]
     spec = parse_spec(d)
     df = run_sweep(spec, tmp_path / "sw", client=cluster, quiet=True).table
     ints = ["point", "replicate", "seed"]
@@ -433,7 +437,8 @@ def test_the_tables_have_integer_counts_units_and_documented_columns(strip, clus
     # every column and every metric's unit are in docs/SWEEPS.md
     doc = (Path(__file__).resolve().parents[1] / "docs" / "SWEEPS.md").read_text()
     for c in df.columns:
-        if c not in spec.metrics and c not in ("run.dt", "boundary.enabled"):
+        if c not in spec.metrics and c not in ("run.dt", "boundary.enabled",
+                                                "engine.step_limit"):
             assert f"| `{c}`" in doc, c
     for name, m in METRICS.items():
         assert f"`{name}`" in doc and (m.unit == "1" or f"[{m.unit}]" in doc), name

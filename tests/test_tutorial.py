@@ -293,11 +293,33 @@ def _clusters(tut, r):
     return np.sort(np.bincount(lab))[::-1], lab, p
 
 
-def _lone_partner_distance(tut, r):
+def _lone_elements(tut, r):
+    """The elements outside the sheet (the largest cluster within r): the distances to their
+    partners, (of those whose partner is in the sheet, of the cells with both outside it)."""
     sizes, lab, p = _clusters(tut, r)
-    assert list(sizes) == [len(p) - 1, 1], sizes
-    lone = int(np.flatnonzero(lab != np.bincount(lab).argmax())[0])
-    return float(np.hypot(*(p[lone] - p[lone ^ 1])))   # elements 2c, 2c+1 are cell c
+    sheet = np.bincount(lab).argmax()
+    lone = np.flatnonzero(lab != sheet)
+    assert (sizes[1:] == 1).all(), sizes   # single elements
+
+    def apart(i):
+        return float(np.hypot(*(p[i] - p[i ^ 1])))   # elements 2c, 2c+1 are cell c
+
+    return ([apart(i) for i in lone if lab[i ^ 1] == sheet],
+            [apart(i) for i in lone if i % 2 == 0 and lab[i ^ 1] != sheet])
+
+
+def _lone_partner_distance(tut, r):
+    to_sheet, _ = _lone_elements(tut, r)
+    assert len(to_sheet) == 1, to_sheet
+    return to_sheet[0]
+
+
+def _loose_cells_length(tut, r, said):
+    """The loose cells' lengths, each a pair of single elements (the one farthest from what
+    the text says): the detached cells of section 4."""
+    _, pairs = _lone_elements(tut, r)
+    assert len(pairs) == _report(tut)["detached"]["cells"], pairs
+    return max(pairs, key=lambda d: abs(d - said))
 
 
 def _code_cutoff(tut):
@@ -379,10 +401,19 @@ def _speed_before_promotion(tut):
     return float(sp[(time > 0) & (time < _first_time(tut, "leader"))].min())
 
 
-def _speed_peak(tut):
-    """The largest speed after the release's spike and before t = 100: (speed, time)."""
+def _speed_spike(tut):
+    """The largest speed after the release and before the promotion: (speed, time)."""
     _, sp, time = _track(tut)
-    sel = np.flatnonzero((time > 0) & (time <= 100))
+    sel = np.flatnonzero((time > 0) & (time < _first_time(tut, "leader")))
+    i = sel[np.argmax(sp[sel])]
+    return float(sp[i]), float(time[i])
+
+
+def _speed_peak(tut):
+    """The largest speed from the promotion (after the release's spike) to t = 100:
+    (speed, time)."""
+    _, sp, time = _track(tut)
+    sel = np.flatnonzero((time >= _first_time(tut, "leader")) & (time <= 100))
     i = sel[np.argmax(sp[sel])]
     return float(sp[i]), float(time[i])
 
@@ -401,6 +432,10 @@ def _orientation_peak(tut):
 def _lean_left(tut):
     ax, ay = _finger(tut)["axis"]
     return math.degrees(math.atan2(-ax, ay))
+
+
+def _toward(m):   # +1 toward the left wall, -1 toward the right one, as the text says
+    return 1 if m["side"] == "left" else -1
 
 
 def _T_l(tut):
@@ -557,8 +592,10 @@ CHECKS = [
           lambda t, m: _series(t).front_std.iloc[-1], rel=0.1),
     Check("baseline's advance", r"rising slowly, to [\d.]+ and (?P<v>[\d.]+) l0",
           lambda t, m: _series(t).baseline.iloc[-1] - _series(t).baseline.iloc[0], tol=0.1),
-    Check("leader's speed at the release", r"a spike of (?P<v>[\d.]+) l0/t0 at the release",
-          lambda t, m: _track(t)[1][0], tol=0.02),
+    Check("leader's speed spike", r"a spike of (?P<v>[\d.]+) l0/t0 at t = \d+, soon after the",
+          lambda t, m: _speed_spike(t)[0], tol=0.02),
+    Check("leader's speed spike time", r"l0/t0 at t = (?P<v>\d+), soon after the release",
+          lambda t, m: _speed_spike(t)[1]),
     Check("leader's speed before promotion", r"a dip to (?P<v>[\d.]+) l0/t0 before its",
           lambda t, m: _speed_before_promotion(t), tol=0.005),
     Check("leader's speed peak", r"a peak of (?P<v>[\d.]+) l0/t0 at t of about",
@@ -579,10 +616,11 @@ CHECKS = [
           lambda t, m: _orientation_peak(t)[0]),
     Check("histogram's peak (to)", r"peaks in the bin from -?\d+ to (?P<v>-?\d+) degrees",
           lambda t, m: _orientation_peak(t)[1]),
-    Check("finger's lean", r"leans (?P<v>\d+) degrees toward the left wall",
-          lambda t, m: _lean_left(t), tol=1),
-    Check("finger's distance to the wall", r"its tip is (?P<v>\d+) l0 from that wall",
-          lambda t, m: _finger(t)["tip_x"], tol=1),
+    Check("finger's lean", r"leans (?P<v>\d+) degrees toward the (?P<side>left|right) wall",
+          lambda t, m: _toward(m) * _lean_left(t), tol=1),
+    Check("finger's tip beside its base",
+          r"its tip stands about (?P<v>\d+) l0 to the (?P<side>left|right) of its base",
+          lambda t, m: -_toward(m) * (_finger(t)["tip_x"] - _finger(t)["base_x"]), tol=0.5),
     Check("speed along the finger (low)", r"nearly flat along it \((?P<v>[\d.]+)-[\d.]+ l0/t0",
           lambda t, m: _csv(t, "speed_profile").speed.min(), rel=0.1),
     Check("speed along the finger (high)", r"nearly flat along it \([\d.]+-(?P<v>[\d.]+) l0/t0",
@@ -634,6 +672,8 @@ CHECKS = [
           lambda t, m: _last_frame(t).particles.N),
     Check("the single element's partner", r"(?P<v>[\d.]+) l0 from its partner",
           lambda t, m: _lone_partner_distance(t, _code_cutoff(t)), tol=0.01),
+    Check("the loose cells' length", r"stretched along the wall to (?P<v>[\d.]+) l0",
+          lambda t, m: _loose_cells_length(t, _code_cutoff(t), float(m["v"])), tol=0.01),
 ]
 
 

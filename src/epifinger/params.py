@@ -230,18 +230,20 @@ class CellParams(_Section):
                          lo_open=True, paper="R_div^0")
     k_div: float = param(0.002, "division rate of a cell longer than its threshold", "1/t0",
                          lo=0.0, paper="k_div")
-    division_radius: float = param(0.1, "outer radius of the annulus around each old element in "
+    division_radius: float = param(0.5, "outer radius of the annulus around each old element in "
                                    "which its new partner is placed at division", "l0", lo=0.0,
                                    lo_open=True, hi=0.5)
-    division_min_radius: float = param(0.02, "inner radius of that annulus (a daughter born with "
-                                       "l ~ 0 would be thrown apart by f_exp / l)", "l0", lo=0.0)
-    core: str = param("none", "hard core of a cell's two elements: none (the SI's intracellular "
+    division_min_radius: float = param(0.4, "inner radius of that annulus (a daughter born with "
+                                       "l ~ 0 would be thrown apart by f_exp / l; at least "
+                                       "l_core with the core on)", "l0", lo=0.0)
+    core: str = param("linear", "hard core of a cell's two elements: none (the SI's intracellular "
                       "force alone, whose f_exp / l lets crowded cells collapse to ~0.01 l0), or "
-                      "linear, k_core (l_core - l) added below l_core (rules/core.py)",
+                      "linear, k_core (l_c - l) added below the core length l_c (rules/core.py; "
+                      "docs/MODEL.md, the hard core)",
                       choices=("none", "linear"))
-    l_core: float = param(0.3, "length below which the linear core pushes the two elements "
+    l_core: float = param(0.4, "length below which the linear core pushes the two elements "
                           "apart", "l0", lo=0.0, lo_open=True)
-    core_scale: str = param("fixed", "the core length of a cell: fixed (l_core for every cell) "
+    core_scale: str = param("division", "the core length of a cell: fixed (l_core for every cell) "
                             "or division (l_core times the cell's division threshold over "
                             "R_div^0: a leader's core is twice a regular cell's, a graded "
                             "follower's 1 + R_div_ext g / R_div^0 times)",
@@ -537,8 +539,8 @@ class OutputParams(_Section):
 
 @section("engine")
 class EngineParams(_Section):
-    """Numerical settings of the engine that do not change the model (``step_limit``, off by
-    default, changes the moves it shortens)."""
+    """Numerical settings of the engine that do not change the model (``step_limit``, 0.02 l0
+    by default, changes the rare moves it shortens: docs/TIMESTEP.md)."""
 
     skin: float = param(0.2, "Verlet skin: the neighbour list holds pairs within their R_cc + "
                         "range_grow + skin and is rebuilt when an element moved more than "
@@ -549,7 +551,7 @@ class EngineParams(_Section):
                                     "stops the run (reduce run.dt), unless step_limit "
                                     "shortens the move first", "l0", lo=0.0, lo_open=True,
                                     hi=0.5)
-    step_limit: float = param(0.0, "0 (off) or the longest move of an element in one step: "
+    step_limit: float = param(0.02, "0 (off) or the longest move of an element in one step: "
                               "a longer one is shortened to it along its velocity (as "
                               "LAMMPS's fix nve/limit), so that a deep overlap whose forces "
                               "explicit Euler cannot follow at this dt opens over a few "

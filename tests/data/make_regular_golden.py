@@ -24,7 +24,10 @@ OVERRIDES = ["box.width=20.0", "box.height=24.0", "box.strip_height=8.0", "prepa
              "output.checkpoint_interval=4.0",
              # the demo preset became a small S1 later: switch every phenotype rule off
              "leader.enabled=false", "graded.enabled=false", "boundary.enabled=false",
-             "cable.enabled=false"]
+             "cable.enabled=false",
+             # the hard core became the default later: the SI's literal intracellular law
+             "cell.core=none", "cell.division_min_radius=0.02", "cell.division_radius=0.1",
+             "engine.step_limit=0.0", "prepare.dt=0.005"]
 
 
 def fingerprints(arrays: dict) -> dict:
