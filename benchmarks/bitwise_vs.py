@@ -24,7 +24,8 @@ identical, 1 otherwise.
 Cases (``--case``, repeatable; default ``demo``):
 
 * ``demo``: ``epifinger run demo`` (the demo preset: a 80 x 20 strip filled and relaxed, then
-  S1 with leaders, graded followers, boundary cells and the cable to t = 420);
+  S1 with leaders, graded followers, boundary cells and the cable to the preset's
+  ``run.until``, t = 520 since the hard core became the default; 420 before);
 * ``s3-demo``: the demo's strip and config without the cable (S3 at demo scale), from the
   strip that ``demo`` prepared (``--from``);
 * ``s5-demo``: the demo with S5's events moved to t = 100 (leaders removed and forbidden,

@@ -56,7 +56,7 @@ def _eps(t) -> float:
 
 
 def run_span(traj) -> str:
-    """The run's frames in words: ``frames at t = 0-420 t0, every 2 t0``."""
+    """The run's frames in words: ``frames at t = 0-520 t0, every 2 t0``."""
     t = traj.times
     if len(t) == 1:
         return f"one frame, at t = {t[0]:g} t0"

@@ -102,7 +102,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                    help="override one parameter in every experiment's config, after the "
                         "scale's own keys (repeatable): the whole report under one model "
-                        "reading, e.g. --set cell.core=linear; a report folder keeps its "
+                        "reading, e.g. --set cell.core=none; a report folder keeps its "
                         "own --set keys (report.json), other keys need another folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_claims)

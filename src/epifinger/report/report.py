@@ -242,7 +242,7 @@ def claims_report(out: str | os.PathLike, seeds: int = 5, scale: str = "demo", *
         False: the LocalCluster's workers are threads of this process (``--in-process``).
     sets : sequence of str
         ``section.key=value`` overrides applied to every experiment's config after the scale's
-        own keys (``--set``: a model reading, e.g. ``cell.core=linear``); kept in
+        own keys (``--set``: a model reading, e.g. ``cell.core=none``); kept in
         ``report.json``, so a report folder holds one set of them (another is refused).
 
     ``out`` must be new, empty or a claims report folder (:func:`epifinger.outdir.check_output`):

@@ -5,7 +5,8 @@ its force terms (summed into F and m by the force pass), its late terms (after t
 stages) and its stages (passes the step's order calls by name):
 
 - :mod:`.intracellular`: the intracellular force and the partner's contact inhibition;
-- :mod:`.core`: the hard core of a cell (``cell.core``; off by default);
+- :mod:`.core`: the hard core of a cell (``cell.core``; on by default, scaled by the division
+  threshold);
 - :mod:`.adhesion`: adhesion/repulsion between cells and the contacts' contact inhibition;
 - :mod:`.walls`: the walls;
 - :mod:`.propulsion`: contact-inhibited propulsion;

@@ -4,19 +4,20 @@ The SI says the intracellular force is "only repulsive at extremely short distan
 that a hard core, but at Table S1's values its push apart, f_exp / l, is balanced by the
 neighbours' repulsion at l = 0.006-0.02 l0 (docs/MODEL.md, "The hard core"): crowded cells
 collapse.  This rule
-is the core made explicit, an option (``cell.core``):
+is the core made explicit (``cell.core``):
 
-- ``"none"`` (default, the SI's model): no term acts; the step is bitwise that without the rule;
-- ``"linear"``: a cell shorter than its core length l_c adds a linear spring to its
-  intracellular force, potential U(l) = k_core (l_c - l)^2 / 2 for l < l_c (0 beyond), so the
-  force on element i is -k_core (l_c - l) u, with u the unit vector from i to its partner.
+- ``"none"`` (the SI's model): no term acts; the step is bitwise that without the rule;
+- ``"linear"`` (the default): a cell shorter than its core length l_c adds a linear spring to
+  its intracellular force, potential U(l) = k_core (l_c - l)^2 / 2 for l < l_c (0 beyond), so
+  the force on element i is -k_core (l_c - l) u, with u the unit vector from i to its partner.
 
 The core length (``cell.core_scale``): ``"fixed"``, l_c = ``cell.l_core`` for every cell; or
-``"division"``, l_c = l_core R_div / R_div^0, the cell's division threshold (its type's plus
-the graded increment R_div_ext g, g the mean of its two elements) over the regular cell's.  The
-SI gives the leader and the graded followers their larger division thresholds to model their
-larger size; with ``"division"`` their core grows in proportion (a leader's is twice a regular
-cell's), so the graded pull toward the leader cannot press them below it.
+``"division"`` (the default, with l_core = 0.4 l0), l_c = l_core R_div / R_div^0, the cell's
+division threshold (its type's plus the graded increment R_div_ext g, g the mean of its two
+elements) over the regular cell's.  The SI gives the leader and the graded followers their
+larger division thresholds to model their larger size; with ``"division"`` their core grows in
+proportion (a leader's is twice a regular cell's), so the graded pull toward the leader cannot
+press them below it.
 
 Force term (after the intracellular one): l is the cell pass's (or the division's)
 |x_p - x_i| (``st.clen``), u as in the intracellular term.  Parameters: :class:`CoreParams`.

@@ -2,9 +2,9 @@
 the one integrator of it.
 
 Force pass, element i: ``acc = TERMS(i, ...)`` runs every registered force term in order
-(``step/terms.py``; by default the intracellular force, adhesion, the walls, contact-inhibited
-propulsion and the graded pull: ``rules/``), each adding its part into the force F, the
-propulsion m, the contact-inhibition sum R and count n; then :func:`integrate`:
+(``step/terms.py``; by default the intracellular force, the hard core, adhesion, the walls,
+contact-inhibited propulsion and the graded pull: ``rules/``), each adding its part into the
+force F, the propulsion m, the contact-inhibition sum R and count n; then :func:`integrate`:
 m_i kept, v_i = (F_i + m_i) / xi_i, T_i = F_i (= xi_i v_i - m_i, the traction).
 
 Late pass (after the phenotype stages of the step): every late term (the cable force) adds

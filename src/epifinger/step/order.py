@@ -44,8 +44,8 @@ def _advance(P, tab, R, ints, nsteps, st, scr):
          (each pair once, scattered into both elements' sums, the even chunks then the odd
          ones; NEED_PAIRS, before any state is written, if the spilled pairs overflowed);
          then every rule's force terms in the rules' order
-         (intracellular, adhesion, walls, propulsion, the graded pull, any registered after
-         them) summed into F and m; v = (F + m) / xi, T = F;
+         (intracellular, the hard core, adhesion, walls, propulsion, the graded pull, any
+         registered after them) summed into F and m; v = (F + m) / xi, T = F;
       3. phenotype stages, once released (``ints[I_PHENO]``; rules/): the leader stage
          (eligibility, selection, the graded field; serial, two uniforms), every
          boundary.interval the boundary stage and, right after, the cable's links stage
