@@ -122,6 +122,11 @@ def test_a_core_with_daughters_born_inside_it_is_refused():
         config(cell={"core": "linear", "division_min_radius": 0.3})
     with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
         config(cell={"l_core": 0.45})  # the default daughters (0.4-0.5 l0) inside it
+    # no annulus fits outside a core of 0.5 l0 or more (division_radius <= 0.5): said so,
+    # rather than suggesting daughters that are refused in turn
+    with pytest.raises(ConfigError, match=r"cell.l_core = 0.5 must be < 0.5"):
+        config(cell={"l_core": 0.5, "division_min_radius": 0.5, "division_radius": 0.5})
+    assert config(cell={"l_core": 0.45, "division_min_radius": 0.45}).cell.l_core == 0.45
     with pytest.raises(ConfigError, match="cell.core"):
         config(cell={"core": "hard"})
     assert config(cell=CORE).cell.core == "linear"

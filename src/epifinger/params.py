@@ -252,6 +252,12 @@ class CellParams(_Section):
                           "0.0025)", "F0/l0", lo=0.0, lo_open=True)
 
     def _check(self):
+        r_max = type(self).__dataclass_fields__["division_radius"].metadata["hi"]
+        if self.core == "linear" and self.l_core >= r_max:
+            raise ConfigError(
+                f"cell.l_core = {self.l_core} must be < {r_max:g} with cell.core = 'linear': "
+                f"daughters are born between cell.division_min_radius >= l_core and "
+                f"cell.division_radius <= {r_max:g}")
         if self.division_min_radius >= self.division_radius:
             raise ConfigError(f"cell.division_min_radius = {self.division_min_radius} must be < "
                               f"cell.division_radius = {self.division_radius}")
