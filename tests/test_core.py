@@ -15,7 +15,7 @@ from epifinger.step import laws, terms
 from helpers import config, isolated_cells, make_sim, reference_forces, tissue
 
 CORE = {"core": "linear", "core_scale": "fixed", "l_core": 0.3, "k_core": 300.0,
-        "division_min_radius": 0.3, "division_radius": 0.4}
+        "division_min_radius": 0.3, "division_radius": 0.4, "l_core_leader": 0.0}
 #: the SI's literal intracellular law, with its daughters 0.02-0.1 l0 apart
 SI = {"core": "none", "division_min_radius": 0.02, "division_radius": 0.1}
 
@@ -75,9 +75,10 @@ def test_the_step_with_the_core_matches_the_reference_forces():
 def test_the_core_is_on_by_default_and_off_changes_no_bit():
     d = config()
     assert (d.cell.core, d.cell.core_scale, d.cell.l_core, d.cell.k_core) == \
-        ("linear", "division", 0.4, 100.0)
+        ("linear", "division", 0.45, 100.0)
     assert (d.cell.division_min_radius, d.cell.division_radius, d.engine.step_limit) == \
-        (0.4, 0.5, 0.02)
+        (0.45, 0.5, 0.02)
+    assert d.cell.l_core_leader == 1.1
     cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0}, cell=SI)
     a = _squeezed(cfg)
     assert "core" in [r.name for r in a.rules]
@@ -121,7 +122,7 @@ def test_a_core_with_daughters_born_inside_it_is_refused():
     with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
         config(cell={"core": "linear", "division_min_radius": 0.3})
     with pytest.raises(ConfigError, match="division_min_radius.*l_core"):
-        config(cell={"l_core": 0.45})  # the default daughters (0.4-0.5 l0) inside it
+        config(cell={"l_core": 0.48})  # the default daughters (0.45-0.5 l0) inside it
     # no annulus fits outside a core of 0.5 l0 or more (division_radius <= 0.5): said so,
     # rather than suggesting daughters that are refused in turn
     with pytest.raises(ConfigError, match=r"cell.l_core = 0.5 must be < 0.5"):
@@ -180,3 +181,40 @@ def test_the_core_scaled_by_the_division_threshold():
     Gb = interaction_forces(fr, ForceModel.from_config(scaled))
     np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
     assert scaled.cell.core_scale == "division" and config().cell.core_scale == "division"
+
+
+@pytest.mark.parametrize("scale", ["fixed", "division"])
+def test_a_leader_core_of_its_own(scale):
+    """cell.l_core_leader > 0: every leader's core length is that value, whatever the scale
+    gives the other cells (which keep theirs), in the step and in the stress's force model."""
+    from epifinger.analysis.frame import frame_from_arrays
+    from epifinger.analysis.stress import ForceModel, interaction_forces
+
+    box = {"width": 12.0, "height": 12.0, "strip_height": 8.0}
+    base = config(box=box, cell={**CORE, "core_scale": scale})
+    own = config(box=box, cell={**CORE, "core_scale": scale, "l_core_leader": 1.1})
+    a, b = _typed(base), _typed(own)
+    s = b.state
+    n = s.n_cells
+    Fa, _, _ = _forces(a)
+    Fb, _, _ = _forces(b)
+    lead = s.ctype[:n] == 2
+    r_div = np.where(lead, 1.8, 0.9) + 0.9 * s.g[: 2 * n : 2]
+    l_base = 0.3 * r_div / 0.9 if scale == "division" else np.full(n, 0.3)
+    l = s.clen[:n]
+    k = CORE["k_core"]
+    extra = np.where(lead, k * np.clip(1.1 - l, 0, None) - k * np.clip(l_base - l, 0, None), 0.0)
+    assert (extra[lead] > 1.0).sum() >= 3
+    x = s.x[: 2 * n]
+    u = (x[1::2] - x[0::2]) / l[:, None]
+    dF = np.zeros((2 * n, 2))
+    dF[0::2] = -extra[:, None] * u
+    dF[1::2] = extra[:, None] * u
+    np.testing.assert_allclose(Fb - Fa, dF, rtol=1e-9, atol=1e-9)
+    fr = frame_from_arrays(x[0::2], x[1::2], 12.0, 12.0, cell_type=s.ctype[:n].copy(),
+                           g=s.g[: 2 * n].copy(), time=-1.0)
+    Ga = interaction_forces(fr, ForceModel.from_config(base))
+    Gb = interaction_forces(fr, ForceModel.from_config(own))
+    np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ConfigError, match=r"cell.l_core_leader"):
+        config(cell={**CORE, "l_core_leader": -0.1})

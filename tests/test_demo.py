@@ -22,6 +22,6 @@ def test_demo_grows_an_attached_finger_with_its_leader(tmp_path, capsys):
     assert d["time"] == 520.0
     fingers = [f for f in d["fingers"] if f["leaders"] >= 1]
     assert fingers, d
-    # a finger that looks like one (18.9 x 11.5 l0 when measured): longer than wide by half
+    # a finger that looks like one (18.4 x 11.0 l0 when measured): longer than wide by half
     longest = max(fingers, key=lambda f: f["length"])
     assert longest["length"] >= 14.0 and longest["aspect"] >= 1.5, fingers

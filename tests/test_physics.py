@@ -129,9 +129,9 @@ def test_division_geometry_and_inheritance():
     assert sim.n_cells == 2
     a, a2, b, b2 = s.x[0], s.x[1], s.x[2], s.x[3]
     assert np.hypot(*(a - [10.0, 10.0])) < 0.05 and np.hypot(*(b - [11.2, 10.0])) < 0.05
-    # new partners in the annulus 0.4 <= r <= 0.5 (the defaults: outside the hard core)
+    # new partners in the annulus 0.45 <= r <= 0.5 (the defaults: outside the hard core)
     lo, hi = cfg.cell.division_min_radius, cfg.cell.division_radius
-    assert (lo, hi) == (0.4, 0.5) and cfg.cell.l_core <= lo
+    assert (lo, hi) == (0.45, 0.5) and cfg.cell.l_core <= lo
     assert lo <= np.hypot(*(a2 - a)) <= hi and lo <= np.hypot(*(b2 - b)) <= hi
     # the new elements had no force pass yet: zero v, m, T, so the total traction is kept
     for e in (1, 3):

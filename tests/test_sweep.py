@@ -307,7 +307,8 @@ def test_spec_file_round_trip(strip, tmp_path):
 
 
 @pytest.mark.parametrize("name, grid", [("dt_convergence", True), ("phase_diagram", True),
-                                        ("phase_diagram_demo", True), ("demo_seeds", False)])
+                                        ("phase_diagram_demo", True), ("demo_seeds", False),
+                                        ("core_readings_s1", False), ("core_readings_s6", False)])
 def test_the_study_specs_are_valid(name, grid):
     root = Path(__file__).resolve().parents[1]
     spec = load_spec(root / "studies" / f"{name}.toml")

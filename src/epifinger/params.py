@@ -233,7 +233,7 @@ class CellParams(_Section):
     division_radius: float = param(0.5, "outer radius of the annulus around each old element in "
                                    "which its new partner is placed at division", "l0", lo=0.0,
                                    lo_open=True, hi=0.5)
-    division_min_radius: float = param(0.4, "inner radius of that annulus (a daughter born with "
+    division_min_radius: float = param(0.45, "inner radius of that annulus (a daughter born with "
                                        "l ~ 0 would be thrown apart by f_exp / l; at least "
                                        "l_core with the core on)", "l0", lo=0.0)
     core: str = param("linear", "hard core of a cell's two elements: none (the SI's intracellular "
@@ -241,15 +241,20 @@ class CellParams(_Section):
                       "linear, k_core (l_c - l) added below the core length l_c (rules/core.py; "
                       "docs/MODEL.md, the hard core)",
                       choices=("none", "linear"))
-    l_core: float = param(0.4, "length below which the linear core pushes the two elements "
+    l_core: float = param(0.45, "length below which the linear core pushes the two elements "
                           "apart", "l0", lo=0.0, lo_open=True)
     core_scale: str = param("division", "the core length of a cell: fixed (l_core for every cell) "
                             "or division (l_core times the cell's division threshold over "
-                            "R_div^0: a leader's core is twice a regular cell's, a graded "
-                            "follower's 1 + R_div_ext g / R_div^0 times)",
+                            "R_div^0: a graded follower's 1 + R_div_ext g / R_div^0 times a "
+                            "regular cell's, a leader's twice unless cell.l_core_leader "
+                            "gives it one of its own)",
                             choices=("fixed", "division"))
     k_core: float = param(100.0, "stiffness of the linear core (300 blew up the demo at run.dt = "
                           "0.0025)", "F0/l0", lo=0.0, lo_open=True)
+    l_core_leader: float = param(1.1, "a leader's core length (the larger cell): 0 (as "
+                                 "cell.core_scale gives it: l_core, or 2 l_core with "
+                                 "division) or a length of its own",
+                                 "l0", lo=0.0)
 
     def _check(self):
         r_max = type(self).__dataclass_fields__["division_radius"].metadata["hi"]

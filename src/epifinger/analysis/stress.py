@@ -50,6 +50,7 @@ from scipy import ndimage
 
 from ..step.laws import (KA, cable_force, core_force, core_length, intracellular_force_inv,
                          pair_force_scaled, rcc_of_length)
+from ..step.layout import LEADER
 from .frame import Frame
 
 __all__ = ["ForceModel", "Pairs", "interaction_pairs", "interaction_forces", "cell_stress",
@@ -80,6 +81,7 @@ class ForceModel:
     l_core: float
     k_core: float
     core_scaled: bool        # cell.core_scale = "division"
+    l_core_leader: float     # cell.l_core_leader (0: as the scale gives it)
     R_div: np.ndarray        # (3,) division threshold by cell type [l0]
     R_div_ext: float         # graded increment of R_div per unit of the cell's mean g [l0]
     cable_on: bool
@@ -110,8 +112,8 @@ class ForceModel:
             f_adh_g=np.array(tab.f_adh_g, float), f_contr=np.array(tab.f_contr, float),
             f_contr_ext=np.array(tab.f_contr_ext, float), R_contr=P.R_contr, f_exp=P.f_exp,
             l_cap=P.l_cap, core_on=co.on > 0.5, l_core=co.l_core, k_core=co.k_core,
-            core_scaled=co.scaled > 0.5, R_div=np.array(tab.R_div, float),
-            R_div_ext=P.R_div_ext,
+            core_scaled=co.scaled > 0.5, l_core_leader=co.l_leader,
+            R_div=np.array(tab.R_div, float), R_div_ext=P.R_div_ext,
             cable_on=cp.enabled > 0.5, cable_f_contr=cp.f_contr, cable_f_exp=cp.f_exp,
             cable_R=cp.R, cable_form=int(cp.form), cable_cap=cp.contraction_cap,
             cable_break=cp.break_length, width=P.width, periodic_x=P.periodic_x > 0.5,
@@ -171,13 +173,14 @@ def _adhesion_magnitudes(r, rc, fa, rrep_f):
 
 @njit(cache=True)
 def _intracellular_magnitudes(l, fc, r_contr, f_exp, l_cap, core_on, l_core, k_core, scaled,
-                              r_div, r_div0):
+                              r_div, r_div0, leader, l_leader):
     out = np.empty(l.size)
     for k in range(l.size):
         le = max(l[k], 1e-12)
         f = intracellular_force_inv(le, 1.0 / le, fc[k], r_contr, f_exp, l_cap)
         if core_on:
-            f += core_force(le, core_length(l_core, scaled, r_div[k], r_div0), k_core)
+            f += core_force(le, core_length(l_core, scaled, r_div[k], r_div0, leader[k],
+                                            l_leader), k_core)
         out[k] = f
     return out
 
@@ -225,7 +228,8 @@ def interaction_pairs(frame: Frame, model: ForceModel) -> Pairs:
     fin = _intracellular_magnitudes(lc, fc, model.R_contr, model.f_exp, model.l_cap,
                                     model.core_on, model.l_core, model.k_core,
                                     model.core_scaled, model.R_div[ct] + model.R_div_ext * gc,
-                                    float(model.R_div[0]))
+                                    float(model.R_div[0]), ct == LEADER,
+                                    model.l_core_leader)
     # the adhesion pairs, R_cc of the longer cell
     rcc = _rcc(lc, model.R_cc_factor, model.R_cc_min, model.R_cc_max)
     rmax = float(rcc.max()) if rcc.size else 0.0

@@ -84,7 +84,7 @@ def _demo_until() -> float:
 
 def _demo_scale() -> "Scale":
     """The demo's strip to the demo preset's end (520 t0, where `make demo`'s finger has L/W
-    1.65 with the hard core; with the SI's law alone at 300 it had 1.06 and C1 failed in every
+    1.67 with the hard core; with the SI's law alone at 300 it had 1.06 and C1 failed in every
     seed): C4 at 0.9 of it, as 550 of 610 in
     the paper, the tip speed over its second half, the removal at its end."""
     u = _demo_until()

@@ -12,12 +12,15 @@ is the core made explicit (``cell.core``):
   the force on element i is -k_core (l_c - l) u, with u the unit vector from i to its partner.
 
 The core length (``cell.core_scale``): ``"fixed"``, l_c = ``cell.l_core`` for every cell; or
-``"division"`` (the default, with l_core = 0.4 l0), l_c = l_core R_div / R_div^0, the cell's
+``"division"`` (the default, with l_core = 0.45 l0), l_c = l_core R_div / R_div^0, the cell's
 division threshold (its type's plus the graded increment R_div_ext g, g the mean of its two
 elements) over the regular cell's.  The SI gives the leader and the graded followers their
 larger division thresholds to model their larger size; with ``"division"`` their core grows in
-proportion (a leader's is twice a regular cell's), so the graded pull toward the leader cannot
-press them below it.
+proportion (a graded follower's 1 + g times a regular cell's), so the graded pull toward the
+leader cannot press them below it.  A leader has a core of its own where
+``cell.l_core_leader`` > 0 (the default, 1.1 l0: with twice l_core, 0.9 l0, the pull pressed
+the leader down to its core in two of five paper-scale seeds, under the 1 l0 the cell-size
+invariant asks of the larger cell; docs/VALIDATION.md).
 
 Force term (after the intracellular one): l is the cell pass's (or the division's)
 |x_p - x_i| (``st.clen``), u as in the intracellular term.  Parameters: :class:`CoreParams`.
@@ -33,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from ..step.laws import core_force, core_length
-from ..step.layout import REGULAR
+from ..step.layout import LEADER, REGULAR
 from ..step.terms import Rule
 
 
@@ -42,12 +45,14 @@ class CoreParams(NamedTuple):
     l_core: float  # cell.l_core [l0]
     k_core: float  # cell.k_core [F0 / l0]
     scaled: float  # 1.0 with cell.core_scale = "division", else 0.0
+    l_leader: float  # cell.l_core_leader [l0] (0: as the scale gives it)
 
 
 def parameters(cfg) -> CoreParams:
     c = cfg.cell
     return CoreParams(on=1.0 if c.core == "linear" else 0.0, l_core=c.l_core, k_core=c.k_core,
-                      scaled=1.0 if c.core_scale == "division" else 0.0)
+                      scaled=1.0 if c.core_scale == "division" else 0.0,
+                      l_leader=c.l_core_leader)
 
 
 @njit(cache=True, inline="always")
@@ -56,10 +61,11 @@ def core_term(i, P, tab, st, own, sc, acc):
         return acc
     c = i >> 1
     l = st.clen[c]
-    l_c = own.l_core
-    if own.scaled > 0.5:  # the cell's division threshold, as the cell pass reads it
-        r_div = tab.R_div[st.ctype[c]] + P.R_div_ext * 0.5 * (st.g[2 * c] + st.g[2 * c + 1])
-        l_c = core_length(own.l_core, True, r_div, tab.R_div[REGULAR])
+    t = st.ctype[c]
+    # the cell's division threshold, as the cell pass reads it
+    r_div = tab.R_div[t] + P.R_div_ext * 0.5 * (st.g[2 * c] + st.g[2 * c + 1])
+    l_c = core_length(own.l_core, own.scaled > 0.5, r_div, tab.R_div[REGULAR], t == LEADER,
+                      own.l_leader)
     if l >= l_c:
         return acc
     fx, fy, mx, my, rx, ry, n, ncap = acc

@@ -87,10 +87,13 @@ def core_force(l, l_core, k_core):
 
 
 @njit(cache=True, inline="always")
-def core_length(l_core, scaled, r_div, r_div0):
+def core_length(l_core, scaled, r_div, r_div0, leader=False, l_leader=0.0):
     """A cell's core length: ``l_core``, or with ``scaled`` (cell.core_scale = "division")
     ``l_core r_div / r_div0``, its division threshold r_div (type value plus the graded
-    increment) over the regular cell's r_div0: a leader (1.8 / 0.9) has twice the core."""
+    increment) over the regular cell's r_div0: a leader (1.8 / 0.9) has twice the core.  A
+    ``leader`` has ``l_leader`` instead where that is > 0 (cell.l_core_leader)."""
+    if leader and l_leader > 0.0:
+        return l_leader
     return l_core * (r_div / r_div0) if scaled else l_core
 
 
