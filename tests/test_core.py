@@ -146,40 +146,51 @@ def _typed(cfg):
     return sim
 
 
-def test_the_core_scaled_by_the_division_threshold():
-    """cell.core_scale = "division": a cell's core length is l_core R_div / R_div^0 (leader
-    1.8, graded 0.9 + 0.9 g), in the step and in the stress's force model alike."""
+def _assert_extra_push(cfg_a, cfg_b, extra_of):
+    """The step's forces and the stress's force model under cfg_b differ from those under
+    cfg_a by the push apart ``extra_of(state, n)`` (per cell, along its axis), on the typed
+    squeezed tissue."""
     from epifinger.analysis.frame import frame_from_arrays
     from epifinger.analysis.stress import ForceModel, interaction_forces
 
-    box = {"width": 12.0, "height": 12.0, "strip_height": 8.0}
-    fixed = config(box=box, cell=CORE)
-    scaled = config(box=box, cell={**CORE, "core_scale": "division"})
-    a, b = _typed(fixed), _typed(scaled)
+    a, b = _typed(cfg_a), _typed(cfg_b)
     s = b.state
     n = s.n_cells
     Fa, _, _ = _forces(a)
     Fb, _, _ = _forces(b)
-    # by hand: the extra push k (l_c - l) - k (0.3 - l) on every cell shorter than l_c
-    gc = s.g[: 2 * n : 2]
-    r_div = np.where(s.ctype[:n] == 2, 1.8, 0.9) + 0.9 * gc
-    l_c = 0.3 * r_div / 0.9
-    l = s.clen[:n]
-    k = CORE["k_core"]
-    extra = k * np.clip(l_c - l, 0, None) - k * np.clip(0.3 - l, 0, None)
-    assert (extra > 1.0).sum() >= 10 and (s.ctype[:n] == 2).sum() >= 3
+    extra = extra_of(s, n)
     x = s.x[: 2 * n]
-    u = (x[1::2] - x[0::2]) / l[:, None]  # from element 2c to 2c + 1
+    u = (x[1::2] - x[0::2]) / s.clen[:n, None]  # from element 2c to 2c + 1
     dF = np.zeros((2 * n, 2))
     dF[0::2] = -extra[:, None] * u
     dF[1::2] = extra[:, None] * u
     np.testing.assert_allclose(Fb - Fa, dF, rtol=1e-9, atol=1e-9)
-    # the stress's force model has the same core
     fr = frame_from_arrays(x[0::2], x[1::2], 12.0, 12.0, cell_type=s.ctype[:n].copy(),
                            g=s.g[: 2 * n].copy(), time=-1.0)
-    Ga = interaction_forces(fr, ForceModel.from_config(fixed))
-    Gb = interaction_forces(fr, ForceModel.from_config(scaled))
+    Ga = interaction_forces(fr, ForceModel.from_config(cfg_a))
+    Gb = interaction_forces(fr, ForceModel.from_config(cfg_b))
     np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
+
+
+BOX = {"width": 12.0, "height": 12.0, "strip_height": 8.0}
+K = CORE["k_core"]
+
+
+def test_the_core_scaled_by_the_division_threshold():
+    """cell.core_scale = "division": a cell's core length is l_core R_div / R_div^0 (leader
+    1.8, graded 0.9 + 0.9 g), in the step and in the stress's force model alike."""
+    fixed = config(box=BOX, cell=CORE)
+    scaled = config(box=BOX, cell={**CORE, "core_scale": "division"})
+
+    def extra_of(s, n):  # by hand: k (l_c - l) - k (0.3 - l) on every cell shorter than l_c
+        r_div = np.where(s.ctype[:n] == 2, 1.8, 0.9) + 0.9 * s.g[: 2 * n : 2]
+        l_c = 0.3 * r_div / 0.9
+        l = s.clen[:n]
+        extra = K * np.clip(l_c - l, 0, None) - K * np.clip(0.3 - l, 0, None)
+        assert (extra > 1.0).sum() >= 10 and (s.ctype[:n] == 2).sum() >= 3
+        return extra
+
+    _assert_extra_push(fixed, scaled, extra_of)
     assert scaled.cell.core_scale == "division" and config().cell.core_scale == "division"
 
 
@@ -187,34 +198,19 @@ def test_the_core_scaled_by_the_division_threshold():
 def test_a_leader_core_of_its_own(scale):
     """cell.l_core_leader > 0: every leader's core length is that value, whatever the scale
     gives the other cells (which keep theirs), in the step and in the stress's force model."""
-    from epifinger.analysis.frame import frame_from_arrays
-    from epifinger.analysis.stress import ForceModel, interaction_forces
+    base = config(box=BOX, cell={**CORE, "core_scale": scale})
+    own = config(box=BOX, cell={**CORE, "core_scale": scale, "l_core_leader": 1.1})
 
-    box = {"width": 12.0, "height": 12.0, "strip_height": 8.0}
-    base = config(box=box, cell={**CORE, "core_scale": scale})
-    own = config(box=box, cell={**CORE, "core_scale": scale, "l_core_leader": 1.1})
-    a, b = _typed(base), _typed(own)
-    s = b.state
-    n = s.n_cells
-    Fa, _, _ = _forces(a)
-    Fb, _, _ = _forces(b)
-    lead = s.ctype[:n] == 2
-    r_div = np.where(lead, 1.8, 0.9) + 0.9 * s.g[: 2 * n : 2]
-    l_base = 0.3 * r_div / 0.9 if scale == "division" else np.full(n, 0.3)
-    l = s.clen[:n]
-    k = CORE["k_core"]
-    extra = np.where(lead, k * np.clip(1.1 - l, 0, None) - k * np.clip(l_base - l, 0, None), 0.0)
-    assert (extra[lead] > 1.0).sum() >= 3
-    x = s.x[: 2 * n]
-    u = (x[1::2] - x[0::2]) / l[:, None]
-    dF = np.zeros((2 * n, 2))
-    dF[0::2] = -extra[:, None] * u
-    dF[1::2] = extra[:, None] * u
-    np.testing.assert_allclose(Fb - Fa, dF, rtol=1e-9, atol=1e-9)
-    fr = frame_from_arrays(x[0::2], x[1::2], 12.0, 12.0, cell_type=s.ctype[:n].copy(),
-                           g=s.g[: 2 * n].copy(), time=-1.0)
-    Ga = interaction_forces(fr, ForceModel.from_config(base))
-    Gb = interaction_forces(fr, ForceModel.from_config(own))
-    np.testing.assert_allclose(Gb - Ga, dF, rtol=1e-9, atol=1e-9)
+    def extra_of(s, n):
+        lead = s.ctype[:n] == 2
+        r_div = np.where(lead, 1.8, 0.9) + 0.9 * s.g[: 2 * n : 2]
+        l_base = 0.3 * r_div / 0.9 if scale == "division" else np.full(n, 0.3)
+        l = s.clen[:n]
+        extra = np.where(lead, K * np.clip(1.1 - l, 0, None) - K * np.clip(l_base - l, 0, None),
+                         0.0)
+        assert (extra[lead] > 1.0).sum() >= 3
+        return extra
+
+    _assert_extra_push(base, own, extra_of)
     with pytest.raises(ConfigError, match=r"cell.l_core_leader"):
         config(cell={**CORE, "l_core_leader": -0.1})
