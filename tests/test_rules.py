@@ -11,7 +11,7 @@ import pytest
 from numba import njit
 
 from epifinger.engine import Simulation
-from epifinger.rules import adhesion, cable, intracellular, walls
+from epifinger.rules import adhesion, cable, core, intracellular, walls
 from epifinger.step import laws, terms
 from epifinger.state import BOUNDARY
 
@@ -25,10 +25,19 @@ def _box():
     return config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0})
 
 
-def _pair(cfg, rules=None, links=False):
-    """A tissue touching the walls, and a Simulation of the same state with ``rules``."""
+def _pair(cfg, rules=None, links=False, squeeze=False):
+    """A tissue touching the walls, and a Simulation of the same state with ``rules``; with
+    ``squeeze``, every third cell pressed to 0.1-0.3 l0 (inside the hard core)."""
     a = tissue(cfg, 0.0, 0.0, 12.0, 8.0, seed=3)
     a.state.motile[: a.n_cells : 3] = 1
+    if squeeze:
+        s = a.state
+        half = 0.5 * np.random.default_rng(2).uniform(0.1, 0.3, s.n_cells)
+        for c in range(0, s.n_cells, 3):
+            mid = 0.5 * (s.x[2 * c] + s.x[2 * c + 1])
+            u = (s.x[2 * c + 1] - s.x[2 * c]) / np.hypot(*(s.x[2 * c + 1] - s.x[2 * c]))
+            s.x[2 * c], s.x[2 * c + 1] = mid - half[c] * u, mid + half[c] * u
+        a.refresh()
     if links:  # element 1 linked to its nearest element of another cell (both boundary)
         s = a.state
         x = s.x[: s.n_elements]
@@ -126,6 +135,8 @@ LAWS = {  # law: (rule, its term, the law's name in the term's module, arguments
                       "intracellular_force_inv", laws.intracellular_force_inv, 6, False),
     "wall": ("walls", walls.wall_term, "wall_force", laws.wall_force, 3, False),
     "cable": ("cable", cable.cable_term, "cable_force", laws.cable_force, 6, True),
+    "core": ("core", core.core_term, "core_force", laws.core_force, 3, False),
+    "core_length": ("core", core.core_term, "core_length", laws.core_length, 6, False),
 }
 
 
@@ -140,7 +151,7 @@ def test_changing_a_force_law_changes_the_step_forces(law):
                   if r.name == name else r for r in terms.registered())
     cfg = config(box={"width": 12.0, "height": 12.0, "strip_height": 8.0},
                  cable={"enabled": True})
-    a, b = _pair(cfg, rules=rules, links=late)
+    a, b = _pair(cfg, rules=rules, links=late, squeeze=law == "core")
     Ta, _, va = _forces(a, late)
     Tb, _, vb = _forces(b, late)
     changed = np.flatnonzero(np.any(Ta != Tb, axis=1))
@@ -157,6 +168,9 @@ def test_changing_a_force_law_changes_the_step_forces(law):
         Tf, _, _ = _forces(a)  # the force pass alone: no cable
         np.testing.assert_allclose((Tb - Ta)[ends], (Ta - Tf)[ends], rtol=1e-9, atol=1e-12)
         assert np.abs(Ta - Tf)[ends].min() > 0
+    if law == "core":  # only the squeezed cells' elements (the others are longer than l_core)
+        short = np.flatnonzero(a.state.clen[: a.n_cells] < cfg.cell.l_core)
+        assert set(changed) <= set(np.concatenate([2 * short, 2 * short + 1]))
 
 
 # --------------------------------------------------------------------------- the import graph
