@@ -293,33 +293,30 @@ def _clusters(tut, r):
     return np.sort(np.bincount(lab))[::-1], lab, p
 
 
-def _lone_elements(tut, r):
-    """The elements outside the sheet (the largest cluster within r): the distances to their
-    partners, (of those whose partner is in the sheet, of the cells with both outside it)."""
-    sizes, lab, p = _clusters(tut, r)
-    sheet = np.bincount(lab).argmax()
-    lone = np.flatnonzero(lab != sheet)
-    assert (sizes[1:] == 1).all(), sizes   # single elements
-
-    def apart(i):
-        return float(np.hypot(*(p[i] - p[i ^ 1])))   # elements 2c, 2c+1 are cell c
-
-    return ([apart(i) for i in lone if lab[i ^ 1] == sheet],
-            [apart(i) for i in lone if i % 2 == 0 and lab[i ^ 1] != sheet])
+def _piece(tut, r, k):
+    """The size of the k-th largest piece outside the sheet (k = 1, 2, ...)."""
+    sizes = _clusters(tut, r)[0]
+    return sizes[k] if k < len(sizes) else 0
 
 
-def _lone_partner_distance(tut, r):
-    to_sheet, _ = _lone_elements(tut, r)
-    assert len(to_sheet) == 1, to_sheet
-    return to_sheet[0]
+def _single_elements(tut, r):
+    return int((_clusters(tut, r)[0][1:] == 1).sum())
 
 
-def _loose_cells_length(tut, r, said):
-    """The loose cells' lengths, each a pair of single elements (the one farthest from what
-    the text says): the detached cells of section 4."""
-    _, pairs = _lone_elements(tut, r)
-    assert len(pairs) == _report(tut)["detached"]["cells"], pairs
-    return max(pairs, key=lambda d: abs(d - said))
+def _loose_cells(tut, r):
+    """The cells with an element outside the sheet (the largest cluster within r) at the last
+    frame, as the text says they are: whole cells (both elements outside it), the detached
+    cells of section 4, most of them on the right wall. Their lengths."""
+    _, lab, p = _clusters(tut, r)
+    out = lab != np.bincount(lab).argmax()
+    a, b = out[0::2], out[1::2]          # elements 2c, 2c+1 are cell c
+    assert not (a ^ b).any(), np.flatnonzero(a ^ b)   # none with its partner in the sheet
+    loose = np.flatnonzero(a)
+    assert len(loose) == _report(tut)["detached"]["cells"], loose
+    centre_x = (p[2 * loose, 0] + p[2 * loose + 1, 0]) / 2 + _box(tut)[0] / 2
+    right = centre_x > _box(tut)[0] - _analysis_default("wall_margin")
+    assert 2 * right.sum() > len(loose), centre_x   # most of them on the right wall
+    return np.hypot(*(p[2 * loose] - p[2 * loose + 1]).T)
 
 
 def _code_cutoff(tut):
@@ -385,10 +382,17 @@ def _type_y(tut, cell_type):
     return float(y)
 
 
-def _right_wall_top(tut):
-    e = tut.ns["elements"]
+def _wall_top(tut, side):
+    """The highest element within the wall margin of one side wall, at the last frame: one of a
+    loose cell, as the text says (the sheet does not climb the walls as high)."""
+    _, lab, p = _clusters(tut, _code_cutoff(tut))
+    Lx, Ly = _box(tut)
+    x, y = p[:, 0] + Lx / 2, p[:, 1] + Ly / 2
     margin = _analysis_default("wall_margin")
-    return float(e.y[e.x > tut.ns["last"].Lx - margin].max())
+    near = np.flatnonzero(x > Lx - margin if side == "right" else x < margin)
+    i = near[np.argmax(y[near])]
+    assert lab[i] != np.bincount(lab).argmax(), (side, x[i], y[i])   # a loose cell's
+    return float(y[i])
 
 
 def _std_before_finger(tut):
@@ -432,10 +436,6 @@ def _orientation_peak(tut):
 def _lean_left(tut):
     ax, ay = _finger(tut)["axis"]
     return math.degrees(math.atan2(-ax, ay))
-
-
-def _toward(m):   # +1 toward the left wall, -1 toward the right one, as the text says
-    return 1 if m["side"] == "left" else -1
 
 
 def _T_l(tut):
@@ -574,8 +574,10 @@ CHECKS = [
           tol=1),
     Check("leader's y in the plot", r"the red leader at y of about (?P<v>[\d.]+)",
           lambda t, m: _type_y(t, "leader"), tol=0.3),
-    Check("cells climbing the right wall", r"climbing the right wall to y of about (?P<v>\d+)",
-          lambda t, m: _right_wall_top(t), tol=1),
+    Check("loose cells on the right wall", r"up to y of about (?P<v>\d+) on the right wall",
+          lambda t, m: _wall_top(t, "right"), tol=1),
+    Check("loose cells on the left wall", r"on the right wall and (?P<v>\d+) on the left one",
+          lambda t, m: _wall_top(t, "left"), tol=1),
     Check("wall margin of the front", r"the (?P<v>\d+) l0 next to each wall",
           lambda t, m: _analysis_default("wall_margin"), at=ANY),
     Check("leader's track start", r"of the finger from y of about (?P<v>[\d.]+)\.",
@@ -616,14 +618,16 @@ CHECKS = [
           lambda t, m: _orientation_peak(t)[0]),
     Check("histogram's peak (to)", r"peaks in the bin from -?\d+ to (?P<v>-?\d+) degrees",
           lambda t, m: _orientation_peak(t)[1]),
-    Check("finger's lean", r"leans (?P<v>\d+) degrees toward the (?P<side>left|right) wall",
-          lambda t, m: _toward(m) * _lean_left(t), tol=1),
-    Check("finger's tip beside its base",
-          r"its tip stands about (?P<v>\d+) l0 to the (?P<side>left|right) of its base",
-          lambda t, m: -_toward(m) * (_finger(t)["tip_x"] - _finger(t)["base_x"]), tol=0.5),
-    Check("speed along the finger (low)", r"nearly flat along it \((?P<v>[\d.]+)-[\d.]+ l0/t0",
+    Check("finger's lean", r"leaning (?P<v>\d+) degrees to the nearest degree",
+          lambda t, m: abs(_lean_left(t)), tol=0.5),
+    Check("finger's tip x (its axis)", r"its tip and its base both at x = (?P<v>[\d.]+)\)",
+          lambda t, m: _finger(t)["tip_x"], tol=0.05),
+    Check("finger's base x", r"its tip and its base both at x = (?P<v>[\d.]+)\)",
+          lambda t, m: _finger(t)["base_x"], tol=0.05),
+    Check("speed along the finger (low)", r"where it is lowest \((?P<v>[\d.]+) l0/t0\)",
           lambda t, m: _csv(t, "speed_profile").speed.min(), rel=0.1),
-    Check("speed along the finger (high)", r"nearly flat along it \([\d.]+-(?P<v>[\d.]+) l0/t0",
+    Check("speed along the finger (high)",
+          r"the half of the finger next to the tip \((?P<v>[\d.]+) l0/t0, its highest\)",
           lambda t, m: _csv(t, "speed_profile").speed.max(), rel=0.1),
     Check("T_l at the tip", r"\(d < (?P<d>[\d.]+): (?P<v>[\d.]+) F0 in the tip bin",
           lambda t, m: _T_l(t).T_l.iloc[0], tol=0.03),
@@ -670,10 +674,19 @@ CHECKS = [
           lambda t, m: _clusters(t, _code_cutoff(t))[0][0]),
     Check("elements (freud)", r"the sheet, with \d+ of the (?P<v>\d+) elements",
           lambda t, m: _last_frame(t).particles.N),
-    Check("the single element's partner", r"(?P<v>[\d.]+) l0 from its partner",
-          lambda t, m: _lone_partner_distance(t, _code_cutoff(t)), tol=0.01),
-    Check("the loose cells' length", r"stretched along the wall to (?P<v>[\d.]+) l0",
-          lambda t, m: _loose_cells_length(t, _code_cutoff(t), float(m["v"])), tol=0.01),
+    Check("the loose cells' length (shortest)",
+          r"its two elements (?P<v>[\d.]+)-[\d.]+ l0 apart",
+          lambda t, m: _loose_cells(t, _code_cutoff(t)).min(), tol=0.01),
+    Check("the loose cells' length (longest)", r"its two elements [\d.]+-(?P<v>[\d.]+) l0 apart",
+          lambda t, m: _loose_cells(t, _code_cutoff(t)).max(), tol=0.01),
+    Check("largest loose piece", r"the pieces hold (?P<v>\d+), \d+ and \d+ elements",
+          lambda t, m: _piece(t, _code_cutoff(t), 1)),
+    Check("second loose piece", r"the pieces hold \d+, (?P<v>\d+) and \d+ elements",
+          lambda t, m: _piece(t, _code_cutoff(t), 2)),
+    Check("third loose piece", r"the pieces hold \d+, \d+ and (?P<v>\d+) elements",
+          lambda t, m: _piece(t, _code_cutoff(t), 3)),
+    Check("single elements", r"the other (?P<v>\d+) are single elements",
+          lambda t, m: _single_elements(t, _code_cutoff(t))),
 ]
 
 
